@@ -1,0 +1,321 @@
+"""Mission files (`missions/*.yaml`): parsed at the edge into frozen, validated values.
+
+The field names are the contract of DESIGN section 3. Every error names the file, the key path
+and the offending value (`MissionError`). Parsing is strict: unknown keys, wrong types and
+non-positive sizes are refused; geometric sanity (walls inside the plan, openings on a wall,
+victim and start clear of walls) is checked after the schema.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import re
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from rf_world.errors import MissionError
+
+__all__ = [
+    "Antenna",
+    "Epsilon",
+    "Floorplan",
+    "Grid",
+    "Mission",
+    "Opening",
+    "OuterWalls",
+    "Radio",
+    "Receiver",
+    "Search",
+    "Shadowing",
+    "Training",
+    "Uav",
+    "Victim",
+    "Wall",
+    "load_mission",
+    "parse_mission",
+]
+
+Material = Literal["concrete", "brick", "plasterboard", "wood", "glass"]
+Positive = Annotated[float, Field(gt=0)]
+NonNegative = Annotated[float, Field(ge=0)]
+Point = tuple[float, float]
+
+
+class _Frozen(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
+
+
+class OuterWalls(_Frozen):
+    thickness_m: Positive = 0.3
+    material: Material = "concrete"
+
+
+class Wall(_Frozen):
+    """A straight wall segment in the plan frame (metres)."""
+
+    start: Point = Field(alias="from")
+    end: Point = Field(alias="to")
+    thickness_m: Positive = 0.2
+    material: Material = "concrete"
+
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True, populate_by_name=True)
+
+
+class Opening(_Frozen):
+    """A door (open doorway, passable) or window (glass pane, not passable) cut into a wall."""
+
+    kind: Literal["door", "window"]
+    center: Point
+    width_m: Positive
+    material: Material | None = None
+    thickness_m: Positive | None = None
+
+    @property
+    def passable(self) -> bool:
+        return self.kind == "door"
+
+    @property
+    def pane_material(self) -> Material:
+        """The material of the pane filling the opening (windows only)."""
+        return self.material or "glass"
+
+    @property
+    def pane_thickness_m(self) -> float:
+        return self.thickness_m if self.thickness_m is not None else 0.006
+
+
+class Floorplan(_Frozen):
+    size_m: tuple[Positive, Positive]
+    wall_height_m: Positive = 3.0
+    outer_walls: OuterWalls = OuterWalls()
+    walls: tuple[Wall, ...] = ()
+    openings: tuple[Opening, ...] = ()
+
+
+class Antenna(_Frozen):
+    pattern: Literal["omni", "directional"] = "omni"
+    boresight_deg: float | None = None
+    gain_dbi: float = 0.0
+    beamwidth_deg: Positive = 65.0
+    front_to_back_db: Positive = 30.0
+
+
+class Victim(_Frozen):
+    position: Point
+    height_m: NonNegative = 1.0
+    tx_power_dbm: float = 25.0
+    frequency_hz: Positive = 2.4e9
+    antenna: Antenna = Antenna()
+
+
+class Receiver(_Frozen):
+    antenna: Antenna = Antenna(pattern="directional")
+
+
+class Uav(_Frozen):
+    start: Point
+    altitude_m: Positive = 1.5
+    speed_mps: Positive = 1.0
+    radius_m: Positive = 0.3
+    receiver: Receiver = Receiver()
+
+
+class Grid(_Frozen):
+    spacing_m: Positive = 1.0
+
+
+class Search(_Frozen):
+    found_radius_m: Positive = 2.0
+    max_steps: Annotated[int, Field(gt=0)] = 500
+    samples_per_step: Annotated[int, Field(gt=0)] = 1
+    on_found: Literal["hover", "land", "rtl"] = "land"
+    eval_starts: tuple[Point, ...] = ()
+
+
+class Shadowing(_Frozen):
+    sigma_db: NonNegative = 0.0
+    corr_m: Positive = 6.0
+
+
+class Radio(_Frozen):
+    reflections: Annotated[int, Field(ge=0, le=2)] = 2
+    shadowing: Shadowing = Shadowing()
+    fading: Literal["none", "rician", "rayleigh"] = "none"
+    rician_k_db: float = 6.0
+    noise_db: NonNegative = 0.0
+    combine: Literal["incoherent", "coherent"] = "incoherent"
+    seed: int = 0
+
+
+class Epsilon(_Frozen):
+    start: Annotated[float, Field(ge=0, le=1)] = 1.0
+    end: Annotated[float, Field(ge=0, le=1)] = 0.05
+    decay_episodes: Annotated[int, Field(ge=0)] = 20000
+
+
+class Training(_Frozen):
+    episodes: Annotated[int, Field(gt=0)] = 30000
+    starts: Literal["mission", "random"] = "mission"
+    alpha: Annotated[float, Field(gt=0, le=1)] = 0.1
+    gamma: Annotated[float, Field(ge=0, le=1)] = 0.95
+    epsilon: Epsilon = Epsilon()
+    seed: int = 0
+    algorithm: str = "default"
+    encoder: str = "cell"
+
+
+class Mission(_Frozen):
+    """One search: building, victim, drone, grid, radio model and training settings."""
+
+    name: Annotated[str, Field(min_length=1)]
+    floorplan: Floorplan
+    victim: Victim
+    uav: Uav
+    grid: Grid = Grid()
+    search: Search = Search()
+    radio: Radio = Radio()
+    training: Training = Training()
+
+    def canonical_json(self) -> str:
+        """The parsed form as canonical JSON (defaults filled in): what the hash covers."""
+        return json.dumps(self.model_dump(mode="json", by_alias=True), sort_keys=True,
+                          separators=(",", ":"))
+
+    @property
+    def sha256(self) -> str:
+        """sha256 of the parsed form: the same mission written differently hashes the same."""
+        return hashlib.sha256(self.canonical_json().encode()).hexdigest()
+
+    def with_changes(self, **sections: Any) -> Mission:
+        """A copy with whole sections or nested fields replaced, re-validated.
+
+        `mission.with_changes(victim={"frequency_hz": 5e9})` merges into the section.
+        """
+        data = self.model_dump(mode="python", by_alias=True)
+        for key, value in sections.items():
+            if isinstance(value, dict) and isinstance(data.get(key), dict):
+                data[key] = _deep_merge(data[key], value)
+            else:
+                data[key] = value
+        return parse_mission(_tuplify(data), source=f"<{self.name} with changes>")
+
+
+def _deep_merge(base: dict[str, Any], extra: dict[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for key, value in extra.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _deep_merge(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def _tuplify(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {k: _tuplify(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return tuple(_tuplify(v) for v in value)
+    return value
+
+
+class _Loader(yaml.SafeLoader):
+    """SafeLoader with YAML 1.2 floats (`2.4e9` is a number) and sequences as tuples."""
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:\d+\.?\d*|\.\d+)[eE][-+]?\d+$"),
+    list("-+0123456789."),
+)
+_Loader.add_constructor(
+    "tag:yaml.org,2002:seq",
+    lambda loader, node: tuple(loader.construct_sequence(node, deep=True)),  # type: ignore[arg-type]
+)
+
+
+def _format_loc(loc: tuple[int | str, ...]) -> str:
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        elif part in {"tuple[float, float]", "function-after"} or "[" in str(part):
+            continue
+        else:
+            out += ("." if out else "") + str(part)
+    return out or "<top>"
+
+
+def parse_mission(data: Any, *, source: str = "<mission>") -> Mission:
+    """Validate a decoded mapping into a `Mission`; raise `MissionError` naming the key path."""
+    if not isinstance(data, dict):
+        raise MissionError(source, "<top>", data, "expected a mapping of mission sections")
+    try:
+        mission = Mission.model_validate(data)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        loc = _format_loc(tuple(err["loc"]))
+        msg = err["msg"]
+        if err["type"] == "extra_forbidden":
+            msg = "unknown key"
+        raise MissionError(source, loc, err.get("input"), msg) from exc
+    _check_geometry(mission, source)
+    return mission
+
+
+def load_mission(path: str | Path) -> Mission:
+    """Read and validate a mission YAML file."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise MissionError(str(path), "<file>", None, f"cannot read: {exc.strerror}") from exc
+    try:
+        data = yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
+    except yaml.YAMLError as exc:
+        raise MissionError(str(path), "<yaml>", None, f"not valid YAML: {exc}") from exc
+    return parse_mission(data, source=str(path))
+
+
+def _check_geometry(m: Mission, source: str) -> None:
+    """Sanity of the plan beyond types: everything inside, openings on walls, points clear."""
+    # Local import: geometry depends on this module's types.
+    from rf_world.geometry import FloorPlanGeometry
+
+    w, h = m.floorplan.size_m
+
+    def inside(p: Point) -> bool:
+        return 0.0 <= p[0] <= w and 0.0 <= p[1] <= h and all(map(math.isfinite, p))
+
+    for i, wall in enumerate(m.floorplan.walls):
+        for key, p in (("from", wall.start), ("to", wall.end)):
+            if not inside(p):
+                raise MissionError(source, f"floorplan.walls[{i}].{key}", list(p),
+                                   f"outside the plan (0..{w:g}, 0..{h:g})")
+        if math.dist(wall.start, wall.end) <= 0:
+            raise MissionError(source, f"floorplan.walls[{i}]", list(wall.start),
+                               "wall has zero length")
+    geo = FloorPlanGeometry(m.floorplan)
+    for i, op in enumerate(m.floorplan.openings):
+        if geo.host_wall(op) is None:
+            raise MissionError(source, f"floorplan.openings[{i}].center", list(op.center),
+                               "not on any wall (an opening must lie on the wall it cuts)")
+    checks = (("victim.position", m.victim.position, 0.0),
+              ("uav.start", m.uav.start, m.uav.radius_m))
+    for key, p, clearance in checks:
+        if not inside(p):
+            raise MissionError(source, key, list(p), f"outside the plan (0..{w:g}, 0..{h:g})")
+        if geo.clearance(p) <= clearance:
+            raise MissionError(source, key, list(p),
+                               f"inside a wall or closer than {clearance:g} m to one")
+    for i, p in enumerate(m.search.eval_starts):
+        if not inside(p) or geo.clearance(p) <= m.uav.radius_m:
+            raise MissionError(source, f"search.eval_starts[{i}]", list(p),
+                               "outside the plan or inside a wall")
+    if m.victim.height_m > m.floorplan.wall_height_m or m.uav.altitude_m >= m.floorplan.wall_height_m:
+        raise MissionError(source, "uav.altitude_m", m.uav.altitude_m,
+                           f"must be below the ceiling ({m.floorplan.wall_height_m:g} m)")
