@@ -1,0 +1,152 @@
+"""Zenoh session configuration, key names and JSON payloads (DESIGN section 5).
+
+Peer mode, multicast scouting off by default, so that processes on one machine meet through
+explicit `--zenoh-listen` / `--zenoh-connect` endpoints and tests on loopback are deterministic.
+Payload parsing is strict: a malformed sample raises `PayloadError`, which callers log and drop.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from dataclasses import asdict, dataclass
+from typing import Any, Literal
+
+import zenoh
+
+__all__ = [
+    "PayloadError",
+    "Pose",
+    "RssSample",
+    "add_zenoh_args",
+    "alive_key",
+    "open_session",
+    "pose_key",
+    "rss_key",
+    "zenoh_config",
+]
+
+DEFAULT_UAV = "uav1"
+
+
+class PayloadError(ValueError):
+    """A Zenoh payload is not the JSON object the key's contract says."""
+
+    def __init__(self, key: str, problem: str) -> None:
+        self.key = key
+        self.problem = problem
+        super().__init__(f"{key}: {problem}")
+
+
+def pose_key(uav: str = DEFAULT_UAV) -> str:
+    return f"sar/{uav}/sim/pose"
+
+
+def rss_key(uav: str = DEFAULT_UAV) -> str:
+    return f"sar/{uav}/rf/rss"
+
+
+def alive_key(uav: str, process: str) -> str:
+    return f"sar/{uav}/alive/{process}"
+
+
+def add_zenoh_args(parser: argparse.ArgumentParser) -> None:
+    """Add `--zenoh-connect` and `--zenoh-listen` (repeatable endpoints) and `--zenoh-scout`."""
+    g = parser.add_argument_group("zenoh")
+    g.add_argument("--zenoh-connect", action="append", default=[], metavar="ENDPOINT",
+                   help="endpoint to connect to, e.g. tcp/127.0.0.1:7447 (repeatable)")
+    g.add_argument("--zenoh-listen", action="append", default=[], metavar="ENDPOINT",
+                   help="endpoint to listen on, e.g. tcp/127.0.0.1:7447 (repeatable)")
+    g.add_argument("--zenoh-scout", action="store_true",
+                   help="enable multicast scouting (off by default)")
+
+
+def zenoh_config(connect: list[str] | tuple[str, ...] = (),
+                 listen: list[str] | tuple[str, ...] = (), *, scout: bool = False) -> zenoh.Config:
+    """A peer-mode config with explicit endpoints; multicast scouting only when asked."""
+    conf = zenoh.Config()
+    conf.insert_json5("mode", json.dumps("peer"))
+    conf.insert_json5("connect/endpoints", json.dumps(list(connect)))
+    conf.insert_json5("listen/endpoints", json.dumps(list(listen)))
+    conf.insert_json5("scouting/multicast/enabled", json.dumps(scout))
+    return conf
+
+
+def open_session(args: argparse.Namespace) -> zenoh.Session:
+    """Open a session from the arguments `add_zenoh_args` added."""
+    return zenoh.open(zenoh_config(args.zenoh_connect, args.zenoh_listen,
+                                   scout=getattr(args, "zenoh_scout", False)))
+
+
+def _decode(key: str, payload: bytes | str) -> dict[str, Any]:
+    try:
+        data = json.loads(payload)
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise PayloadError(key, f"not JSON: {exc}") from exc
+    if not isinstance(data, dict):
+        raise PayloadError(key, f"expected a JSON object, got {type(data).__name__}")
+    return data
+
+
+def _number(key: str, data: dict[str, Any], name: str) -> float:
+    v = data.get(name)
+    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+        raise PayloadError(key, f"field {name!r} must be a finite number, got {v!r}")
+    return float(v)
+
+
+def _integer(key: str, data: dict[str, Any], name: str) -> int:
+    v = data.get(name)
+    if isinstance(v, bool) or not isinstance(v, int):
+        raise PayloadError(key, f"field {name!r} must be an integer, got {v!r}")
+    return v
+
+
+@dataclass(frozen=True)
+class Pose:
+    """Ground-truth pose in the plan frame: metres, heading in degrees clockwise from north."""
+
+    t: float
+    seq: int
+    x: float
+    y: float
+    z: float
+    heading_deg: float
+
+    def to_json(self) -> bytes:
+        return json.dumps(asdict(self)).encode()
+
+    @classmethod
+    def from_json(cls, payload: bytes | str, key: str = "sim/pose") -> Pose:
+        d = _decode(key, payload)
+        return cls(t=_number(key, d, "t"), seq=_integer(key, d, "seq"),
+                   x=_number(key, d, "x"), y=_number(key, d, "y"), z=_number(key, d, "z"),
+                   heading_deg=_number(key, d, "heading_deg"))
+
+
+@dataclass(frozen=True)
+class RssSample:
+    """One RSS reading: sim time (s), dBm, carrier (Hz), the heading it was taken at (deg)."""
+
+    t: float
+    seq: int
+    rss_dbm: float
+    frequency_hz: float
+    heading_deg: float
+    antenna: Literal["omni", "directional"]
+
+    def to_json(self) -> bytes:
+        return json.dumps(asdict(self)).encode()
+
+    @classmethod
+    def from_json(cls, payload: bytes | str, key: str = "rf/rss") -> RssSample:
+        d = _decode(key, payload)
+        antenna = d.get("antenna")
+        if antenna not in ("omni", "directional"):
+            raise PayloadError(key, f"field 'antenna' must be 'omni' or 'directional', "
+                                    f"got {antenna!r}")
+        return cls(t=_number(key, d, "t"), seq=_integer(key, d, "seq"),
+                   rss_dbm=_number(key, d, "rss_dbm"),
+                   frequency_hz=_number(key, d, "frequency_hz"),
+                   heading_deg=_number(key, d, "heading_deg"), antenna=antenna)
