@@ -22,7 +22,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from rf_world.mission import Floorplan, Opening
 
-__all__ = ["FloorPlanGeometry", "Panels", "MATERIALS"]
+__all__ = ["FloorPlanGeometry", "MATERIALS", "Panels", "find_host_wall"]
 
 # Index order of materials in `Panels.material`; rf_world.radio keys its tables on these names.
 MATERIALS: tuple[str, ...] = ("concrete", "brick", "plasterboard", "wood", "glass")
@@ -59,40 +59,53 @@ class _Piece:
     flight_thickness_m: float
 
 
+_Host = tuple[tuple[float, float], tuple[float, float], float, str, int]
+
+
+def _host_walls(floorplan: Floorplan) -> list[_Host]:
+    """Outer walls (centred on the plan edges, extended to close the corners), then the rest."""
+    w, h = floorplan.size_m
+    t = floorplan.outer_walls.thickness_m
+    mat = floorplan.outer_walls.material
+    half = t / 2
+    hosts: list[_Host] = [
+        ((-half, 0.0), (w + half, 0.0), t, mat, 1),
+        ((w, -half), (w, h + half), t, mat, 1),
+        ((w + half, h), (-half, h), t, mat, 1),
+        ((0.0, h + half), (0.0, -half), t, mat, 1),
+    ]
+    hosts += [(wl.start, wl.end, wl.thickness_m, wl.material, 0) for wl in floorplan.walls]
+    return hosts
+
+
+def find_host_wall(floorplan: Floorplan, opening: Opening) -> int | None:
+    """Index of the wall an opening lies on (its centre within the wall's thickness and the
+    whole width inside the wall's length), outer walls first; None if there is none."""
+    c = np.asarray(opening.center, dtype=float)
+    for i, (a, b, t, _m, _k) in enumerate(_host_walls(floorplan)):
+        pa, pb = np.asarray(a, float), np.asarray(b, float)
+        length = float(np.linalg.norm(pb - pa))
+        u = (pb - pa) / length
+        s = float((c - pa) @ u)
+        off = abs(float((c - pa) @ np.array([-u[1], u[0]])))
+        if off <= t / 2 + 1e-6 and opening.width_m / 2 <= s <= length - opening.width_m / 2:
+            return i
+    return None
+
+
 class FloorPlanGeometry:
     """Walls, openings and the wall rule of one floor plan (plan frame, metres)."""
 
     def __init__(self, floorplan: Floorplan) -> None:
         self.floorplan = floorplan
-        w, h = floorplan.size_m
-        t = floorplan.outer_walls.thickness_m
-        mat = floorplan.outer_walls.material
-        half = t / 2
-        # Outer walls centred on the plan edges, extended by half a thickness to close corners.
-        self._host: list[tuple[tuple[float, float], tuple[float, float], float, str, int]] = [
-            ((-half, 0.0), (w + half, 0.0), t, mat, 1),
-            ((w, -half), (w, h + half), t, mat, 1),
-            ((w + half, h), (-half, h), t, mat, 1),
-            ((0.0, h + half), (0.0, -half), t, mat, 1),
-        ]
-        self._host += [(wl.start, wl.end, wl.thickness_m, wl.material, 0)
-                       for wl in floorplan.walls]
+        self._host = _host_walls(floorplan)
         self.pieces = self._cut_openings(floorplan.openings)
         self._build_flight_edges()
 
     # ---- construction -------------------------------------------------------------------
     def host_wall(self, opening: Opening) -> int | None:
         """Index of the wall (outer walls first, then `floorplan.walls`) the opening lies on."""
-        c = np.asarray(opening.center, dtype=float)
-        for i, (a, b, t, _m, _k) in enumerate(self._host):
-            pa, pb = np.asarray(a, float), np.asarray(b, float)
-            length = float(np.linalg.norm(pb - pa))
-            u = (pb - pa) / length
-            s = float((c - pa) @ u)
-            off = abs(float((c - pa) @ np.array([-u[1], u[0]])))
-            if off <= t / 2 + 1e-6 and opening.width_m / 2 <= s <= length - opening.width_m / 2:
-                return i
-        return None
+        return find_host_wall(self.floorplan, opening)
 
     def _cut_openings(self, openings: tuple[Opening, ...]) -> list[_Piece]:
         cuts: dict[int, list[tuple[float, float, Opening]]] = {}
@@ -100,8 +113,8 @@ class FloorPlanGeometry:
             i = self.host_wall(op)
             if i is None:  # validated by the mission loader; defensive for direct use
                 raise ValueError(f"opening at {op.center} is not on any wall")
-            a, b = (np.asarray(p, float) for p in self._host[i][:2])
-            s = float((np.asarray(op.center) - a) @ ((b - a) / np.linalg.norm(b - a)))
+            ha, hb = (np.asarray(p, float) for p in self._host[i][:2])
+            s = float((np.asarray(op.center) - ha) @ ((hb - ha) / np.linalg.norm(hb - ha)))
             cuts.setdefault(i, []).append((s - op.width_m / 2, s + op.width_m / 2, op))
         pieces: list[_Piece] = []
         for i, (a, b, t, mat, kind) in enumerate(self._host):
@@ -214,8 +227,8 @@ class FloorPlanGeometry:
         # (1) the two side lines of the capsule
         with np.errstate(divide="ignore", invalid="ignore"):
             t_side = (np.sign(s0) * r - s0) / dn
-        ok = (np.abs(s0) > r) & (s0 * dn < 0) & np.isfinite(t_side)
-        u_hit = u0 + t_side * du
+            ok = (np.abs(s0) > r) & (s0 * dn < 0) & np.isfinite(t_side)
+            u_hit = u0 + np.where(ok, t_side, 0.0) * du
         ok &= (u_hit >= 0) & (u_hit <= seg_len)
         best = np.where(ok, np.minimum(best, t_side), best)
         # (2) the circles at both ends

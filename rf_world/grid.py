@@ -57,11 +57,11 @@ class GridSpec:
 
     @property
     def x_m(self) -> NDArray[np.float64]:
-        return self.origin_x + np.arange(self.nx) * self.spacing_m
+        return self.origin_x + np.arange(self.nx, dtype=np.float64) * self.spacing_m
 
     @property
     def y_m(self) -> NDArray[np.float64]:
-        return self.origin_y + np.arange(self.ny) * self.spacing_m
+        return self.origin_y + np.arange(self.ny, dtype=np.float64) * self.spacing_m
 
     def centers(self) -> NDArray[np.float64]:
         """Plan coordinates [ny, nx, 2] of every cell centre."""
@@ -155,9 +155,9 @@ class SearchGrid:
         nxt = self.next_state
         dist = np.full(ny * nx, np.inf)
         heap: list[tuple[float, int]] = []
-        for s in np.flatnonzero(targets.reshape(-1) & self.free.reshape(-1)):
-            dist[s] = 0.0
-            heap.append((0.0, int(s)))
+        for s0 in np.flatnonzero(targets.reshape(-1) & self.free.reshape(-1)):
+            dist[s0] = 0.0
+            heap.append((0.0, int(s0)))
         heapq.heapify(heap)
         step = [self.step_length_m(a) for a in range(8)]
         while heap:

@@ -284,7 +284,7 @@ def load_mission(path: str | Path) -> Mission:
 def _check_geometry(m: Mission, source: str) -> None:
     """Sanity of the plan beyond types: everything inside, openings on walls, points clear."""
     # Local import: geometry depends on this module's types.
-    from rf_world.geometry import FloorPlanGeometry
+    from rf_world.geometry import FloorPlanGeometry, find_host_wall
 
     w, h = m.floorplan.size_m
 
@@ -299,11 +299,11 @@ def _check_geometry(m: Mission, source: str) -> None:
         if math.dist(wall.start, wall.end) <= 0:
             raise MissionError(source, f"floorplan.walls[{i}]", list(wall.start),
                                "wall has zero length")
-    geo = FloorPlanGeometry(m.floorplan)
     for i, op in enumerate(m.floorplan.openings):
-        if geo.host_wall(op) is None:
+        if find_host_wall(m.floorplan, op) is None:
             raise MissionError(source, f"floorplan.openings[{i}].center", list(op.center),
                                "not on any wall (an opening must lie on the wall it cuts)")
+    geo = FloorPlanGeometry(m.floorplan)
     checks = (("victim.position", m.victim.position, 0.0),
               ("uav.start", m.uav.start, m.uav.radius_m))
     for key, p, clearance in checks:
@@ -316,6 +316,7 @@ def _check_geometry(m: Mission, source: str) -> None:
         if not inside(p) or geo.clearance(p) <= m.uav.radius_m:
             raise MissionError(source, f"search.eval_starts[{i}]", list(p),
                                "outside the plan or inside a wall")
-    if m.victim.height_m > m.floorplan.wall_height_m or m.uav.altitude_m >= m.floorplan.wall_height_m:
-        raise MissionError(source, "uav.altitude_m", m.uav.altitude_m,
-                           f"must be below the ceiling ({m.floorplan.wall_height_m:g} m)")
+    ceiling = m.floorplan.wall_height_m
+    for key, z in (("victim.height_m", m.victim.height_m), ("uav.altitude_m", m.uav.altitude_m)):
+        if z >= ceiling:
+            raise MissionError(source, key, z, f"must be below the ceiling ({ceiling:g} m)")
