@@ -1,0 +1,177 @@
+"""Shared helpers of the flight tests: free ports, a real Mosquitto, processes, waiting."""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import getpass
+import json
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import aiomqtt
+
+REPO = Path(__file__).resolve().parents[2]
+PY = sys.executable
+MOSQUITTO = shutil.which("mosquitto") or "/usr/sbin/mosquitto"
+
+
+def free_port(kind: int = socket.SOCK_STREAM) -> int:
+    """A port the OS just had free on loopback (TCP by default, UDP with SOCK_DGRAM)."""
+    with socket.socket(socket.AF_INET, kind) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def wait_until(cond: Callable[[], bool], timeout_s: float, what: str,
+               poll_s: float = 0.01) -> None:
+    """Poll `cond` on the monotonic clock; fail the test naming `what` on timeout."""
+    deadline = time.monotonic() + timeout_s
+    while not cond():
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out after {timeout_s:g} s waiting for {what}")
+        time.sleep(poll_s)
+
+
+def port_open(port: int) -> bool:
+    with socket.socket() as s:
+        s.settimeout(0.2)
+        return s.connect_ex(("127.0.0.1", port)) == 0
+
+
+class Mosquitto:
+    """A real broker on a port of our own; stop and start it again on the same port."""
+
+    def __init__(self, port: int | None = None) -> None:
+        import tempfile
+        self.port = port or free_port()
+        self.proc: subprocess.Popen[bytes] | None = None
+        # Persistence, so that a durable subscriber's session (and the messages queued for it)
+        # survive a restart, as on a real ground station broker.
+        self.dir = Path(tempfile.mkdtemp(prefix="mosq-"))
+        self.conf = self.dir / "mosquitto.conf"
+        self.conf.write_text(f"listener {self.port} 127.0.0.1\nallow_anonymous true\n"
+                             f"persistence true\npersistence_location {self.dir}/\n"
+                             f"user {getpass.getuser()}\n")
+
+    @property
+    def url(self) -> str:
+        return f"mqtt://127.0.0.1:{self.port}"
+
+    def start(self) -> None:
+        self.proc = subprocess.Popen([MOSQUITTO, "-c", str(self.conf)],
+                                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        wait_until(lambda: port_open(self.port), 10, f"mosquitto on {self.port}")
+
+    def stop(self) -> None:
+        if self.proc is not None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(5)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+            self.proc = None
+        wait_until(lambda: not port_open(self.port), 5, f"mosquitto on {self.port} to close")
+
+
+@contextlib.contextmanager
+def mosquitto() -> Iterator[Mosquitto]:
+    broker = Mosquitto()
+    broker.start()
+    try:
+        yield broker
+    finally:
+        broker.stop()
+
+
+class Proc:
+    """A child process in its own process group, its output kept in a file."""
+
+    def __init__(self, args: list[str], log: Path, env: dict[str, str] | None = None) -> None:
+        self.args = args
+        self.log_path = log
+        self._log = open(log, "wb")  # noqa: SIM115 - closed in stop()
+        self.proc = subprocess.Popen(args, stdout=self._log, stderr=subprocess.STDOUT,
+                                     cwd=REPO, start_new_session=True,
+                                     env={**os.environ, "PYTHONUNBUFFERED": "1", **(env or {})})
+
+    def text(self) -> str:
+        return self.log_path.read_text(errors="replace")
+
+    def wait(self, timeout_s: float) -> int:
+        try:
+            return self.proc.wait(timeout_s)
+        except subprocess.TimeoutExpired as exc:
+            raise AssertionError(f"{self.args[:4]} still running after {timeout_s} s; "
+                                 f"log tail:\n{self.text()[-3000:]}") from exc
+
+    def stop(self, sig: int = signal.SIGTERM) -> None:
+        if self.proc.poll() is None:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(self.proc.pid, sig)
+            try:
+                self.proc.wait(5)
+            except subprocess.TimeoutExpired:
+                with contextlib.suppress(ProcessLookupError):
+                    os.killpg(self.proc.pid, signal.SIGKILL)
+                self.proc.wait()
+        self._log.close()
+
+
+class MqttRecorder:
+    """A separate MQTT subscriber, in a thread of its own, recording every message."""
+
+    def __init__(self, url_port: int, topic: str) -> None:
+        import threading
+        import uuid
+        self.port = url_port
+        self.identifier = f"recorder-{uuid.uuid4().hex[:8]}"
+        self.topic = topic
+        self.messages: list[tuple[str, dict[str, Any] | str]] = []
+        self._stop = False
+        self._thread = threading.Thread(target=lambda: asyncio.run(self._run()), daemon=True)
+        self.subscribed = False
+
+    def __enter__(self) -> MqttRecorder:
+        self._thread.start()
+        wait_until(lambda: self.subscribed, 10, "the MQTT recorder to subscribe")
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop = True
+        self._thread.join(5)
+
+    async def _run(self) -> None:
+        while not self._stop:
+            try:
+                async with aiomqtt.Client("127.0.0.1", self.port, keepalive=5,
+                                          identifier=self.identifier,
+                                          clean_session=False) as client:
+                    await client.subscribe(self.topic, qos=1)
+                    self.subscribed = True
+                    while not self._stop:
+                        try:
+                            msg = await asyncio.wait_for(anext(client.messages), 0.2)
+                        except TimeoutError:
+                            continue
+                        raw = msg.payload if isinstance(msg.payload, bytes) else b""
+                        try:
+                            body: dict[str, Any] | str = json.loads(raw)
+                        except ValueError:
+                            body = raw.decode(errors="replace")
+                        self.messages.append((str(msg.topic), body))
+            except aiomqtt.MqttError:
+                await asyncio.sleep(0.1)
+
+    def events(self, kind: str | None = None) -> list[dict[str, Any]]:
+        out = [b for t, b in self.messages if t.endswith("/events") and isinstance(b, dict)]
+        return [b for b in out if kind is None or b.get("event") == kind]

@@ -1,0 +1,109 @@
+"""The MQTT reporter against a real Mosquitto: topics, QoS, retained status, outages, commands."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import logging
+import time
+import uuid
+
+import aiomqtt
+import pytest
+from flight_support import Mosquitto, MqttRecorder, free_port, mosquitto
+
+from companion.flight.mqtt import BrokerUrl, Reporter, parse_command
+
+LOG = logging.getLogger("test.mqtt")
+
+
+async def wait_for(cond, timeout_s: float, what: str) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not cond():
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out waiting for {what}")
+        await asyncio.sleep(0.01)
+
+
+def test_parse_command() -> None:
+    assert parse_command(b"abort") == "abort"
+    assert parse_command(b" LAND\n") == "land"
+    assert parse_command(b'{"cmd": "rtl"}') == "rtl"
+    for junk in (b"", b"\xff\xfe", b"fly to the moon", b"{not json", b"[1]", b'{"cmd": 3}'):
+        with pytest.raises(ValueError):
+            parse_command(junk)
+
+
+def test_broker_url() -> None:
+    assert BrokerUrl.parse("mqtt://10.0.0.2:1884") == BrokerUrl("10.0.0.2", 1884)
+    assert BrokerUrl.parse("localhost") == BrokerUrl("localhost", 1883)
+    with pytest.raises(ValueError, match="--mqtt"):
+        BrokerUrl.parse("http://x")
+
+
+async def test_status_retained_events_and_commands() -> None:
+    uav = f"t{uuid.uuid4().hex[:6]}"
+    with mosquitto() as broker, MqttRecorder(broker.port, f"sar/{uav}/#") as rec:
+        async with Reporter(url=BrokerUrl.parse(broker.url), uav=uav, logger=LOG) as rep:
+            await wait_for(lambda: rep.connected, 10, "the reporter to connect")
+            rep.status("searching", steps=3)
+            rep.event("wall_blocked", action=2)
+            assert await rep.flush(5)
+            await wait_for(lambda: rec.events("wall_blocked"), 5, "the event")
+            # Garbage and a real command on the cmd topic: garbage is dropped, abort arrives.
+            async with aiomqtt.Client("127.0.0.1", broker.port) as ground:
+                await ground.publish(f"sar/{uav}/cmd", b"\x00garbage", qos=1)
+                await ground.publish(f"sar/{uav}/cmd", b"abort", qos=1)
+            cmd = await asyncio.wait_for(rep.commands.get(), 5)
+            assert cmd == "abort"
+            assert rep.dropped_commands == 1
+        # The status is retained: a late subscriber still gets it.
+        async with aiomqtt.Client("127.0.0.1", broker.port) as late:
+            await late.subscribe(f"sar/{uav}/status", qos=1)
+            msg = await asyncio.wait_for(anext(late.messages), 5)
+            assert msg.retain
+            body = json.loads(msg.payload)
+            assert body["state"] == "searching" and body["steps"] == 3
+
+
+async def test_no_broker_is_a_warning_not_a_crash(caplog: pytest.LogCaptureFixture) -> None:
+    url = BrokerUrl("127.0.0.1", free_port())
+    async with Reporter(url=url, uav="uav1", logger=LOG) as rep:
+        rep.event("failsafe", reason="test")
+        rep.telemetry(x=1.0)
+        await wait_for(lambda: "unreachable" in caplog.text, 5, "the warning")
+        assert not rep.connected
+        assert rep.pending_events == 1
+        assert not await rep.flush(0.2)
+
+
+async def test_broker_outage_loses_no_event() -> None:
+    """Stop Mosquitto mid-stream, keep reporting, start it again: every event arrives."""
+    uav = f"t{uuid.uuid4().hex[:6]}"
+    broker = Mosquitto()
+    broker.start()
+    try:
+        with MqttRecorder(broker.port, f"sar/{uav}/events") as rec:
+            async with Reporter(url=BrokerUrl.parse(broker.url), uav=uav, logger=LOG,
+                                backoff_max_s=0.5) as rep:
+                await wait_for(lambda: rep.connected, 10, "the reporter to connect")
+                for i in range(5):
+                    rep.event("tick", i=i)
+                assert await rep.flush(5)
+                broker.stop()
+                await wait_for(lambda: not rep.connected, 10, "the reporter to notice")
+                for i in range(5, 15):
+                    rep.event("tick", i=i)
+                    rep.telemetry(i=i)
+                assert rep.pending_events == 10
+                broker.start()
+                assert await rep.flush(20), "queued events not delivered after the outage"
+                await wait_for(lambda: len({e["id"] for e in rec.events("tick")}) == 15, 20,
+                               "all 15 events at the subscriber")
+        got = sorted({e["i"] for e in rec.events("tick")})
+        assert got == list(range(15))
+        first_seen = [e["i"] for e in rec.events("tick")]
+        # In order, duplicates aside.
+        assert sorted(dict.fromkeys(first_seen)) == list(dict.fromkeys(first_seen))
+    finally:
+        broker.stop()
