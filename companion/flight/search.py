@@ -1,0 +1,112 @@
+"""The search, one decision at a time: a pure function of (policy, observation, history, rng).
+
+After every arrival the flight loop takes a fresh RSS reading and asks `next_decision` what to do:
+stop because the victim is found (the reading is at or above the policy's found threshold), stop
+because the step budget is spent, or fly one grid step. The step is the policy's greedy action
+at the cell the drone is in; when a move from this cell was just stopped by a wall, it is, as in
+the paper, another action drawn at random (from the actions not yet refused here, with the
+generator passed in). The setpoint is the neighbouring cell's centre in MAVLink local NED with
+the yaw of the action's heading (a directional receiver looks where the drone flies).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+from companion.policy import ACTION_DXDY, ACTION_NAMES, HEADINGS_DEG, Observation, Policy
+
+__all__ = ["Decision", "SearchLimits", "SearchProgress", "next_decision", "step_length_m"]
+
+
+@dataclass(frozen=True)
+class SearchLimits:
+    """When the search stops: RSS at or above `threshold_dbm`, or `max_steps` moves flown."""
+
+    threshold_dbm: float
+    max_steps: int
+
+    def __post_init__(self) -> None:
+        if self.max_steps <= 0 or not math.isfinite(self.threshold_dbm):
+            raise ValueError(f"bad search limits {self}")
+
+
+@dataclass(frozen=True)
+class SearchProgress:
+    """What happened so far: moves flown, metres flown, actions refused at the current cell."""
+
+    steps: int = 0
+    path_m: float = 0.0
+    wall_blocks: int = 0
+    blocked_here: frozenset[int] = field(default_factory=frozenset)
+
+    def arrived(self, action: int, spacing_m: float) -> SearchProgress:
+        """A move along `action` ended at the next cell."""
+        return SearchProgress(self.steps + 1, self.path_m + step_length_m(action, spacing_m),
+                              self.wall_blocks, frozenset())
+
+    def blocked(self, action: int) -> SearchProgress:
+        """A move along `action` was stopped by a wall; the drone is back at its cell."""
+        return SearchProgress(self.steps, self.path_m, self.wall_blocks + 1,
+                              self.blocked_here | {action})
+
+
+@dataclass(frozen=True)
+class Decision:
+    """`kind` says what to do; for a `move`, the action, the target cell and its setpoint.
+
+    `north_m`/`east_m` are the target's local NED position (m), `yaw_deg` the heading to hold
+    (degrees clockwise from north), `random` whether the action replaced a refused one.
+    """
+
+    kind: Literal["found", "budget", "stuck", "move"]
+    state: int
+    rss_dbm: float
+    action: int = -1
+    target_state: int = -1
+    north_m: float = math.nan
+    east_m: float = math.nan
+    yaw_deg: float = math.nan
+    random: bool = False
+
+    @property
+    def action_name(self) -> str:
+        return ACTION_NAMES[self.action] if self.action >= 0 else "-"
+
+
+def step_length_m(action: int, spacing_m: float) -> float:
+    """A diagonal step covers spacing x sqrt(2)."""
+    return spacing_m * (math.sqrt(2.0) if action % 2 else 1.0)
+
+
+def next_decision(policy: Policy, obs: Observation, rss_dbm: float, progress: SearchProgress,
+                  limits: SearchLimits, rng: np.random.Generator) -> Decision:
+    """The next thing the search does, from the drone's position and a fresh reading (dBm)."""
+    state = policy.encoder.encode(obs)
+    if rss_dbm >= limits.threshold_dbm:
+        return Decision("found", state, rss_dbm)
+    if progress.steps >= limits.max_steps:
+        return Decision("budget", state, rss_dbm)
+    grid = policy.grid
+    on_grid = [a for a in range(len(ACTION_DXDY)) if grid.neighbour(state, a) is not None]
+    if not progress.blocked_here:
+        action = policy.act(state)
+        if action in on_grid:
+            return _move(policy, state, rss_dbm, action, random=False)
+    candidates = [a for a in on_grid if a not in progress.blocked_here]
+    if not candidates:
+        return Decision("stuck", state, rss_dbm)
+    action = int(candidates[int(rng.integers(len(candidates)))])
+    return _move(policy, state, rss_dbm, action, random=True)
+
+
+def _move(policy: Policy, state: int, rss_dbm: float, action: int, *, random: bool) -> Decision:
+    target = policy.grid.neighbour(state, action)
+    if target is None:
+        raise ValueError(f"action {ACTION_NAMES[action]} leaves the grid at state {state}")
+    north, east = policy.grid.target_ned(state, action)
+    return Decision("move", state, rss_dbm, action=action, target_state=target, north_m=north,
+                    east_m=east, yaw_deg=HEADINGS_DEG[action], random=random)
