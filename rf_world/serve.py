@@ -1,0 +1,242 @@
+"""`rf-world serve`: the emulated RF receiver of one drone (DESIGN sections 5 and 10).
+
+Follows the simulated ground truth `sar/<uav>/sim/pose` and answers every pose with one
+`sar/<uav>/rf/rss` sample computed at that exact point and heading (not snapped to a cell
+centre), with the mission's shadowing field, fading and receiver noise drawn from a generator
+seeded by `--seed` (default: the mission's `radio.seed`).
+
+It is a thin shell around `rf_world.radio.RadioScene`. Poses arrive on Zenoh's threads; one
+worker thread computes on the newest pose only, so a burst of poses never builds a backlog and
+the reading published is always for where the drone is now. A malformed pose is logged and
+dropped; a silent pose topic gets a clear log line. A liveliness token
+`sar/<uav>/alive/rf-world` is declared once the model is warm and samples can flow.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import signal
+import threading
+import time
+from dataclasses import dataclass, field
+from types import FrameType
+from typing import Any
+
+import numpy as np
+
+from rf_world.errors import MissionError
+from rf_world.mission import Mission, load_mission
+from sar_common.zenoh import (
+    DEFAULT_UAV,
+    PayloadError,
+    Pose,
+    RssSample,
+    add_zenoh_args,
+    alive_key,
+    open_session,
+    pose_key,
+    rss_key,
+)
+
+__all__ = ["Receiver", "ReceiverStats", "configure", "run"]
+
+PROCESS = "rf-world"
+
+
+@dataclass
+class ReceiverStats:
+    """Counters of one receiver run (poses in, samples out, drops)."""
+
+    poses: int = 0
+    malformed: int = 0
+    coalesced: int = 0
+    published: int = 0
+    compute_s: list[float] = field(default_factory=list)
+
+
+class Receiver:
+    """Pose in, RSS out, for one drone; `start()` then `stop()` (or use as a context manager)."""
+
+    def __init__(self, mission: Mission, session: Any, *, uav: str = DEFAULT_UAV,
+                 rng: np.random.Generator, logger: logging.Logger,
+                 silence_s: float = 3.0) -> None:
+        # Imported here so that `rf-world --help` stays light.
+        from rf_world.radio import RadioScene
+
+        self.mission = mission
+        self.uav = uav
+        self.scene = RadioScene(mission)
+        self.antenna = mission.uav.receiver.antenna.pattern
+        self.frequency_hz = float(mission.victim.frequency_hz)
+        self.stats = ReceiverStats()
+        self._session = session
+        self._rng = rng
+        self._log = logger
+        self._silence_s = silence_s
+        self._lock = threading.Lock()
+        self._wake = threading.Condition(self._lock)
+        self._pending: Pose | None = None
+        self._stopping = False
+        self._last_pose_mono: float | None = None
+        self._seq = 0
+        self._thread = threading.Thread(target=self._work, name="rf-world-receiver", daemon=True)
+        self._sub: Any = None
+        self._pub: Any = None
+        self._token: Any = None
+
+    def warm_up(self) -> None:
+        """Evaluate the model once (JIT compilation happens here, not on the first pose)."""
+        x0, y0 = self.mission.uav.start
+        self.scene.rss_dbm([[x0, y0, self.mission.uav.altitude_m]], [0.0],
+                           rng=np.random.default_rng(0))
+
+    def start(self) -> None:
+        self.warm_up()
+        self._pub = self._session.declare_publisher(rss_key(self.uav))
+        self._sub = self._session.declare_subscriber(pose_key(self.uav), self._on_pose)
+        self._thread.start()
+        self._token = self._session.liveliness().declare_token(alive_key(self.uav, PROCESS))
+        self._log.info("rf-world serve: mission %s, uav %s: %s -> %s (%s receiver, %.4g Hz, "
+                       "shadowing %.1f dB, fading %s, noise %.1f dB)", self.mission.name,
+                       self.uav, pose_key(self.uav), rss_key(self.uav), self.antenna,
+                       self.frequency_hz, self.mission.radio.shadowing.sigma_db,
+                       self.mission.radio.fading, self.mission.radio.noise_db)
+
+    def stop(self) -> None:
+        with self._lock:
+            self._stopping = True
+            self._wake.notify_all()
+        if self._thread.is_alive():
+            self._thread.join(5)
+        for entity in (self._token, self._sub, self._pub):
+            if entity is not None:
+                entity.undeclare()
+        self._token = self._sub = self._pub = None
+
+    def __enter__(self) -> Receiver:
+        self.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+    # -- Zenoh's thread ----------------------------------------------------------------------
+
+    def _on_pose(self, sample: Any) -> None:
+        try:
+            pose = Pose.from_json(sample.payload.to_bytes(), key=str(sample.key_expr))
+        except PayloadError as exc:
+            self.stats.malformed += 1
+            self._log.warning("dropped a malformed pose: %s", exc)
+            return
+        with self._lock:
+            self.stats.poses += 1
+            if self._pending is not None:
+                self.stats.coalesced += 1
+            self._pending = pose
+            self._wake.notify()
+
+    # -- the worker --------------------------------------------------------------------------
+
+    def _work(self) -> None:
+        started = time.monotonic()
+        warned_at: float | None = None
+        while True:
+            with self._lock:
+                if self._pending is None and not self._stopping:
+                    self._wake.wait(timeout=0.5)
+                if self._stopping:
+                    return
+                pose, self._pending = self._pending, None
+            now = time.monotonic()
+            if pose is None:
+                since = self._last_pose_mono if self._last_pose_mono is not None else started
+                if now - since >= self._silence_s and (
+                        warned_at is None or now - warned_at >= self._silence_s):
+                    warned_at = now
+                    what = "no pose has arrived" if self._last_pose_mono is None else \
+                        "poses stopped"
+                    self._log.warning("%s on %s for %.1f s: is fake-autopilot running with "
+                                      "--uav %s and matching --zenoh endpoints?", what,
+                                      pose_key(self.uav), now - since, self.uav)
+                continue
+            if warned_at is not None:
+                self._log.info("poses arriving on %s again", pose_key(self.uav))
+                warned_at = None
+            self._last_pose_mono = now
+            self._publish(pose)
+
+    def _publish(self, pose: Pose) -> None:
+        t0 = time.perf_counter()
+        rss = float(self.scene.rss_dbm([[pose.x, pose.y, pose.z]], [pose.heading_deg],
+                                       rng=self._rng)[0])
+        self._seq += 1
+        out = RssSample(t=pose.t, seq=self._seq, rss_dbm=rss, frequency_hz=self.frequency_hz,
+                        heading_deg=pose.heading_deg, antenna=self.antenna)
+        self._pub.put(out.to_json())
+        self.stats.published += 1
+        if len(self.stats.compute_s) < 10000:
+            self.stats.compute_s.append(time.perf_counter() - t0)
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    """Arguments of `rf-world serve`."""
+    parser.add_argument("mission", help="mission YAML file")
+    parser.add_argument("--uav", default=DEFAULT_UAV, help="drone id in the Zenoh keys")
+    parser.add_argument("--seed", type=int, default=None,
+                        help="seed of fading and noise (default: the mission's radio.seed)")
+    parser.add_argument("--silence-s", type=float, default=3.0,
+                        help="log a warning when no pose arrived for this long (wall s)")
+    parser.add_argument("--log-level", default="INFO", help="DEBUG, INFO, WARNING")
+    add_zenoh_args(parser)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Serve until SIGINT or SIGTERM. 0 on a clean stop, 2 on bad input."""
+    logging.basicConfig(level=args.log_level.upper(),
+                        format="%(asctime)s rf-world %(levelname)s %(message)s")
+    log = logging.getLogger("rf_world.serve")
+    try:
+        mission = load_mission(args.mission)
+    except MissionError as exc:
+        print(f"rf-world serve: {exc}", flush=True)
+        return 2
+    if args.silence_s <= 0:
+        print("rf-world serve: --silence-s must be > 0", flush=True)
+        return 2
+    seed = mission.radio.seed if args.seed is None else args.seed
+    stop = threading.Event()
+
+    def on_signal(signum: int, _frame: FrameType | None) -> None:
+        stop.set()
+
+    signal.signal(signal.SIGTERM, on_signal)
+    signal.signal(signal.SIGINT, on_signal)
+    try:
+        session = open_session(args)
+    except Exception as exc:  # zenoh raises its own ZError for bad endpoints
+        print(f"rf-world serve: cannot open the Zenoh session: {exc}", flush=True)
+        return 2
+    try:
+        with Receiver(mission, session, uav=args.uav, rng=np.random.default_rng(seed),
+                      logger=log, silence_s=args.silence_s) as receiver:
+            log.info("ready (seed %d)", seed)
+            while not stop.wait(0.5):
+                pass
+            s = receiver.stats
+            log.info("stopping: %d poses, %d samples published, %d malformed dropped",
+                     s.poses, s.published, s.malformed)
+    finally:
+        session.close()
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="rf-world serve", description=__doc__.splitlines()[0])
+    configure(parser)
+    return run(parser.parse_args(argv))
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
