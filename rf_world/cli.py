@@ -1,0 +1,115 @@
+"""`rf-world`: RSS maps and heat maps of a mission; `serve` runs the emulated receiver.
+
+Exit status: 0 done, 2 bad input (the message names the file, key or flag).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+from rf_world.errors import MapError, MissionError
+
+__all__ = ["main"]
+
+FREQUENCIES_HZ = (2.4e9, 5.0e9)
+
+
+def _map_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    p = sub.add_parser("map", help="RSS map .npz and heat-map PNGs of a mission",
+                       description="Compute the mission's RSS map (cached by mission hash) and "
+                                   "write it as .npz with heat maps at 2.4 and 5 GHz for an "
+                                   "omni and a directional (best heading) receiver.")
+    p.add_argument("mission", type=Path, help="mission YAML file")
+    p.add_argument("--out", type=Path, default=Path("out"),
+                   help="output directory (default: ./out)")
+    p.add_argument("--cache-dir", type=Path, default=None,
+                   help="map cache (default: $SAR_CACHE_DIR or ~/.cache/uav-rf-sar/maps)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="rf-world", description="RSS maps and heat maps of a mission; the emulated receiver.")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    _map_parser(sub)
+    # Listed for --help only; `serve` is dispatched before this parser runs (lazy import).
+    sub.add_parser("serve", help="the emulated RF receiver over Zenoh "
+                                 "(see rf-world serve --help)", add_help=False)
+    return parser
+
+
+def run_map(mission_path: Path, out_dir: Path, *, cache_dir: Path | None = None,
+            progress: bool = True) -> list[Path]:
+    """Write the mission's map and the heat-map variants into `out_dir`; return the files."""
+    from rf_world.maps import map_for, plot_heatmap, save_map
+    from rf_world.mission import load_mission
+
+    mission = load_mission(mission_path)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written = [save_map(map_for(mission, cache_dir, progress=progress),
+                        out_dir / f"{mission.name}.npz")]
+    variants = []
+    for f in FREQUENCIES_HZ:
+        for rx in ("omni", "directional"):
+            variants.append((f, rx, mission.with_changes(
+                victim={"frequency_hz": f}, uav={"receiver": {"antenna": {"pattern": rx}}})))
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(variants), desc="heat maps", unit="map", file=sys.stderr)
+    for f, rx, variant in variants:
+        rss_map = map_for(variant, cache_dir, progress=False)
+        stem = f"{mission.name}-{f / 1e9:g}ghz-{rx}"
+        written.append(save_map(rss_map, out_dir / f"{stem}.npz"))
+        written.append(plot_heatmap(variant, rss_map, out_dir / f"{stem}.png", heading="best"))
+        if bar is not None:
+            bar.update(1)
+    if bar is not None:
+        bar.close()
+    return written
+
+
+def _serve(argv: Sequence[str]) -> int:
+    from rf_world import serve  # lazy: pulls in Zenoh, only wanted by this command
+
+    parser = argparse.ArgumentParser(prog="rf-world serve",
+                                     description="The emulated RF receiver: RSS over Zenoh.")
+    serve.configure(parser)
+    args = parser.parse_args(list(argv))
+    return int(serve.run(args))
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the `rf-world` console script."""
+    args_in = list(sys.argv[1:] if argv is None else argv)
+    try:
+        if args_in and args_in[0] == "serve":
+            return _serve(args_in[1:])
+        args = _build_parser().parse_args(args_in)
+        if args.command == "map":
+            t0 = time.monotonic()
+            files = run_map(args.mission, args.out, cache_dir=args.cache_dir,
+                            progress=not args.no_progress and sys.stderr.isatty())
+            for f in files:
+                print(f)
+            print(f"rf-world: {len(files)} files in {time.monotonic() - t0:.1f} s",
+                  file=sys.stderr)
+            return 0
+        return 2  # pragma: no cover - argparse requires a command
+    except (MissionError, MapError) as exc:
+        print(f"rf-world: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f"rf-world: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
