@@ -1,0 +1,7 @@
+"""Measuring a search in the simulated world (DESIGN section 9): the Q-policy and baselines."""
+
+from companion.evaluation.evaluate import METHODS, Evaluation, evaluate, start_states
+from companion.evaluation.metrics import StartFigures, Summary, spl, summarise
+
+__all__ = ["METHODS", "Evaluation", "StartFigures", "Summary", "evaluate", "spl",
+           "start_states", "summarise"]

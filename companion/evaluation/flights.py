@@ -1,0 +1,174 @@
+"""Flying a search in the simulated world: the Q-policy and the two baselines.
+
+All three use `SimWorld`'s transition table (the one wall rule) and the flight's found rule: the
+search ends when the reading at the heading flown, rss[a % H, cell], reaches the threshold.
+The Q-policy is flown the way `companion fly` flies it (companion.flight.search): the greedy
+action at the current cell; a move the wall rule refuses counts as a wall block (not as a step)
+and is replaced by a random action not yet refused at this cell (seeded generator). A return to
+a cell with no random decision since the last visit repeats forever: it ends the search early
+as a `loop` (it would otherwise spend the budget).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from companion.policy import Policy
+from companion.training.world import SimWorld
+
+__all__ = ["Flight", "fly_greedy_rss", "fly_policy", "fly_shortest", "segments_clear"]
+
+
+@dataclass(frozen=True)
+class Flight:
+    """One flown search: the visited states (start first) and how it ended.
+
+    `actions[i]` took `states[i]` to `states[i+1]`. `outcome`: found, budget, loop, stuck
+    (every move refused), local_max (greedy ascent sees no better neighbour), unreachable.
+    """
+
+    start: int
+    states: tuple[int, ...]
+    actions: tuple[int, ...]
+    outcome: str
+    wall_blocks: int
+    compute_s: float
+
+    @property
+    def success(self) -> bool:
+        return self.outcome == "found"
+
+    @property
+    def steps(self) -> int:
+        return len(self.actions)
+
+    def path_m(self, world: SimWorld) -> float:
+        return float(sum(world.step_len_m[a] for a in self.actions))
+
+
+def _found(world: SimWorld, action: int, state: int) -> bool:
+    return bool(world.rss[action % world.n_headings, state] >= world.threshold_dbm)
+
+
+def fly_policy(world: SimWorld, policy: Policy, start: int, rng: np.random.Generator,
+               max_steps: int | None = None) -> Flight:
+    """Fly `policy` greedily from state `start` (see the module docstring for the rules)."""
+    max_steps = max_steps or world.mission.search.max_steps
+    nxt = world.next_state
+    states, actions = [start], []
+    s = start
+    blocks = 0
+    last_visit = {start: 0}
+    random_count = 0
+    random_at_visit = {start: 0}
+    compute = 0.0
+    if world.start_rss[s] >= world.threshold_dbm:
+        return Flight(start, (start,), (), "found", 0, 0.0)
+    outcome = "budget"
+    while len(actions) < max_steps:
+        t0 = time.perf_counter()
+        a = policy.act(s)
+        compute += time.perf_counter() - t0
+        refused: set[int] = set()
+        while nxt[s, a] < 0:
+            blocks += 1
+            refused.add(a)
+            left = [b for b in range(8) if b not in refused
+                    and policy.grid.neighbour(s, b) is not None]
+            if not left:
+                return Flight(start, tuple(states), tuple(actions), "stuck", blocks, compute)
+            a = left[int(rng.integers(len(left)))]
+            random_count += 1
+        s = int(nxt[s, a])
+        states.append(s)
+        actions.append(a)
+        if _found(world, a, s):
+            outcome = "found"
+            break
+        if s in last_visit and random_at_visit[s] == random_count:
+            outcome = "loop"
+            break
+        last_visit[s] = len(actions)
+        random_at_visit[s] = random_count
+    return Flight(start, tuple(states), tuple(actions), outcome, blocks, compute)
+
+
+def fly_greedy_rss(world: SimWorld, start: int, max_steps: int | None = None) -> Flight:
+    """Greedy RSS ascent: fly to the allowed neighbour with the highest reading, if higher.
+
+    The baseline knows the reading it would get one step ahead (as if it probed each
+    neighbour); it stops at a local maximum of the reading, where it would oscillate.
+    """
+    max_steps = max_steps or world.mission.search.max_steps
+    nxt = world.next_state
+    s = start
+    reading = world.start_rss[s]
+    states, actions = [start], []
+    t0 = time.perf_counter()
+    outcome = "budget"
+    if reading >= world.threshold_dbm:
+        outcome = "found"
+    while outcome == "budget" and len(actions) < max_steps:
+        best_a, best_r = -1, -np.inf
+        for a in range(8):
+            t = nxt[s, a]
+            if t >= 0 and world.rss[a % world.n_headings, t] > best_r:
+                best_a, best_r = a, float(world.rss[a % world.n_headings, t])
+        if best_a < 0 or best_r <= reading:
+            outcome = "local_max"
+            break
+        s = int(nxt[s, best_a])
+        reading = best_r
+        states.append(s)
+        actions.append(best_a)
+        if reading >= world.threshold_dbm:
+            outcome = "found"
+    return Flight(start, tuple(states), tuple(actions), outcome, 0, time.perf_counter() - t0)
+
+
+def fly_shortest(world: SimWorld, start: int) -> Flight:
+    """The shortest collision-free path to the nearest found cell (the reference itself)."""
+    spec = world.grid.spec
+    t0 = time.perf_counter()
+    iy, ix = divmod(start, spec.nx)
+    cells = world.grid.shortest_path((iy, ix), world.found.reshape(spec.shape))
+    states = tuple(spec.state(iy, ix) for iy, ix in cells)
+    actions = []
+    for a_state, b_state in zip(states, states[1:], strict=False):
+        row = world.next_state[a_state]
+        actions.append(int(np.flatnonzero(row == b_state)[0]))
+    outcome = "found" if states else "unreachable"
+    return Flight(start, states or (start,), tuple(actions), outcome, 0,
+                  time.perf_counter() - t0)
+
+
+def segments_clear(world: SimWorld, flights: list[Flight]) -> NDArray[np.int64]:
+    """Wall penetrations per flight: flown segments the wall rule (geometry) does not clear.
+
+    Checked independently of the move table, with `FloorPlanGeometry.travel_many` over every
+    distinct segment at once.
+    """
+    spec = world.grid.spec
+    edges: dict[tuple[int, int], int] = {}
+    for f in flights:
+        for a, b in zip(f.states, f.states[1:], strict=False):
+            edges.setdefault((a, b), len(edges))
+    if not edges:
+        return np.zeros(len(flights), dtype=np.int64)
+    pairs = np.array(list(edges), dtype=np.int64)
+    ay, ax = np.divmod(pairs[:, 0], spec.nx)
+    by, bx = np.divmod(pairs[:, 1], spec.nx)
+    s = spec.spacing_m
+    a_xy = np.column_stack([spec.origin_x + ax * s, spec.origin_y + ay * s])
+    b_xy = np.column_stack([spec.origin_x + bx * s, spec.origin_y + by * s])
+    go = world.grid.geometry.travel_many(a_xy, b_xy, world.mission.uav.radius_m)
+    bad = go < np.linalg.norm(b_xy - a_xy, axis=1) - 1e-9
+    out = np.zeros(len(flights), dtype=np.int64)
+    for i, f in enumerate(flights):
+        out[i] = sum(int(bad[edges[(a, b)]])
+                     for a, b in zip(f.states, f.states[1:], strict=False))
+    return out

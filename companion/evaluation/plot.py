@@ -1,0 +1,93 @@
+"""Trajectory pictures over the heat map (rf_world.maps.draw_plan draws the building)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from companion.evaluation.evaluate import Evaluation
+
+__all__ = ["plot_evaluation"]
+
+_STYLE = {"q_policy": {"color": "white", "lw": 2.0, "ls": "-", "label": "Q-policy"},
+          "greedy_rss": {"color": "orange", "lw": 1.4, "ls": "--", "label": "greedy RSS ascent"},
+          "shortest": {"color": "magenta", "lw": 1.2, "ls": ":", "label": "shortest path"}}
+
+
+def plot_evaluation(ev: Evaluation, path: str | Path, title: str | None = None,
+                    max_trajectories: int = 12) -> Path:
+    """Write a PNG: the best-heading heat map, the plan, and the flown trajectories.
+
+    With `starts == "all"` the trajectories are those of the mission's own starts and the cells
+    are coloured by the Q-policy's outcome instead (path ratio; failures in red).
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from rf_world.maps import draw_plan
+
+    world = ev.world
+    m = world.mission
+    spec = world.grid.spec
+    rss_map = world.rss_map
+    best = np.asarray(rss_map.rss_dbm).max(axis=0)
+    s = spec.spacing_m
+    extent = (spec.x_m[0] - s / 2, spec.x_m[-1] + s / 2, spec.y_m[0] - s / 2, spec.y_m[-1] + s / 2)
+    w, h = m.floorplan.size_m
+    fig, ax = plt.subplots(figsize=(2.0 + 5.5 * w / max(w, h), 1.0 + 5.5 * h / max(w, h)),
+                           dpi=80)
+    ax.set_facecolor("#d9d9d9")
+    free = world.grid.free
+    if ev.starts == "all" and "q_policy" in ev.rows:
+        ratio = np.full(spec.shape, np.nan)
+        failed = np.zeros(spec.shape, dtype=bool)
+        for r in ev.rows["q_policy"]:
+            iy, ix = r.start_cell
+            if r.success:
+                ratio[iy, ix] = r.ratio if r.ratio is not None else 1.0
+            else:
+                failed[iy, ix] = True
+        img = ax.imshow(ratio, origin="lower", extent=extent, cmap="viridis_r", vmin=1.0,
+                        vmax=1.5, interpolation="nearest", zorder=1)
+        fail_img = np.where(failed, 1.0, np.nan)
+        ax.imshow(fail_img, origin="lower", extent=extent, cmap="autumn", vmin=0, vmax=1,
+                  interpolation="nearest", zorder=2)
+        fig.colorbar(img, ax=ax, label="path / shortest (failures red)", shrink=0.8)
+        shown = [world.mission_start]
+    else:
+        vmax = float(np.nanmax(np.where(free, best, np.nan)))
+        img = ax.imshow(np.where(free, best, np.nan), origin="lower", extent=extent,
+                        cmap="viridis", vmin=vmax - 80, vmax=vmax, interpolation="nearest",
+                        zorder=1)
+        fig.colorbar(img, ax=ax, label="RSS, best heading (dBm)", shrink=0.8)
+        shown = [f.start for f in next(iter(ev.flights.values()))][:max_trajectories]
+    for method, flights in ev.flights.items():
+        style = dict(_STYLE.get(method, {"color": "cyan", "lw": 1, "ls": "-", "label": method}))
+        label = style.pop("label")
+        for f in flights:
+            if f.start not in shown:
+                continue
+            xy = np.array([spec.center(*divmod(st, spec.nx)) for st in f.states])
+            ax.plot(xy[:, 0], xy[:, 1], zorder=7, label=label, color=style["color"],
+                    lw=style["lw"], ls=style["ls"])
+            label = None
+            end = "o" if f.success else "x"
+            ax.plot(xy[-1, 0], xy[-1, 1], marker=end, color=style["color"], zorder=8,
+                    markersize=6, markeredgecolor="black")
+    draw_plan(ax, m, legend=False)
+    ax.legend(loc="upper left", fontsize=7, framealpha=0.8)
+    if title is None:
+        parts = []
+        for k, sm in ev.summaries.items():
+            ratio_text = f"{sm.mean_ratio:.3f}" if sm.mean_ratio is not None else "-"
+            parts.append(f"{k}: success {sm.success_rate:.1%}, ratio {ratio_text}")
+        title = f"{m.name} ({ev.starts} starts)\n" + "\n".join(parts)
+    ax.set_title(title, fontsize=8)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, bbox_inches="tight")
+    plt.close(fig)
+    return path

@@ -1,0 +1,128 @@
+"""`companion train MISSION --out q.npz ...`: train a Q-policy offline and write it.
+
+Every `TrainConfig` field is a flag whose help is the field's docstring; a flag left out takes
+the mission's `training` section, then the algorithm's preset. `--antenna` and
+`--frequency-hz` change the simulated world itself (the policy records the changed mission).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+from pathlib import Path
+from typing import Any
+
+from companion.training.config import ALGORITHMS, TrainConfig, field_docs
+
+__all__ = ["apply_world_flags", "configure", "load_world_mission", "run"]
+
+_SPECIAL = {"starts": ("mission", "random"), "algorithm": tuple(ALGORITHMS),
+            "reading": ("flown_heading", "best_heading")}
+
+
+def _bool(text: str) -> bool:
+    if text.lower() in ("1", "true", "yes", "on"):
+        return True
+    if text.lower() in ("0", "false", "no", "off"):
+        return False
+    raise argparse.ArgumentTypeError(f"expected true or false, got {text!r}")
+
+
+def add_world_flags(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--antenna", choices=("omni", "directional"), default=None,
+                        help="the drone's receiver antenna (default: the mission's)")
+    parser.add_argument("--frequency-hz", type=float, default=None, metavar="F",
+                        help="the victim's transmit frequency in Hz (default: the mission's)")
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    parser.formatter_class = argparse.ArgumentDefaultsHelpFormatter
+    parser.add_argument("mission", metavar="MISSION", help="mission YAML file")
+    parser.add_argument("--out", default="q.npz", metavar="Q_NPZ", help="policy file to write")
+    parser.add_argument("--curve", default=None, metavar="PNG",
+                        help="learning-curve PNG (default: next to --out, *.curve.png)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_world_flags(parser)
+    docs = field_docs(TrainConfig)
+    group = parser.add_argument_group("training (default: the mission's training section, "
+                                      "then the algorithm's preset)")
+    for f in dataclasses.fields(TrainConfig):
+        flag = "--" + f.name.replace("_", "-")
+        kind: Any = {int: int, float: float, bool: _bool, str: str}[
+            {"int": int, "float": float, "bool": bool, "str": str}[str(f.type)]]
+        kwargs: dict[str, Any] = {"type": kind, "default": None, "help": docs.get(f.name, "")}
+        if f.name in _SPECIAL:
+            kwargs["choices"] = _SPECIAL[f.name]
+        if kind is _bool:
+            kwargs["metavar"] = "{true,false}"
+        group.add_argument(flag, dest=f"cfg_{f.name}", **kwargs)
+
+
+def apply_world_flags(mission: Any, antenna: str | None, frequency_hz: float | None) -> Any:
+    changes: dict[str, Any] = {}
+    if antenna is not None:
+        changes["uav"] = {"receiver": {"antenna": {"pattern": antenna}}}
+    if frequency_hz is not None:
+        changes["victim"] = {"frequency_hz": frequency_hz}
+    return mission.with_changes(**changes) if changes else mission
+
+
+def load_world_mission(args: argparse.Namespace) -> Any:
+    """The mission of MISSION with --antenna/--frequency-hz applied (MissionError if bad)."""
+    from rf_world.mission import load_mission
+
+    mission = load_mission(args.mission)
+    return apply_world_flags(mission, args.antenna, args.frequency_hz)
+
+
+def run(args: argparse.Namespace) -> int:
+    from rf_world.errors import RfWorldError
+
+    try:
+        mission = load_world_mission(args)
+        overrides = {k[4:]: v for k, v in vars(args).items() if k.startswith("cfg_")}
+        config = TrainConfig.from_mission(mission, **overrides)
+    except (RfWorldError, ValueError) as exc:
+        print(f"companion train: {exc}", file=sys.stderr)
+        return 2
+    return main(config, mission, Path(args.out),
+                Path(args.curve) if args.curve else None, progress=not args.no_progress)
+
+
+def main(config: TrainConfig, mission: Any, out: Path, curve: Path | None,
+         progress: bool = True) -> int:
+    from tqdm import tqdm
+
+    from companion.policy import save_policy
+    from companion.training.curve import plot_learning_curve
+    from companion.training.trainer import train
+    from companion.training.world import SimWorld
+    from rf_world.errors import RfWorldError
+
+    print(f"companion train: mission {mission.name} (sha256 {mission.sha256[:12]}...), "
+          f"receiver {mission.uav.receiver.antenna.pattern}, "
+          f"{mission.victim.frequency_hz / 1e9:g} GHz")
+    for key, value in config.hyper().items():
+        print(f"  {key:24s} {value}")
+    try:
+        world = SimWorld.build(mission)
+    except (RfWorldError, ValueError) as exc:
+        print(f"companion train: {exc}", file=sys.stderr)
+        return 2
+    print(f"  {'grid':24s} {world.grid.spec.ny} x {world.grid.spec.nx} cells, "
+          f"{int(world.grid.free.sum())} free, {int(world.found.sum())} found, "
+          f"threshold {world.threshold_dbm:.2f} dBm")
+    with tqdm(total=config.episodes, unit="ep", disable=not progress, file=sys.stderr) as bar:
+        result = train(config, mission, world=world, progress=bar.update)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    save_policy(out, result.policy)
+    curve = curve or out.with_suffix(".curve.png")
+    plot_learning_curve(result.steps, result.returns, result.found, curve,
+                        title=f"{mission.name}, {config.algorithm}, starts {config.starts}")
+    print(f"trained {config.episodes} episodes in {result.wall_s:.3f} s "
+          f"(JIT compile/cache load {result.compile_s:.2f} s, not counted): "
+          f"{result.updates} Q-updates, {result.updates_per_s / 1e6:.1f} M/s; "
+          f"victim found in {result.found.mean():.1%} of episodes")
+    print(f"wrote {out} and {curve}")
+    return 0
