@@ -165,7 +165,7 @@ class Training(_Frozen):
     gamma: Annotated[float, Field(ge=0, le=1)] = 0.95
     epsilon: Epsilon = Epsilon()
     seed: int = 0
-    algorithm: str = "default"
+    algorithm: Literal["paper", "default"] = "default"  # companion.training.config.ALGORITHMS
     encoder: str = "cell"
 
 
