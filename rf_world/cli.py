@@ -34,7 +34,7 @@ def _map_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
 def _build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="rf-world", description="RSS maps and heat maps of a mission; the emulated receiver.")
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    sub = parser.add_subparsers(dest="command", required=True)
     _map_parser(sub)
     # Listed for --help only; `serve` is dispatched before this parser runs (lazy import).
     sub.add_parser("serve", help="the emulated RF receiver over Zenoh "

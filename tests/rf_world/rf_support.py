@@ -1,0 +1,36 @@
+"""Builders shared by the rf_world tests: small missions and the paper plans' paths."""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+from typing import Any
+
+from rf_world.mission import Mission, parse_mission
+
+MISSIONS = Path(__file__).resolve().parents[2] / "missions"
+PAPER_PLANS = ("floorplan1", "floorplan2")
+
+
+def _merge(base: dict[str, Any], extra: dict[str, Any]) -> dict[str, Any]:
+    out = copy.deepcopy(base)
+    for key, value in extra.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merge(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def small_mission(**sections: Any) -> Mission:
+    """A 20 m x 16 m empty room, omni antennas, no reflections; sections override (tuples!)."""
+    base: dict[str, Any] = {
+        "name": "test-room",
+        "floorplan": {"size_m": (20.0, 16.0), "wall_height_m": 3.0},
+        "victim": {"position": (14.0, 11.0), "height_m": 1.0, "tx_power_dbm": 25.0,
+                   "frequency_hz": 2.4e9, "antenna": {"pattern": "omni"}},
+        "uav": {"start": (3.0, 3.0), "altitude_m": 1.5,
+                "receiver": {"antenna": {"pattern": "omni"}}},
+        "radio": {"reflections": 0},
+    }
+    return parse_mission(_merge(base, sections), source="<test>")
