@@ -1,0 +1,17 @@
+"""A lightweight MAVLink autopilot (PX4 or ArduPilot personality) with multirotor kinematics.
+
+The physics and the vehicle state machine are pure (`physics`, `core`); the MAVLink server, the
+links, the tlog and the Zenoh pose publisher are a thin shell around them (`server`). pymavlink
+is used in exactly one module, `mavlink_adapter`.
+"""
+
+from fake_autopilot.config import AutopilotConfig, LinkSpec, parse_link_url
+from fake_autopilot.errors import FakeAutopilotError, LinkUrlError
+
+__all__ = [
+    "AutopilotConfig",
+    "FakeAutopilotError",
+    "LinkSpec",
+    "LinkUrlError",
+    "parse_link_url",
+]

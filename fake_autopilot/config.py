@@ -1,0 +1,164 @@
+"""Run configuration of the fake autopilot: parsed at the edge, frozen inside."""
+
+from __future__ import annotations
+
+import ipaddress
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal
+
+from fake_autopilot.errors import ConfigError, LinkUrlError
+
+__all__ = ["AutopilotConfig", "LinkSpec", "parse_link_url", "DEFAULT_LINKS"]
+
+Personality = Literal["px4", "ardupilot"]
+LossAction = Literal["land", "rtl", "hold", "off"]
+
+# PX4 SITL: from 14580 to 14540 (offboard API) and from 18570 to 14550 (ground station).
+DEFAULT_LINKS: tuple[str, ...] = ("udpout://127.0.0.1:14540", "udpout://127.0.0.1:14550")
+
+_SERVER_SCHEMES = {"udpin", "udp", "udp-server", "udpserver"}
+_CLIENT_SCHEMES = {"udpout", "udp-client", "udpclient"}
+
+
+@dataclass(frozen=True)
+class LinkSpec:
+    """One MAVLink link.
+
+    `mode` "out": we send to `host:port` (and answer whoever replies to our socket), like PX4
+    SITL toward MAVSDK's `udpin://`. `mode` "in": we bind `host:port` (port 0 = any free port)
+    and answer every peer that has sent us a datagram, like a UDP server. `bind_port`: local
+    source port for an "out" link (0 = ephemeral).
+    """
+
+    mode: Literal["in", "out"]
+    host: str
+    port: int
+    bind_port: int = 0
+    url: str = ""
+
+
+def parse_link_url(url: str) -> LinkSpec:
+    """Parse `udpout://HOST:PORT[?bind=PORT]` or `udpin://HOST:PORT` (also `udpin:HOST:PORT`,
+    `udp://` and `udp-server://` for a server, `udp-client://` for a client)."""
+    text = url.strip()
+    if "://" in text:
+        scheme, rest = text.split("://", 1)
+    elif ":" in text:
+        scheme, rest = text.split(":", 1)
+    else:
+        raise LinkUrlError(url, "expected SCHEME://HOST:PORT, e.g. udpout://127.0.0.1:14540")
+    scheme = scheme.lower()
+    if scheme in _SERVER_SCHEMES:
+        mode: Literal["in", "out"] = "in"
+    elif scheme in _CLIENT_SCHEMES:
+        mode = "out"
+    else:
+        raise LinkUrlError(url, f"unknown scheme {scheme!r} (use udpin or udpout)")
+    query = ""
+    if "?" in rest:
+        rest, query = rest.split("?", 1)
+    if rest.startswith("["):  # [ipv6]:port
+        host, _, port_text = rest[1:].partition("]:")
+    else:
+        host, _, port_text = rest.rpartition(":")
+    if not host:
+        host = "0.0.0.0" if mode == "in" else ""
+    if not host:
+        raise LinkUrlError(url, "a udpout link needs a host")
+    try:
+        port = int(port_text)
+    except ValueError as exc:
+        raise LinkUrlError(url, f"port {port_text!r} is not a number") from exc
+    if not 0 <= port <= 65535 or (mode == "out" and port == 0):
+        raise LinkUrlError(url, f"port {port} out of range")
+    if host != "localhost":
+        try:
+            ipaddress.ip_address(host)
+        except ValueError as exc:
+            raise LinkUrlError(url, f"host {host!r} is not an IP address or localhost") from exc
+    bind_port = 0
+    for item in filter(None, query.split("&")):
+        key, _, value = item.partition("=")
+        if key != "bind" or mode != "out":
+            raise LinkUrlError(url, f"unknown option {item!r} (only bind=PORT on udpout)")
+        try:
+            bind_port = int(value)
+        except ValueError as exc:
+            raise LinkUrlError(url, f"bind port {value!r} is not a number") from exc
+        if not 0 <= bind_port <= 65535:
+            raise LinkUrlError(url, f"bind port {bind_port} out of range")
+    return LinkSpec(mode=mode, host=host, port=port, bind_port=bind_port, url=text)
+
+
+@dataclass(frozen=True)
+class AutopilotConfig:
+    """Everything a run needs besides the mission (units in the names)."""
+
+    personality: Personality = "px4"
+    """Which real autopilot to behave like toward clients."""
+    speed: float = 1.0
+    """Simulated time runs this many times faster than wall-clock time."""
+    links: tuple[LinkSpec, ...] = field(
+        default_factory=lambda: tuple(parse_link_url(u) for u in DEFAULT_LINKS))
+    """MAVLink links served at once."""
+    uav: str = "uav1"
+    """The `<uav>` part of the Zenoh keys."""
+    zenoh: bool = True
+    """Publish the ground-truth pose and the liveliness token on Zenoh."""
+    zenoh_connect: tuple[str, ...] = ()
+    zenoh_listen: tuple[str, ...] = ()
+    tlog: Path | None = None
+    """Where to record every frame sent and received (None: no tlog)."""
+    home_lat_deg: float | None = None
+    """Latitude of the local NED origin (the take-off point); None: the personality's default."""
+    home_lon_deg: float | None = None
+    home_alt_m: float | None = None
+    """AMSL altitude of the floor at the take-off point (m)."""
+    slow_ekf: bool = False
+    """ArduPilot only: replay the recorded slow start (boot 2 s, origin at 20 s, position
+    estimate at 41.6 s, sim time), refusing to arm in GUIDED until then."""
+    ardupilot_streams: bool = False
+    """ArduPilot only: stream telemetry unprompted like PX4 (the real one waits for
+    SET_MESSAGE_INTERVAL)."""
+    offboard_warmup_s: float = 1.0
+    """PX4: setpoints must have streamed at > 2 Hz this long (wall s) before OFFBOARD is taken."""
+    offboard_loss_s: float = 1.0
+    """PX4 COM_OF_LOSS_T: offboard setpoint silence (wall s) that triggers the hold failsafe."""
+    offboard_loss_land_s: float = 5.0
+    """PX4: wall seconds in the offboard-loss hold before the vehicle lands."""
+    companion_timeout_s: float = 3.0
+    """Wall seconds without a companion heartbeat (sysid 1, compid != 1) before the failsafe."""
+    companion_loss_action: LossAction = "land"
+    """What the companion heartbeat-loss failsafe does while flying."""
+    battery_endurance_s: float = 1200.0
+    """Sim seconds from full to empty while armed (hover and cruise alike)."""
+    battery_start_pct: float = 100.0
+    max_speed_mps: float | None = None
+    """Horizontal speed limit (m/s); None: the mission's `uav.speed_mps`."""
+    physics_rate_hz: float = 100.0
+    """Physics steps per simulated second."""
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.speed) and 0.01 <= self.speed <= 10000):
+            raise ConfigError("--speed", self.speed, "must be between 0.01 and 10000")
+        if not self.links:
+            raise ConfigError("--link", (), "at least one link is needed")
+        if self.max_speed_mps is not None and not 0 < self.max_speed_mps <= 50:
+            raise ConfigError("--max-speed", self.max_speed_mps, "must be in (0, 50] m/s")
+        if not 0 < self.battery_start_pct <= 100:
+            raise ConfigError("--battery-start", self.battery_start_pct, "must be in (0, 100]")
+        if not self.battery_endurance_s > 0:
+            raise ConfigError("--battery-endurance", self.battery_endurance_s, "must be > 0")
+        for name in ("offboard_warmup_s", "offboard_loss_s", "offboard_loss_land_s",
+                     "companion_timeout_s"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise ConfigError("--" + name.replace("_", "-"), value, "must be >= 0")
+        if not 10 <= self.physics_rate_hz <= 1000:
+            raise ConfigError("--physics-rate", self.physics_rate_hz, "must be in [10, 1000] Hz")
+        if self.home_lat_deg is not None and not -90 <= self.home_lat_deg <= 90:
+            raise ConfigError("--home-lat", self.home_lat_deg, "must be in [-90, 90]")
+        if self.home_lon_deg is not None and not -180 <= self.home_lon_deg <= 180:
+            raise ConfigError("--home-lon", self.home_lon_deg, "must be in [-180, 180]")

@@ -1,0 +1,214 @@
+"""The one module that touches pymavlink: datagrams to typed values, `Msg` to frames, tlogs.
+
+Each UDP datagram is framed on its own (a truncated frame never swallows the next datagram).
+MAVLink 1 frames, bad CRCs, truncated frames, stray bytes and undecodable payloads are counted
+in `Codec.counters` and dropped. The dialect module is imported directly: no mavutil, no
+environment switches, no module globals changed.
+"""
+
+from __future__ import annotations
+
+import struct
+import time
+from collections import Counter
+from pathlib import Path
+from typing import Any, BinaryIO
+
+from pymavlink.dialects.v20 import ardupilotmega as dialect
+
+from fake_autopilot.protocol import (
+    Accepted,
+    Command,
+    GpsGlobalOrigin,
+    Heartbeat,
+    Inbound,
+    MissionClearAll,
+    MissionCount,
+    MissionRequestList,
+    Msg,
+    Other,
+    ParamRequestList,
+    ParamRequestRead,
+    ParamSet,
+    PositionTarget,
+    RequestDataStream,
+    SetMode,
+)
+
+__all__ = ["Codec", "Encoder", "TlogWriter", "split_frames"]
+
+_V2, _V1 = 0xFD, 0xFE
+_ACCEPTED_ONLY = frozenset({"ODOMETRY", "VISION_POSITION_ESTIMATE", "TIMESYNC",
+                            "SYSTEM_TIME", "GPS_INPUT", "ATT_POS_MOCAP"})
+_CLASSES: dict[str, Any] = {}
+
+
+def _message_class(name: str) -> Any:
+    cls = _CLASSES.get(name)
+    if cls is None:
+        cls = getattr(dialect, f"MAVLink_{name.lower()}_message")
+        _CLASSES[name] = cls
+    return cls
+
+
+def split_frames(data: bytes, counters: Counter[str]) -> list[bytes]:
+    """The complete MAVLink 2 frames in one datagram (CRC not yet checked).
+
+    Bytes outside frames count as `garbage_bytes`, MAVLink 1 frames as `mavlink1`, frames cut
+    short as `truncated`.
+    """
+    frames: list[bytes] = []
+    i, n = 0, len(data)
+    while i < n:
+        b = data[i]
+        if b == _V2:
+            if i + 10 > n:
+                counters["truncated"] += 1
+                break
+            plen, incompat = data[i + 1], data[i + 2]
+            if incompat & ~0x01:
+                counters["bad_header"] += 1
+                i += 1
+                continue
+            flen = 12 + plen + (13 if incompat & 0x01 else 0)
+            if i + flen > n:
+                counters["truncated"] += 1
+                i += 1
+                continue
+            frames.append(data[i:i + flen])
+            i += flen
+        elif b == _V1:
+            if i + 8 <= n and i + 8 + data[i + 1] <= n:
+                counters["mavlink1"] += 1
+                i += 8 + data[i + 1]
+            else:
+                counters["truncated"] += 1
+                i += 1
+        else:
+            counters["garbage_bytes"] += 1
+            i += 1
+    return frames
+
+
+def _s(v: Any) -> str:
+    return v if isinstance(v, str) else bytes(v).split(b"\0", 1)[0].decode("ascii", "replace")
+
+
+def _typed(m: Any) -> Inbound | None:
+    """The typed value of a decoded pymavlink message (None: nothing we use)."""
+    t = m.get_type()
+    ss, sc = m.get_srcSystem(), m.get_srcComponent()
+    if t == "HEARTBEAT":
+        return Heartbeat(ss, sc, m.type, m.autopilot)
+    if t == "COMMAND_LONG":
+        return Command(ss, sc, m.command, (m.param1, m.param2, m.param3, m.param4, m.param5,
+                                           m.param6, m.param7), m.target_system,
+                       m.target_component)
+    if t == "COMMAND_INT":
+        return Command(ss, sc, m.command, (m.param1, m.param2, m.param3, m.param4,
+                                           float(m.x), float(m.y), m.z), m.target_system,
+                       m.target_component, is_int=True, frame=m.frame)
+    if t == "SET_MODE":
+        return SetMode(ss, sc, m.target_system, m.base_mode, m.custom_mode)
+    if t == "SET_POSITION_TARGET_LOCAL_NED":
+        return PositionTarget(ss, sc, m.target_system, m.target_component,
+                              m.coordinate_frame, m.type_mask, m.x, m.y, m.z, m.vx, m.vy,
+                              m.vz, m.yaw, m.yaw_rate)
+    if t == "PARAM_REQUEST_READ":
+        return ParamRequestRead(ss, sc, m.target_system, m.target_component,
+                                _s(m.param_id), m.param_index)
+    if t == "PARAM_REQUEST_LIST":
+        return ParamRequestList(ss, sc, m.target_system, m.target_component)
+    if t == "PARAM_SET":
+        return ParamSet(ss, sc, m.target_system, m.target_component, _s(m.param_id),
+                        struct.pack("<f", m.param_value), m.param_type)
+    if t == "MISSION_REQUEST_LIST":
+        return MissionRequestList(ss, sc, m.target_system, m.target_component,
+                                  getattr(m, "mission_type", 0))
+    if t == "MISSION_COUNT":
+        return MissionCount(ss, sc, m.target_system, m.target_component, m.count,
+                            getattr(m, "mission_type", 0))
+    if t == "MISSION_CLEAR_ALL":
+        return MissionClearAll(ss, sc, m.target_system, m.target_component,
+                               getattr(m, "mission_type", 0))
+    if t == "SET_GPS_GLOBAL_ORIGIN":
+        return GpsGlobalOrigin(ss, sc, m.target_system, m.latitude, m.longitude, m.altitude)
+    if t == "REQUEST_DATA_STREAM":
+        return RequestDataStream(ss, sc, m.target_system, m.target_component,
+                                 m.req_stream_id, float(m.req_message_rate),
+                                 bool(m.start_stop))
+    if t in _ACCEPTED_ONLY:
+        return Accepted(ss, sc, t)
+    return Other(ss, sc, t)
+
+
+class Codec:
+    """Decoder for inbound datagrams; counts what it drops."""
+
+    def __init__(self) -> None:
+        self._mav = dialect.MAVLink(None, 1, 1)
+        self._mav.robust_parsing = True
+        self.counters: Counter[str] = Counter()
+
+    def decode(self, data: bytes) -> tuple[list[Inbound], list[bytes]]:
+        """Typed messages of one datagram, and the raw frames that decoded (for the tlog)."""
+        out: list[Inbound] = []
+        good: list[bytes] = []
+        for frame in split_frames(data, self.counters):
+            try:
+                m = self._mav.decode(bytearray(frame))
+            except Exception:  # noqa: BLE001 - any undecodable frame is dropped and counted
+                self.counters["bad_crc"] += 1
+                continue
+            if isinstance(m, dialect.MAVLink_unknown) or m.get_type() == "UNKNOWN":
+                self.counters["unknown_msgid"] += 1
+                continue
+            try:
+                typed = _typed(m)
+            except Exception:  # noqa: BLE001 - malformed fields (e.g. bad strings)
+                self.counters["bad_fields"] += 1
+                continue
+            if typed is not None:
+                out.append(typed)
+                good.append(frame)
+        return out, good
+
+    @property
+    def bad_frames(self) -> int:
+        c = self.counters
+        return (c["bad_crc"] + c["truncated"] + c["mavlink1"] + c["bad_header"]
+                + c["unknown_msgid"] + c["bad_fields"] + (1 if c["garbage_bytes"] else 0))
+
+
+class Encoder:
+    """Frames `Msg` values as MAVLink 2 from sysid 1 compid 1, with its own sequence."""
+
+    def __init__(self, system: int = 1, component: int = 1) -> None:
+        self._mav = dialect.MAVLink(None, system, component)
+
+    def encode(self, msg: Msg) -> bytes:
+        cls = _message_class(msg.name)
+        names = cls.fieldnames
+        kwargs = {k: (v.encode("ascii", "replace") if isinstance(v, str) else v)
+                  for k, v in msg.fields.items() if k in names}
+        return bytes(cls(**kwargs).pack(self._mav))
+
+
+class TlogWriter:
+    """A .tlog: each frame prefixed by its wall time, 8-byte big-endian microseconds."""
+
+    def __init__(self, path: Path) -> None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        self.path = path
+        self._f: BinaryIO = path.open("wb", buffering=1 << 16)
+
+    def write(self, frame: bytes, t_wall: float | None = None) -> None:
+        t = time.time() if t_wall is None else t_wall
+        self._f.write(struct.pack(">Q", int(t * 1e6)) + frame)
+
+    def flush(self) -> None:
+        self._f.flush()
+
+    def close(self) -> None:
+        if not self._f.closed:
+            self._f.close()

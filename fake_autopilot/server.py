@@ -1,0 +1,282 @@
+"""The asyncio shell: UDP links, the physics clock, telemetry, heartbeats, tlog and Zenoh.
+
+Inbound datagrams are handled as they arrive (so a COMMAND_ACK leaves within the same event
+loop turn); a tick task advances simulated time at `--speed K` in fixed physics steps and sends
+whatever telemetry is due.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import json
+import logging
+import socket
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+from fake_autopilot.config import AutopilotConfig, LinkSpec
+from fake_autopilot.core import Autopilot
+from fake_autopilot.mavlink_adapter import Codec, Encoder, TlogWriter
+from fake_autopilot.protocol import Msg
+from fake_autopilot.zenoh_pose import PosePublisher
+from rf_world.mission import Mission
+
+__all__ = ["AutopilotServer", "run"]
+
+POSE_PERIOD_S = 0.05        # sim seconds between Zenoh pose samples (20 Hz sim)
+HEARTBEAT_PERIOD_S = 1.0    # wall seconds
+MAX_PEERS = 8
+PEER_TIMEOUT_S = 30.0
+
+
+class _Proto(asyncio.DatagramProtocol):
+    def __init__(self, server: AutopilotServer, link: int) -> None:
+        self.server = server
+        self.link = link
+
+    def datagram_received(self, data: bytes, addr: Any) -> None:
+        self.server.on_datagram(self.link, data, addr)
+
+    def error_received(self, exc: Exception) -> None:
+        # udpout with nobody listening yet: ICMP port unreachable. Harmless.
+        self.server.counters["send_errors"] += 1
+
+
+@dataclass
+class _Link:
+    spec: LinkSpec
+    encoder: Encoder
+    transport: asyncio.DatagramTransport | None = None
+    peers: dict[Any, float] = field(default_factory=dict)
+    local: tuple[str, int] = ("", 0)
+
+    @property
+    def url(self) -> str:
+        scheme = "udpin" if self.spec.mode == "in" else "udpout"
+        if self.spec.mode == "in":
+            return f"{scheme}://{self.local[0]}:{self.local[1]}"
+        return f"{scheme}://{self.spec.host}:{self.spec.port}"
+
+
+class AutopilotServer:
+    """One fake autopilot process: `await server.start()`, then `await server.serve()`."""
+
+    def __init__(self, mission: Mission, config: AutopilotConfig,
+                 log: logging.Logger | None = None) -> None:
+        self.mission = mission
+        self.config = config
+        self.log = log or logging.getLogger("fake_autopilot")
+        self.core = Autopilot(mission, config)
+        self.codec = Codec()
+        self.links = [_Link(spec, Encoder()) for spec in config.links]
+        for i in range(len(self.links)):
+            self.core.streams.add_link(i)
+        self.tlog = TlogWriter(config.tlog) if config.tlog is not None else None
+        self.pose: PosePublisher | None = None
+        self.counters = self.codec.counters
+        self._dt = 1.0 / config.physics_rate_hz
+        self._stop = asyncio.Event()
+        self._wall0 = 0.0
+        self._sim0 = 0.0
+        self._next_hb = 0.0
+        self._next_pose = 0.0
+        self.steps = 0
+        self.tx_frames = 0
+        self.rx_frames = 0
+        self.overrun_sim_s = 0.0
+
+    # ---- lifecycle ---------------------------------------------------------------------
+    async def start(self) -> None:
+        loop = asyncio.get_running_loop()
+        for i, link in enumerate(self.links):
+            spec = link.spec
+            family = socket.AF_INET6 if ":" in spec.host else socket.AF_INET
+            if spec.mode == "in":
+                transport, _ = await loop.create_datagram_endpoint(
+                    lambda i=i: _Proto(self, i), local_addr=(spec.host, spec.port),
+                    family=family)
+            else:
+                bind_host = "::" if family == socket.AF_INET6 else "0.0.0.0"
+                transport, _ = await loop.create_datagram_endpoint(
+                    lambda i=i: _Proto(self, i), local_addr=(bind_host, spec.bind_port),
+                    family=family)
+            link.transport = transport  # type: ignore[assignment]
+            sockname = transport.get_extra_info("sockname")
+            link.local = (sockname[0], sockname[1])
+        if self.config.zenoh:
+            self.pose = PosePublisher(self.config.uav, self.config.zenoh_connect,
+                                      self.config.zenoh_listen, self.log)
+        self._wall0 = time.monotonic()
+        self._next_hb = self._wall0
+        self._send_heartbeat()
+
+    def ready_info(self) -> dict[str, Any]:
+        """What the ready line reports (links with their bound ports)."""
+        return {"personality": self.config.personality, "speed": self.config.speed,
+                "mission": self.mission.name, "uav": self.config.uav,
+                "links": [lk.url for lk in self.links],
+                "local_ports": [lk.local[1] for lk in self.links],
+                "zenoh": bool(self.pose and self.pose.active),
+                "tlog": str(self.config.tlog) if self.config.tlog else None}
+
+    def stop(self) -> None:
+        self._stop.set()
+
+    async def serve(self) -> None:
+        """Run until `stop()`."""
+        tick = min(0.005, max(0.001, self._dt / self.config.speed))
+        try:
+            while not self._stop.is_set():
+                self.tick()
+                with contextlib.suppress(TimeoutError):
+                    await asyncio.wait_for(self._stop.wait(), timeout=tick)
+        finally:
+            self.close()
+
+    def close(self) -> None:
+        for link in self.links:
+            if link.transport is not None:
+                link.transport.close()
+                link.transport = None
+        if self.pose is not None:
+            self.pose.close()
+        if self.tlog is not None:
+            self.tlog.close()
+
+    def stats(self) -> dict[str, Any]:
+        return {"sim_s": round(self.core.sim_t, 3), "steps": self.steps,
+                "rx_frames": self.rx_frames, "tx_frames": self.tx_frames,
+                "wall_hits": self.core.wall_hits,
+                "setpoints_refused": int(self.core.params["FAKE_SP_REFUSED"]),
+                "bad_input": dict(self.codec.counters),
+                "overrun_sim_s": round(self.overrun_sim_s, 3)}
+
+    # ---- inbound -----------------------------------------------------------------------
+    def on_datagram(self, link_id: int, data: bytes, addr: Any) -> None:
+        now = time.monotonic()
+        link = self.links[link_id]
+        if addr not in link.peers and len(link.peers) >= MAX_PEERS:
+            oldest = min(link.peers, key=link.peers.__getitem__)
+            del link.peers[oldest]
+        link.peers[addr] = now
+        try:
+            msgs, frames = self.codec.decode(data)
+        except Exception:  # noqa: BLE001 - never let a datagram kill the autopilot
+            self.counters["decoder_crash"] += 1
+            return
+        if self.tlog is not None:
+            t = time.time()
+            for fr in frames:
+                self.tlog.write(fr, t)
+        self.rx_frames += len(msgs)
+        for m in msgs:
+            try:
+                self.core.handle(m, link_id, now)
+            except Exception:  # noqa: BLE001
+                self.counters["handler_crash"] += 1
+                self.log.exception("handling %s failed", type(m).__name__)
+        self.core.params["FAKE_BAD_FRAMES"] = float(self.codec.bad_frames)
+        self.flush()
+
+    # ---- outbound ----------------------------------------------------------------------
+    def _sendto(self, link: _Link, frame: bytes, now: float) -> None:
+        tr = link.transport
+        if tr is None:
+            return
+        if link.spec.mode == "out":
+            tr.sendto(frame, (link.spec.host, link.spec.port))
+        else:
+            stale = [a for a, t in link.peers.items() if now - t > PEER_TIMEOUT_S]
+            for a in stale:
+                del link.peers[a]
+            for addr in link.peers:
+                tr.sendto(frame, addr)
+        self.tx_frames += 1
+        if self.tlog is not None:
+            self.tlog.write(frame)
+
+    def send(self, link_id: int | None, msg: Msg) -> None:
+        now = time.monotonic()
+        targets = self.links if link_id is None else [self.links[link_id]]
+        for link in targets:
+            try:
+                frame = link.encoder.encode(msg)
+            except Exception:  # noqa: BLE001
+                self.counters["encode_errors"] += 1
+                self.log.exception("encoding %s failed", msg.name)
+                return
+            self._sendto(link, frame, now)
+
+    def flush(self) -> None:
+        core = self.core
+        if core.heartbeat_now:
+            core.heartbeat_now = False
+            self._send_heartbeat()
+        box, core.outbox = core.outbox, []
+        for link_id, msg in box:
+            self.send(link_id, msg)
+
+    def _send_heartbeat(self) -> None:
+        self.send(None, self.core.heartbeat())
+
+    # ---- the clock ---------------------------------------------------------------------
+    def tick(self) -> None:
+        """Advance physics to the wall clock, then send heartbeats and due telemetry."""
+        now = time.monotonic()
+        core = self.core
+        target = self._sim0 + (now - self._wall0) * self.config.speed
+        dt = self._dt
+        deadline = time.perf_counter() + 0.05
+        while core.sim_t + dt <= target + 1e-9:
+            core.step(dt, now)
+            self.steps += 1
+            if core.sim_t >= self._next_pose:
+                self._publish_pose()
+            if core.outbox or core.heartbeat_now:
+                self.flush()
+            if time.perf_counter() > deadline:
+                behind = target - core.sim_t
+                if behind > 0.25 * self.config.speed:
+                    self.overrun_sim_s += behind
+                    self._sim0 = core.sim_t
+                    self._wall0 = now
+                break
+        if now >= self._next_hb:
+            self._next_hb = max(self._next_hb + HEARTBEAT_PERIOD_S, now - 0.5)
+            self._send_heartbeat()
+        built: dict[int, Msg | None] = {}
+        for link_id, mid in core.streams.due(now, self.config.speed):
+            if mid not in built:
+                built[mid] = core.build(mid)
+            msg = built[mid]
+            if msg is not None:
+                self.send(link_id, msg)
+        self.flush()
+        if self.tlog is not None and self.steps % 200 == 0:
+            self.tlog.flush()
+
+    def _publish_pose(self) -> None:
+        self._next_pose = max(self._next_pose + POSE_PERIOD_S, self.core.sim_t - POSE_PERIOD_S)
+        if self.pose is not None:
+            x, y, z, h = self.core.plan_pose()
+            self.pose.publish(self.core.sim_t, x, y, z, h)
+
+
+async def run(mission: Mission, config: AutopilotConfig, log: logging.Logger,
+              ready: Any = None) -> AutopilotServer:
+    """Start a server, report readiness through `ready(info)`, serve until cancelled."""
+    server = AutopilotServer(mission, config, log)
+    await server.start()
+    if ready is not None:
+        ready(server.ready_info())
+    loop = asyncio.get_running_loop()
+    import signal
+
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        with contextlib.suppress(NotImplementedError, RuntimeError):
+            loop.add_signal_handler(sig, server.stop)
+    await server.serve()
+    log.info("stopped: %s", json.dumps(server.stats()))
+    return server
