@@ -7,6 +7,8 @@ written the way a Q-learning tutorial would write it, one Python statement per i
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from companion.training.rng import SplitMix64
@@ -20,9 +22,14 @@ def run_episodes_python(q: np.ndarray, next_state: np.ndarray, rss: np.ndarray,
                         episodes: int, max_steps: int, alpha: float, gamma: float,
                         eps_start: float, eps_end: float, decay_episodes: int, found_bonus: float,
                         step_cost_per_m: float, wall_penalty: float, learn_blocked: bool,
-                        bootstrap_timeout: bool, rng: SplitMix64
+                        bootstrap_timeout: bool, rng: SplitMix64,
+                        on_step: Callable[[int, int, int, int], None] | None = None,
                         ) -> tuple[list[int], list[float], list[bool], int]:
-    """Train `q` (float64 [S, 8]) in place; return steps, returns, found per episode, updates."""
+    """Train `q` (float64 [S, 8]) in place; return steps, returns, found per episode, updates.
+
+    `on_step(s, chosen, a, s2)`, if given, sees every move: the action chosen, the action
+    flown (different when the chosen one was blocked) and the cells before and after.
+    """
     n_headings = rss.shape[0]
     all_steps, all_returns, all_found = [], [], []
     updates = 0
@@ -39,6 +46,7 @@ def run_episodes_python(q: np.ndarray, next_state: np.ndarray, rss: np.ndarray,
             # Choose a with the epsilon-greedy policy (uniform() is drawn at every step).
             a = rng.below(8) if rng.uniform() < epsilon else int(np.argmax(q[s]))
             # Take it; a move into a wall is replaced by a random other allowed action.
+            chosen = a
             s2 = int(next_state[s, a])
             if s2 < 0:
                 if learn_blocked:
@@ -48,6 +56,8 @@ def run_episodes_python(q: np.ndarray, next_state: np.ndarray, rss: np.ndarray,
                 others = [b for b in range(8) if b != a and next_state[s, b] >= 0]
                 a = others[rng.below(len(others))]
                 s2 = int(next_state[s, a])
+            if on_step is not None:
+                on_step(s, chosen, a, s2)
             # Reward: the change of the reading, plus the options.
             reading = float(rss[a % n_headings, s2])
             r = reading - prev - step_cost_per_m * float(step_len_m[a])
