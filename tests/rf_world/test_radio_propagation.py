@@ -300,3 +300,29 @@ def test_walls_never_add_power_to_the_direct_path(p: tuple[float, float, float])
     with_walls = Propagator(_SURF, tx, OMNI, reflections=0).rss_dbm([p], 0.0)[0, 0]
     free = Propagator(Surfaces.of([]), tx, OMNI, reflections=0).rss_dbm([p], 0.0)[0, 0]
     assert with_walls <= free + 1e-9
+
+
+def test_a_doorway_is_a_gap_and_walls_end_where_they_end() -> None:
+    """Wall x = 10 with a 1.2 m door at y = 8; a short wall from (16, 10) to (16, 12)."""
+    m = small_mission(floorplan={
+        "size_m": (20.0, 16.0),
+        "walls": ({"from": (10.0, 0.0), "to": (10.0, 16.0), "thickness_m": 0.2,
+                   "material": "concrete"},
+                  {"from": (16.0, 10.0), "to": (16.0, 12.0), "thickness_m": 0.2,
+                   "material": "brick"}),
+        "openings": ({"kind": "door", "center": (10.0, 8.0), "width_m": 1.2},)},
+        victim={"position": (14.0, 8.0)})
+    scene = RadioScene(m)
+    tx = np.array([14.0, 8.0, 1.0])
+    through_door = np.array([[6.0, 8.0, 1.5], [2.0, 8.5, 1.0]])
+    beside_short_wall = np.array([[18.0, 9.5, 1.5], [17.0, 15.0, 1.5]])
+    for pts in (through_door, beside_short_wall):
+        d = np.linalg.norm(pts - tx, axis=1)
+        np.testing.assert_allclose(scene.rss_dbm(pts, 0.0), friis_dbm(d), atol=1e-9)
+    for behind, material, thickness in (((6.0, 3.0, 1.5), "concrete", 0.2),
+                                        ((18.0, 14.0, 1.5), "brick", 0.2)):
+        delta = np.array(behind) - tx
+        angle = math.degrees(math.acos(abs(delta[0]) / np.linalg.norm(delta)))
+        expected = friis_dbm(np.linalg.norm(delta)) - slab_transmission_loss_db(
+            material, thickness, F, angle)
+        assert scene.rss_dbm([behind], 0.0)[0] == pytest.approx(float(expected), abs=0.01)
