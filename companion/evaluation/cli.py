@@ -63,14 +63,14 @@ def format_table(ev: Any, per_start: bool) -> str:
                     f"{r.compute_s * 1e3:7.2f}  {r.outcome}")
         lines.append("")
     head = (f"{'summary':11s} {'starts':>6s} {'success':>8s} {'mean ratio':>10s} "
-            f"{'max ratio':>9s} {'SPL':>6s} {'steps':>7s} {'path m':>8s} {'blocks':>7s} "
-            f"{'pen':>4s} {'cpu s':>7s}")
+            f"{'max ratio':>9s} {'to opt.':>7s} {'SPL':>6s} {'steps':>7s} {'path m':>8s} "
+            f"{'blocks':>7s} {'pen':>4s} {'cpu s':>7s}")
     lines += [head, "-" * len(head)]
     for method, s in ev.summaries.items():
         lines.append(f"{method:11s} {s.n_starts:6d} {s.success_rate:8.2%} "
                      f"{_fmt(s.mean_ratio, '.4f'):>10s} {_fmt(s.max_ratio, '.3f'):>9s} "
-                     f"{s.spl:6.4f} {s.mean_steps:7.1f} {s.mean_path_m:8.2f} "
-                     f"{s.wall_blocks:7d} {s.wall_penetrations:4d} {s.compute_s:7.3f}")
+                     f"{_fmt(s.mean_ratio_to_optimum, '.4f'):>7s} {s.spl:6.4f} "
+                     f"{s.mean_steps:7.1f} {s.mean_path_m:8.2f} {s.wall_blocks:7d} {s.wall_penetrations:4d} {s.compute_s:7.3f}")
     return "\n".join(lines)
 
 
@@ -95,6 +95,8 @@ def run(args: argparse.Namespace) -> int:
           f"{policy.meta.episodes} episodes, starts {policy.meta.extra.get('starts', '?')}), "
           f"threshold {world.threshold_dbm:.2f} dBm, found = reading at the heading flown")
     print(format_table(ev, per_start=args.starts == "mission"))
+    print("ratio = path / shortest path to the nearest found cell (DESIGN section 9); "
+          "to opt. = path / shortest path that ends with a found reading at the heading flown")
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps(ev.to_json(), indent=1), encoding="utf-8")

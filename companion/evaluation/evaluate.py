@@ -58,6 +58,8 @@ class Evaluation:
             "found_rule": "reading at the heading flown >= threshold_dbm",
             "shortest_rule": "8-connected grid, diagonal sqrt(2) x spacing, no corner cutting, "
                              "to the nearest cell whose best-heading RSS counts as found",
+            "optimum_rule": "the same grid, to a move whose reading at the heading flown "
+                            "counts as found (the flight's found test)",
             "summary": {"success_rate": s.success_rate, "mean_ratio": s.mean_ratio,
                         "spl": s.spl, **s.to_json()},
             "per_start": rows(main),
@@ -98,6 +100,7 @@ def _figures(world: SimWorld, method: str, flight: Flight, penetrations: int) ->
         method=method, start_xy=spec.center(*cell), start_cell=(int(cell[0]), int(cell[1])),
         success=flight.success, outcome=flight.outcome, steps=flight.steps, path_m=path,
         shortest_m=shortest, ratio=ratio, spl=spl(flight.success, shortest, path),
+        optimum_m=float(world.shortest_reading_m[flight.start]),
         wall_blocks=flight.wall_blocks, wall_penetrations=int(penetrations),
         flight_time_s=path / world.mission.uav.speed_mps, compute_s=flight.compute_s)
 

@@ -36,6 +36,8 @@ class StartFigures:
     shortest_m: float
     ratio: float | None
     spl: float
+    optimum_m: float
+    """shortest path under the flight's found rule (reading at the heading flown)"""
     wall_blocks: int
     wall_penetrations: int
     flight_time_s: float
@@ -55,6 +57,7 @@ class Summary:
     success_rate: float
     mean_ratio: float | None
     max_ratio: float | None
+    mean_ratio_to_optimum: float | None
     spl: float
     mean_steps: float
     mean_path_m: float
@@ -71,11 +74,13 @@ def summarise(method: str, rows: list[StartFigures]) -> Summary:
     n = len(rows)
     ok = [r for r in rows if r.success]
     ratios = [r.ratio for r in ok if r.ratio is not None]
+    to_opt = [r.path_m / r.optimum_m for r in ok if 0 < r.optimum_m < math.inf]
     return Summary(
         method=method, n_starts=n,
         success_rate=len(ok) / n if n else 0.0,
         mean_ratio=sum(ratios) / len(ratios) if ratios else None,
         max_ratio=max(ratios) if ratios else None,
+        mean_ratio_to_optimum=sum(to_opt) / len(to_opt) if to_opt else None,
         spl=sum(r.spl for r in rows) / n if n else 0.0,
         mean_steps=sum(r.steps for r in rows) / n if n else 0.0,
         mean_path_m=sum(r.path_m for r in rows) / n if n else 0.0,

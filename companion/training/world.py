@@ -13,7 +13,9 @@ grid cells (state = iy*nx + ix). Semantics shared by training, evaluation and th
 
 from __future__ import annotations
 
+import heapq
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any, Protocol
 
 import numpy as np
@@ -85,6 +87,37 @@ class SimWorld:
     def state_of(self, x: float, y: float) -> int:
         """State of the cell nearest to plan point (x, y)."""
         return int(self.grid.spec.state(*self.grid.spec.cell_of(x, y)))
+
+    @cached_property
+    def shortest_reading_m(self) -> NDArray[np.float64]:
+        """[S] shortest path (m) to a move whose reading at the flown heading is found.
+
+        The flight's found test is the reading at the heading flown, so with a directional
+        receiver a found cell may have to be entered from some directions only; this is the
+        optimum under that rule (>= `shortest_m`, the DESIGN reference, which ignores it).
+        """
+        n = self.n_states
+        nxt = self.next_state
+        dist = np.full(n, np.inf)
+        src, act = np.nonzero(nxt >= 0)
+        dst = nxt[src, act]
+        hit = self.rss[act % self.n_headings, dst] >= self.threshold_dbm
+        for s, a in zip(src[hit], act[hit], strict=True):
+            dist[s] = min(dist[s], self.step_len_m[a])
+        preds: list[list[tuple[int, float]]] = [[] for _ in range(n)]
+        for s, a, t in zip(src, act, dst, strict=True):
+            preds[t].append((int(s), float(self.step_len_m[a])))
+        heap = [(float(d), int(s)) for s, d in enumerate(dist) if np.isfinite(d)]
+        heapq.heapify(heap)
+        while heap:
+            d, t = heapq.heappop(heap)
+            if d > dist[t]:
+                continue
+            for s, w in preds[t]:
+                if d + w < dist[s] - 1e-12:
+                    dist[s] = d + w
+                    heapq.heappush(heap, (d + w, s))
+        return dist
 
     def search_starts(self) -> NDArray[np.int64]:
         """Every free cell from which a found cell can be reached and that is not found itself."""

@@ -74,6 +74,7 @@ def synthetic_map(mission: Mission, behind_wall_db: float = 20.0) -> FakeMap:
     else:
         bearing = np.degrees(np.arctan2(v[0] - c[..., 0], v[1] - c[..., 1]))
         off = (bearing[None] - HEADINGS_DEG[:, None, None] + 180.0) % 360.0 - 180.0
+        off = np.where(d[None] < 1e-9, 0.0, off)  # right above the victim: every heading
         rss = base[None] - 6.0 * (1.0 - np.cos(np.radians(off)))
     rss = rss.astype(np.float32)
     thr = -10.5
