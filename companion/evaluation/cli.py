@@ -70,7 +70,8 @@ def format_table(ev: Any, per_start: bool) -> str:
         lines.append(f"{method:11s} {s.n_starts:6d} {s.success_rate:8.2%} "
                      f"{_fmt(s.mean_ratio, '.4f'):>10s} {_fmt(s.max_ratio, '.3f'):>9s} "
                      f"{_fmt(s.mean_ratio_to_optimum, '.4f'):>7s} {s.spl:6.4f} "
-                     f"{s.mean_steps:7.1f} {s.mean_path_m:8.2f} {s.wall_blocks:7d} {s.wall_penetrations:4d} {s.compute_s:7.3f}")
+                     f"{s.mean_steps:7.1f} {s.mean_path_m:8.2f} {s.wall_blocks:7d} "
+                     f"{s.wall_penetrations:4d} {s.compute_s:7.3f}")
     return "\n".join(lines)
 
 
