@@ -19,7 +19,8 @@ import numpy as np
 
 from companion.policy import ACTION_DXDY, ACTION_NAMES, HEADINGS_DEG, Observation, Policy
 
-__all__ = ["Decision", "SearchLimits", "SearchProgress", "next_decision", "step_length_m"]
+__all__ = ["Decision", "LoopDetector", "SearchLimits", "SearchProgress", "next_decision",
+           "step_length_m"]
 
 
 @dataclass(frozen=True)
@@ -62,7 +63,7 @@ class Decision:
     (degrees clockwise from north), `random` whether the action replaced a refused one.
     """
 
-    kind: Literal["found", "budget", "stuck", "move"]
+    kind: Literal["found", "budget", "stuck", "loop", "move"]
     state: int
     rss_dbm: float
     action: int = -1
@@ -110,3 +111,27 @@ def _move(policy: Policy, state: int, rss_dbm: float, action: int, *, random: bo
     north, east = policy.grid.target_ned(state, action)
     return Decision("move", state, rss_dbm, action=action, target_state=target, north_m=north,
                     east_m=east, yaw_deg=HEADINGS_DEG[action], random=random)
+
+
+class LoopDetector:
+    """A cell reached again with no random move since the last visit: the search loops.
+
+    The `cell` policy decides from the cell alone, so such a loop would repeat until the budget
+    is spent (the evaluation ends it the same way, as `loop`).
+    """
+
+    def __init__(self) -> None:
+        self._random = 0
+        self._seen: dict[int, int] = {}
+
+    def start(self, state: int) -> None:
+        self._seen.setdefault(state, self._random)
+
+    def random_move(self) -> None:
+        self._random += 1
+
+    def arrive(self, state: int) -> bool:
+        """Record an arrival; True when it closes a loop."""
+        looped = self._seen.get(state) == self._random
+        self._seen[state] = self._random
+        return looped

@@ -1,0 +1,173 @@
+"""`companion fly`: fly the search on a vehicle. MAVLink and the Zenoh RSS topic are all it sees.
+
+Exit status: 0 the victim was found, 1 the search failed or was aborted (or the autopilot could
+not be reached), 2 bad input (the message names the file, key or flag).
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import logging
+import sys
+import time
+from pathlib import Path
+
+from companion.flight.link import BACKENDS, open_link
+from companion.flight.mavwire import LinkUrl
+from companion.flight.mission_file import FlightMission, MissionFileError
+from companion.flight.mqtt import BrokerUrl, Reporter
+from companion.flight.rss import RssInput
+from companion.flight.runner import Flight, FlightOptions, FlightResult
+from companion.policy import Policy, PolicyError, PolicyExpectation, load_policy
+from sar_common.zenoh import DEFAULT_UAV, add_zenoh_args, open_session, rss_key
+
+__all__ = ["configure", "run"]
+
+DEFAULT_LINK = "udpin://0.0.0.0:14540"
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    """Arguments of `companion fly` (DESIGN section 10)."""
+    parser.add_argument("--policy", required=True, help="trained policy (q.npz)")
+    parser.add_argument("--mission", help="mission YAML: altitude, limits, walls for the plot; "
+                                          "the policy must have been trained for it")
+    parser.add_argument("--link", default=DEFAULT_LINK,
+                        help=f"MAVLink link to the autopilot (default {DEFAULT_LINK})")
+    parser.add_argument("--backend", choices=BACKENDS, default="mavsdk",
+                        help="MAVLink library (default mavsdk)")
+    parser.add_argument("--mqtt", default="mqtt://127.0.0.1:1883",
+                        help="MQTT broker of the ground station (default mqtt://127.0.0.1:1883)")
+    parser.add_argument("--uav", default=DEFAULT_UAV, help="drone id in Zenoh keys and MQTT")
+    parser.add_argument("--out", default="flights",
+                        help="directory for the flight log, tlog and trajectory PNG")
+    parser.add_argument("--json", help="write the flight summary as JSON here")
+    g = parser.add_argument_group("search (defaults: the mission's, else these)")
+    g.add_argument("--altitude-m", type=float, help="search altitude (default 1.5 m)")
+    g.add_argument("--max-steps", type=int, help="step budget (default 500)")
+    g.add_argument("--samples", type=int, help="RSS samples averaged per step (default 1)")
+    g.add_argument("--on-found", choices=("hover", "land", "rtl"), help="default land")
+    g.add_argument("--seed", type=int, default=0, help="seed of the random wall replacement")
+    f = parser.add_argument_group("failsafes (wall-clock seconds)")
+    d = FlightOptions()
+    f.add_argument("--connect-timeout-s", type=float, default=d.connect_timeout_s)
+    f.add_argument("--rss-timeout-s", type=float, default=d.rss_timeout_s,
+                   help="no fresh RSS this long: hold")
+    f.add_argument("--rss-land-s", type=float, default=d.rss_land_s,
+                   help="still none this long after: land")
+    f.add_argument("--link-timeout-s", type=float, default=d.link_timeout_s,
+                   help="no heartbeat this long: link lost")
+    f.add_argument("--link-resume-s", type=float, default=d.link_resume_s,
+                   help="link back within this long: resume, else land when back")
+    f.add_argument("--hover-s", type=float, default=d.hover_s,
+                   help="on-found hover: hover this long, then land")
+    parser.add_argument("-v", "--verbose", action="store_true")
+    add_zenoh_args(parser)
+
+
+def _options(args: argparse.Namespace, mission: FlightMission | None) -> FlightOptions:
+    def pick(flag: object, from_mission: object, default: object) -> object:
+        if flag is not None:
+            return flag
+        return from_mission if mission is not None else default
+
+    o = FlightOptions(
+        altitude_m=float(pick(args.altitude_m, mission and mission.altitude_m, 1.5)),  # type: ignore[arg-type]
+        max_steps=int(pick(args.max_steps, mission and mission.max_steps, 500)),  # type: ignore[call-overload]
+        samples_per_step=int(pick(args.samples, mission and mission.samples_per_step, 1)),  # type: ignore[call-overload]
+        on_found=pick(args.on_found, mission and mission.on_found, "land"),  # type: ignore[arg-type]
+        seed=args.seed, connect_timeout_s=args.connect_timeout_s,
+        rss_timeout_s=args.rss_timeout_s, rss_land_s=args.rss_land_s,
+        link_timeout_s=args.link_timeout_s, link_resume_s=args.link_resume_s,
+        hover_s=args.hover_s)
+    checks = [("--altitude-m", o.altitude_m > 0), ("--max-steps", o.max_steps > 0),
+              ("--samples", o.samples_per_step > 0)]
+    for name in ("connect_timeout_s", "rss_timeout_s", "rss_land_s", "link_timeout_s",
+                 "link_resume_s"):
+        checks.append(("--" + name.replace("_", "-"), getattr(o, name) > 0))
+    for flag, ok in checks:
+        if not ok:
+            raise ValueError(f"{flag}: must be > 0")
+    return o
+
+
+def run(args: argparse.Namespace) -> int:
+    logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO,
+                        format="%(asctime)s companion %(levelname)s %(message)s")
+    log = logging.getLogger("companion.fly")
+    try:
+        mission = FlightMission.load(args.mission) if args.mission else None
+        expect = None
+        if mission is not None:
+            expect = PolicyExpectation(mission_name=mission.name, grid=mission.grid())
+        policy = load_policy(args.policy, expect)
+        options = _options(args, mission)
+        broker = BrokerUrl.parse(args.mqtt)
+        LinkUrl.parse(args.link)
+    except (PolicyError, MissionFileError, ValueError) as exc:
+        print(f"companion fly: {exc}", file=sys.stderr)
+        return 2
+    stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
+    out = Path(args.out) / f"{args.uav}-{stamp}"
+    out.mkdir(parents=True, exist_ok=True)
+    try:
+        result = asyncio.run(_fly(args, policy, mission, options, broker, out, log))
+    except OSError as exc:
+        print(f"companion fly: {exc}", file=sys.stderr)
+        return 2
+    _report(result, log)
+    if args.json:
+        Path(args.json).write_text(json.dumps(result.summary(), indent=2))
+    return result.exit_code
+
+
+async def _fly(args: argparse.Namespace, policy: Policy, mission: FlightMission | None,
+               options: FlightOptions, broker: BrokerUrl, out: Path,
+               log: logging.Logger) -> FlightResult:
+    link = open_link(args.backend, args.link, logger=log, tlog=out / "link.tlog")
+    session = open_session(args)
+    rss = RssInput(session, rss_key(args.uav), loop=asyncio.get_running_loop(), logger=log)
+    rss.start()
+    log.info("companion fly: policy %s (mission %s, %d states), backend %s, link %s, RSS %s, "
+             "MQTT %s; log in %s", args.policy, policy.meta.mission_name,
+             policy.grid.n_states, args.backend, args.link, rss_key(args.uav), broker, out)
+    try:
+        async with Reporter(url=broker, uav=args.uav, logger=log) as reporter:
+            await link.open()
+            flight = Flight(policy=policy, link=link, rss=rss, reporter=reporter,
+                            options=options, logger=log, log_path=out / "flight.jsonl",
+                            mission=mission)
+            result = await flight.run()
+    finally:
+        await link.close()
+        rss.close()
+        session.close()
+    if rss.dropped:
+        log.warning("%d malformed RSS sample(s) were dropped", rss.dropped)
+    if mission is not None:
+        from companion.flight.plot import plot_trajectory
+
+        result.plot = str(plot_trajectory(
+            out / "trajectory.png", mission=mission, grid=policy.grid,
+            trace_xy=flight.trace_xy, cells=result.cells, estimate_xy=result.estimate_xy,
+            title=f"{mission.name}: {result.outcome}, {result.steps} steps, "
+                  f"{result.path_m:.1f} m ({args.backend} x {link.state.personality})"))
+    return result
+
+
+def _report(result: FlightResult, log: logging.Logger) -> None:
+    s = result.summary()
+    line = (f"companion fly: {result.outcome} ({result.reason}); {result.steps} steps, "
+            f"{result.path_m:.1f} m, {result.wall_blocks} wall blocks, "
+            f"search {result.search_wall_s:.1f} s wall")
+    if result.estimate_xy is not None:
+        line += (f"; victim near ({result.estimate_xy[0]:.2f}, {result.estimate_xy[1]:.2f}) "
+                 f"at {result.rss_dbm:.2f} dBm")
+    if "latency_ms" in s:
+        line += (f"; control latency median {s['latency_ms']['median']:.2f} ms, "
+                 f"p99 {s['latency_ms']['p99']:.2f} ms")
+    print(line, flush=True)
+    for key in ("flight_log", "tlog", "plot"):
+        if s.get(key):
+            print(f"  {key}: {s[key]}", flush=True)

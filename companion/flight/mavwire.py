@@ -1,0 +1,375 @@
+"""The MAVLink wire, shared by both link backends: UDP socket, decoding, vehicle state, .tlog.
+
+This is the one module that touches pymavlink (its MAVLink 2 codec, used as a library: no
+`mavutil`, no environment switches, no module globals). It owns the UDP socket to the autopilot
+and turns the few messages the flight needs into typed values (`VehicleState`). Both backends
+read the vehicle from here: the pymavlink backend also sends through `Wire.send_msg`; the
+MAVSDK backend runs MAVSDK on a `raw://` connection whose bytes go through `Wire.send_raw`
+(called on MAVSDK's own thread) and whose input is fed from this socket.
+
+Everything sent and received is written to a MAVLink telemetry log (`.tlog`: for each message
+an 8-byte big-endian microsecond UNIX timestamp followed by the raw frame, as MAVProxy and
+QGroundControl write it), readable with `mavlogdump.py`.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import logging
+import math
+import socket
+import struct
+import threading
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, BinaryIO, Literal
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+__all__ = [
+    "AUTOPILOT_ARDUPILOT",
+    "AUTOPILOT_PX4",
+    "LinkUrl",
+    "Position",
+    "SetpointSent",
+    "StatusText",
+    "VehicleState",
+    "Wire",
+    "mavlink",
+]
+
+AUTOPILOT_PX4 = mavlink.MAV_AUTOPILOT_PX4  # 12
+AUTOPILOT_ARDUPILOT = mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA  # 3
+_IGNORED_TYPES = {mavlink.MAV_TYPE_GCS, mavlink.MAV_TYPE_ONBOARD_CONTROLLER,
+                  mavlink.MAV_TYPE_GIMBAL, mavlink.MAV_TYPE_ADSB}
+_SETPOINT_ID = mavlink.MAVLINK_MSG_ID_SET_POSITION_TARGET_LOCAL_NED
+
+
+@dataclass(frozen=True)
+class LinkUrl:
+    """`udpin://HOST:PORT` (bind and answer whoever sends; the default, as MAVSDK's) or
+    `udpout://HOST:PORT` (send there). `udp://` and mavutil's `udpin:HOST:PORT` also read."""
+
+    mode: Literal["in", "out"]
+    host: str
+    port: int
+
+    @classmethod
+    def parse(cls, url: str) -> LinkUrl:
+        text = url.strip()
+        scheme, sep, rest = text.partition("://")
+        if not sep:
+            scheme, sep, rest = text.partition(":")
+        modes = {"udpin": "in", "udp": "in", "udpout": "out"}
+        if not sep or scheme.lower() not in modes:
+            raise ValueError(f"--link: expected udpin://HOST:PORT or udpout://HOST:PORT, "
+                             f"got {url!r}")
+        host, _, port_text = rest.rpartition(":")
+        try:
+            port = int(port_text)
+        except ValueError:
+            raise ValueError(f"--link: port {port_text!r} in {url!r} is not a number") from None
+        mode = modes[scheme.lower()]
+        if not 0 < port < 65536:
+            raise ValueError(f"--link: port {port} out of range in {url!r}")
+        host = host or ("0.0.0.0" if mode == "in" else "127.0.0.1")
+        return cls(mode, host, port)  # type: ignore[arg-type]
+
+    def __str__(self) -> str:
+        return f"udp{self.mode}://{self.host}:{self.port}"
+
+
+@dataclass(frozen=True)
+class Position:
+    """LOCAL_POSITION_NED: metres and m/s from the take-off point; `mono` when it arrived."""
+
+    mono: float
+    north_m: float
+    east_m: float
+    down_m: float
+    vn_mps: float
+    ve_mps: float
+    vd_mps: float
+
+    @property
+    def speed_mps(self) -> float:
+        return math.hypot(self.vn_mps, self.ve_mps, self.vd_mps)
+
+
+@dataclass(frozen=True)
+class StatusText:
+    mono: float
+    severity: int
+    text: str
+
+
+@dataclass(frozen=True)
+class SetpointSent:
+    """A SET_POSITION_TARGET_LOCAL_NED as it left the socket (`mono` = sendto time)."""
+
+    mono: float
+    north_m: float
+    east_m: float
+    down_m: float
+    yaw_rad: float
+
+
+@dataclass
+class VehicleState:
+    """What the autopilot (sysid 1, compid 1) last said about itself."""
+
+    heartbeat_mono: float | None = None
+    autopilot: int | None = None
+    armed: bool = False
+    custom_mode: int | None = None
+    system_status: int | None = None
+    position: Position | None = None
+    yaw_deg: float | None = None
+    landed_state: int | None = None  # MAV_LANDED_STATE: 1 on ground, 2 in air, 3/4 up/down
+    sensors_health: int | None = None
+    sensors_present: int | None = None
+    home_seen: bool = False
+
+    @property
+    def personality(self) -> Literal["px4", "ardupilot", "unknown"]:
+        if self.autopilot == AUTOPILOT_PX4:
+            return "px4"
+        if self.autopilot == AUTOPILOT_ARDUPILOT:
+            return "ardupilot"
+        return "unknown"
+
+    def heartbeat_age_s(self, now: float | None = None) -> float:
+        if self.heartbeat_mono is None:
+            return math.inf
+        return (time.monotonic() if now is None else now) - self.heartbeat_mono
+
+
+class _Tlog:
+    """Timestamped raw frames, thread-safe (MAVSDK sends from its own thread)."""
+
+    def __init__(self, path: Path) -> None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        self.path = path
+        self._fh: BinaryIO | None = open(path, "wb")  # noqa: SIM115 - closed in close()
+        self._lock = threading.Lock()
+        self.frames = 0
+
+    def write(self, frame: bytes) -> None:
+        usec = int(time.time() * 1e6)
+        with self._lock:
+            if self._fh is not None:
+                self._fh.write(struct.pack(">Q", usec) + frame)
+                self.frames += 1
+
+    def close(self) -> None:
+        with self._lock:
+            if self._fh is not None:
+                self._fh.close()
+                self._fh = None
+
+
+class Wire:
+    """The UDP link to the autopilot, on the running event loop.
+
+    `on_message(msg)` callbacks run on the loop for every decoded message from the vehicle;
+    `on_raw(datagram)` (MAVSDK's input) too. `hold_setpoints` drops outgoing position setpoints
+    while the link is considered lost, whoever produced them.
+    """
+
+    def __init__(self, url: LinkUrl, *, logger: logging.Logger, tlog: Path | None = None,
+                 source_system: int = 1, source_component: int = 191) -> None:
+        self.url = url
+        self.state = VehicleState()
+        self.statustexts: deque[StatusText] = deque(maxlen=200)
+        self.hold_setpoints = False
+        self.on_message: list[Callable[[Any], None]] = []
+        self.on_raw: Callable[[bytes], None] | None = None
+        self.on_setpoint: Callable[[SetpointSent], None] | None = None
+        self._log = logger
+        self._tlog = _Tlog(tlog) if tlog is not None else None
+        self._loop: asyncio.AbstractEventLoop | None = None
+        self._loop_thread: int | None = None
+        self._sock: socket.socket | None = None
+        self._peer: tuple[str, int] | None = None
+        self._parser = mavlink.MAVLink(None)
+        self._parser.robust_parsing = True
+        self._out_parser = mavlink.MAVLink(None)
+        self._out_parser.robust_parsing = True
+        self._out_lock = threading.Lock()
+        self.mav = mavlink.MAVLink(self, srcSystem=source_system, srcComponent=source_component)
+        self.mav.robust_parsing = True
+        self._waiters: list[tuple[Callable[[], bool], asyncio.Future[None]]] = []
+        self.sent = 0
+        self.dropped_setpoints = 0
+
+    # -- lifecycle -----------------------------------------------------------------------------
+
+    def open(self) -> None:
+        self._loop = asyncio.get_running_loop()
+        self._loop_thread = threading.get_ident()
+        sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        sock.setblocking(False)
+        try:
+            if self.url.mode == "in":
+                sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+                sock.bind((self.url.host, self.url.port))
+            else:
+                sock.bind(("0.0.0.0", 0))
+                self._peer = (socket.gethostbyname(self.url.host), self.url.port)
+        except OSError as exc:
+            sock.close()
+            raise OSError(exc.errno, f"cannot open MAVLink link {self.url}: {exc.strerror}"
+                          ) from exc
+        self._sock = sock
+        self._loop.add_reader(sock.fileno(), self._readable)
+
+    def close(self) -> None:
+        if self._sock is not None:
+            if self._loop is not None and not self._loop.is_closed():
+                self._loop.remove_reader(self._sock.fileno())
+            self._sock.close()
+            self._sock = None
+        for _, fut in self._waiters:
+            if not fut.done():
+                fut.cancel()
+        self._waiters.clear()
+        if self._tlog is not None:
+            self._tlog.close()
+
+    @property
+    def tlog_path(self) -> Path | None:
+        return None if self._tlog is None else self._tlog.path
+
+    # -- receiving (the loop) ------------------------------------------------------------------
+
+    def _readable(self) -> None:
+        sock = self._sock
+        while sock is not None:
+            try:
+                data, addr = sock.recvfrom(65535)
+            except (BlockingIOError, InterruptedError):
+                return
+            except OSError as exc:  # e.g. ICMP port unreachable on a udpout link
+                self._log.debug("MAVLink socket: %s", exc)
+                return
+            if self.url.mode == "in":
+                self._peer = addr
+            if self.on_raw is not None:
+                self.on_raw(data)
+            msgs = self._parser.parse_buffer(data) or []
+            for msg in msgs:
+                if self._tlog is not None:
+                    self._tlog.write(bytes(msg.get_msgbuf()))
+                self._handle(msg)
+            if msgs and self._waiters:
+                self._check_waiters()
+
+    def _handle(self, msg: Any) -> None:
+        if msg.get_srcSystem() != 1 or msg.get_srcComponent() != 1:
+            return
+        now = time.monotonic()
+        st = self.state
+        kind = msg.get_type()
+        if kind == "HEARTBEAT":
+            if msg.type in _IGNORED_TYPES or msg.autopilot == mavlink.MAV_AUTOPILOT_INVALID:
+                return
+            st.heartbeat_mono = now
+            st.autopilot = msg.autopilot
+            st.armed = bool(msg.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
+            st.custom_mode = msg.custom_mode
+            st.system_status = msg.system_status
+        elif kind == "LOCAL_POSITION_NED":
+            st.position = Position(now, msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz)
+        elif kind == "ATTITUDE":
+            st.yaw_deg = math.degrees(msg.yaw) % 360.0
+        elif kind == "EXTENDED_SYS_STATE":
+            st.landed_state = msg.landed_state
+        elif kind == "SYS_STATUS":
+            st.sensors_health = msg.onboard_control_sensors_health
+            st.sensors_present = msg.onboard_control_sensors_present
+        elif kind == "HOME_POSITION":
+            st.home_seen = True
+        elif kind == "STATUSTEXT":
+            text = msg.text if isinstance(msg.text, str) else bytes(msg.text).decode(
+                errors="replace")
+            self.statustexts.append(StatusText(now, msg.severity, text.rstrip("\x00")))
+            self._log.info("autopilot: %s", text.rstrip("\x00"))
+        for cb in self.on_message:
+            cb(msg)
+
+    def _check_waiters(self) -> None:
+        keep = []
+        for cond, fut in self._waiters:
+            if fut.done():
+                continue
+            if cond():
+                fut.set_result(None)
+            else:
+                keep.append((cond, fut))
+        self._waiters = keep
+
+    async def wait_for(self, cond: Callable[[], bool], timeout_s: float, what: str) -> None:
+        """Wait until `cond()` holds, checked after every received datagram.
+
+        Raises `TimeoutError` naming `what` after `timeout_s` (wall clock, monotonic).
+        """
+        if cond():
+            return
+        if self._loop is None:
+            raise RuntimeError("Wire.open() first")
+        fut: asyncio.Future[None] = self._loop.create_future()
+        self._waiters.append((cond, fut))
+        try:
+            await asyncio.wait_for(fut, timeout_s)
+        except TimeoutError:
+            raise TimeoutError(f"timed out after {timeout_s:g} s waiting for {what}") from None
+
+    # -- sending (any thread) ------------------------------------------------------------------
+
+    def write(self, buf: bytes) -> None:
+        """File-like sink for `self.mav` (pymavlink's encoder): send one frame."""
+        self.send_raw(bytes(buf))
+
+    def send_msg(self, msg: Any) -> None:
+        """Encode and send one message as sysid/compid of `self.mav` (the pymavlink backend)."""
+        self.mav.send(msg)
+
+    def send_raw(self, frame: bytes) -> None:
+        """Send one MAVLink frame (MAVSDK calls this from its thread)."""
+        sock, peer = self._sock, self._peer
+        setpoint = None
+        if len(frame) > 10 and frame[0] == 0xFD:
+            msgid = frame[7] | frame[8] << 8 | frame[9] << 16
+            if msgid == _SETPOINT_ID:
+                if self.hold_setpoints:
+                    self.dropped_setpoints += 1
+                    return
+                with self._out_lock, contextlib.suppress(mavlink.MAVError):
+                    setpoint = self._out_parser.decode(bytearray(frame))
+        if sock is None or peer is None:
+            return
+        try:
+            sock.sendto(frame, peer)
+        except OSError as exc:
+            self._log.debug("MAVLink send failed: %s", exc)
+            return
+        now = time.monotonic()
+        self.sent += 1
+        if self._tlog is not None:
+            self._tlog.write(frame)
+        if setpoint is not None and self.on_setpoint is not None:
+            sent = SetpointSent(now, setpoint.x, setpoint.y, setpoint.z, setpoint.yaw)
+            loop = self._loop
+            if loop is not None and threading.get_ident() != self._loop_thread:
+                with contextlib.suppress(RuntimeError):
+                    loop.call_soon_threadsafe(self.on_setpoint, sent)
+            else:
+                self.on_setpoint(sent)
+
+    @property
+    def has_peer(self) -> bool:
+        return self._peer is not None
