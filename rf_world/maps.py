@@ -65,13 +65,14 @@ class RssMap:
 
 
 def compute_map(mission: Mission, *, progress: bool = False,
-                scene: RadioScene | None = None) -> RssMap:
+                scene: RadioScene | None = None, parallel: bool = False) -> RssMap:
     """The mission's RSS map: every cell centre at `uav.altitude_m`, every heading.
 
     `found` marks free cells whose best-heading RSS reaches the found threshold.
-    `progress` shows a tqdm bar (on stderr) over row blocks.
+    `progress` shows a tqdm bar (on stderr) over row blocks. `parallel` uses numba threads
+    (not in processes that fork workers afterwards; see `rf_world.radio.Propagator`).
     """
-    scene = scene or RadioScene(mission)
+    scene = scene or RadioScene(mission, parallel=parallel)
     grid = SearchGrid(mission, scene.geometry)
     spec = grid.spec
     centres = spec.centers().reshape(-1, 2)

@@ -14,7 +14,8 @@ reflection at its incidence angle. Antenna gains are applied per path at the ang
 Polarisation: walls see an unpolarised wave, so a path's power coefficient at each interaction
 is the mean of the TE and TM powers. The coherent sum uses that magnitude with the TE phase.
 
-The per-point work is a numba kernel (parallel over points); the scene arrays are built once.
+The per-point work is a numba kernel (optionally parallel over points); the scene arrays are
+built once per `Propagator`.
 """
 
 from __future__ import annotations
@@ -38,9 +39,10 @@ __all__ = ["Path", "Surfaces", "Transmitter", "path_gain", "trace_paths"]
 FLOOR_MATERIAL = "concrete"
 FLOOR_THICKNESS_M = 0.2  # floor and ceiling slabs: 20 cm concrete
 _EPS = 1e-9
+_PARALLEL_MIN = 512  # points; below this the thread start-up costs more than it saves
 
-_slab_nb = numba.njit(cache=True, inline="always")(_slab)
-_gain_db_nb = numba.njit(cache=True, inline="always")(_element_gain_db)
+_slab_nb = numba.njit(cache=True, inline="always", error_model="numpy")(_slab)
+_gain_db_nb = numba.njit(cache=True, inline="always", error_model="numpy")(_element_gain_db)
 
 
 @dataclass(frozen=True)
@@ -197,7 +199,7 @@ class _SceneArrays:
         return parallel and same_line
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def _plane(s: int, n: int, x: float, y: float, z: float, pa: NDArray[np.float64],
            pn: NDArray[np.float64], height: float) -> float:
     """Signed distance (m) of a point to reflector `s`'s plane."""
@@ -208,7 +210,7 @@ def _plane(s: int, n: int, x: float, y: float, z: float, pa: NDArray[np.float64]
     return z - height
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _point_paths(rx: NDArray[np.float64], tx: NDArray[np.float64], seq: NDArray[np.int64],
                  order: NDArray[np.int64], img: NDArray[np.float64], pa: NDArray[np.float64],
                  pu: NDArray[np.float64], pn: NDArray[np.float64], plen: NDArray[np.float64],
@@ -317,42 +319,60 @@ def _point_paths(rx: NDArray[np.float64], tx: NDArray[np.float64], seq: NDArray[
             pts[s, j, 2] = nodes[j + 1, 2]
 
 
-@numba.njit(cache=True, parallel=True)
-def _gain_kernel(points: NDArray[np.float64], headings: NDArray[np.float64],
-                 tx: NDArray[np.float64], seq: NDArray[np.int64], order: NDArray[np.int64],
-                 img: NDArray[np.float64], pa: NDArray[np.float64], pu: NDArray[np.float64],
-                 pn: NDArray[np.float64], plen: NDArray[np.float64],
-                 eta: NDArray[np.complex128], thick: NDArray[np.float64],
-                 bounds: NDArray[np.float64], k0: float, wavelength: float,
-                 tx_ant: NDArray[np.float64], tx_boresight: float,
-                 rx_ant: NDArray[np.float64], coherent: bool) -> NDArray[np.float64]:
-    """Linear path gain [N, H] (received / transmitted power, antenna gains included)."""
-    n_pts = points.shape[0]
-    n_head = headings.shape[1]
+@numba.njit(cache=True, error_model="numpy")
+def _point_gain(i: int, points: NDArray[np.float64], headings: NDArray[np.float64],
+                tx: NDArray[np.float64], seq: NDArray[np.int64], order: NDArray[np.int64],
+                img: NDArray[np.float64], pa: NDArray[np.float64], pu: NDArray[np.float64],
+                pn: NDArray[np.float64], plen: NDArray[np.float64],
+                eta: NDArray[np.complex128], thick: NDArray[np.float64],
+                bounds: NDArray[np.float64], k0: float, wavelength: float,
+                tx_ant: NDArray[np.float64], tx_boresight: float,
+                rx_ant: NDArray[np.float64], coherent: bool, result: NDArray[np.float64]
+                ) -> None:
+    """Fill `result[i, :]`: the linear path gain at point i for each of its headings."""
     n_seq = seq.shape[0]
-    result = np.zeros((n_pts, n_head))
-    for i in numba.prange(n_pts):
-        out = np.zeros((n_seq, 8))
-        pts = np.zeros((n_seq, 2, 3))
-        _point_paths(points[i], tx, seq, order, img, pa, pu, pn, plen, eta, thick, bounds,
-                     k0, wavelength, tx_ant, tx_boresight, out, pts)
-        for h in range(n_head):
-            acc = 0.0
-            re = 0.0
-            im = 0.0
-            for s in range(n_seq):
-                if out[s, 0] == 0.0:
-                    continue
-                g_rx = _gain_db_nb(rx_ant[0] > 0.5, rx_ant[1], rx_ant[2], rx_ant[3],
-                                   out[s, 6] - headings[i, h], out[s, 7])
-                p = out[s, 1] * 10.0 ** (g_rx / 10.0)
-                if coherent:
-                    amp = math.sqrt(p)
-                    re += amp * math.cos(out[s, 2])
-                    im += amp * math.sin(out[s, 2])
-                else:
-                    acc += p
-            result[i, h] = re * re + im * im if coherent else acc
+    out = np.zeros((n_seq, 8))
+    pts = np.zeros((n_seq, 2, 3))
+    _point_paths(points[i], tx, seq, order, img, pa, pu, pn, plen, eta, thick, bounds,
+                 k0, wavelength, tx_ant, tx_boresight, out, pts)
+    for h in range(headings.shape[1]):
+        acc = 0.0
+        re = 0.0
+        im = 0.0
+        for s in range(n_seq):
+            if out[s, 0] == 0.0:
+                continue
+            g_rx = _gain_db_nb(rx_ant[0] > 0.5, rx_ant[1], rx_ant[2], rx_ant[3],
+                               out[s, 6] - headings[i, h], out[s, 7])
+            p = out[s, 1] * 10.0 ** (g_rx / 10.0)
+            if coherent:
+                amp = math.sqrt(p)
+                re += amp * math.cos(out[s, 2])
+                im += amp * math.sin(out[s, 2])
+            else:
+                acc += p
+        result[i, h] = re * re + im * im if coherent else acc
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _gain_serial(points, headings, tx, seq, order, img, pa, pu, pn, plen, eta, thick,  # type: ignore[no-untyped-def]
+                 bounds, k0, wavelength, tx_ant, tx_boresight, rx_ant, coherent):
+    """Linear path gain [N, H] (received / transmitted power, antenna gains included)."""
+    result = np.zeros((points.shape[0], headings.shape[1]))
+    for i in range(points.shape[0]):
+        _point_gain(i, points, headings, tx, seq, order, img, pa, pu, pn, plen, eta, thick,
+                    bounds, k0, wavelength, tx_ant, tx_boresight, rx_ant, coherent, result)
+    return result
+
+
+@numba.njit(cache=True, parallel=True, error_model="numpy")
+def _gain_parallel(points, headings, tx, seq, order, img, pa, pu, pn, plen, eta, thick,  # type: ignore[no-untyped-def]
+                   bounds, k0, wavelength, tx_ant, tx_boresight, rx_ant, coherent):
+    """`_gain_serial`, parallel over points (numba threads)."""
+    result = np.zeros((points.shape[0], headings.shape[1]))
+    for i in numba.prange(points.shape[0]):
+        _point_gain(i, points, headings, tx, seq, order, img, pa, pu, pn, plen, eta, thick,
+                    bounds, k0, wavelength, tx_ant, tx_boresight, rx_ant, coherent, result)
     return result
 
 
@@ -381,11 +401,17 @@ def _as_headings(headings_deg: ArrayLike, n: int) -> NDArray[np.float64]:
 
 
 class Propagator:
-    """The deterministic model for one (surfaces, transmitter, receiver antenna, order)."""
+    """The deterministic model for one (surfaces, transmitter, receiver antenna, order).
+
+    `parallel` runs large batches on numba's threads. It is off by default: the serial kernel
+    already computes a whole order-2 map in a fraction of a second, and numba's OpenMP layer
+    aborts a forked child (multiprocessing) that runs a parallel kernel after its parent did.
+    """
 
     def __init__(self, surfaces: Surfaces, tx: Transmitter, rx_antenna: AntennaPattern, *,
                  reflections: int = 2,
-                 combine: Literal["incoherent", "coherent"] = "incoherent") -> None:
+                 combine: Literal["incoherent", "coherent"] = "incoherent",
+                 parallel: bool = False) -> None:
         if combine not in ("incoherent", "coherent"):
             raise ValueError(f"combine must be 'incoherent' or 'coherent', got {combine!r}")
         self.surfaces = surfaces
@@ -393,6 +419,7 @@ class Propagator:
         self.rx_antenna = rx_antenna
         self.reflections = int(reflections)
         self.combine = combine
+        self.parallel = parallel
         self._a = _SceneArrays(surfaces, tx, self.reflections)
         self._rx_ant = rx_antenna.as_array()
 
@@ -401,7 +428,8 @@ class Propagator:
         pts = _as_points(points_xyz)
         head = _as_headings(headings_deg, pts.shape[0])
         a = self._a
-        return _gain_kernel(pts, head, a.tx, a.seq, a.order, a.img, a.pa, a.pu, a.pn, a.plen,
+        kernel = _gain_parallel if self.parallel and len(pts) >= _PARALLEL_MIN else _gain_serial
+        return kernel(pts, head, a.tx, a.seq, a.order, a.img, a.pa, a.pu, a.pn, a.plen,
                             a.eta, a.thick, a.bounds, a.k0, a.wavelength, a.tx_ant,
                             a.tx_boresight, self._rx_ant, self.combine == "coherent")
 

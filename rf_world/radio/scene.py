@@ -24,12 +24,13 @@ MODEL_VERSION = "rf-1"
 class RadioScene:
     """The radio model of a mission: walls, victim transmitter, receiver antenna, randomness.
 
-    `reflections` and `combine` default to the mission's `radio` section.
+    `reflections` and `combine` default to the mission's `radio` section; `parallel` runs
+    large batches on numba threads (see `Propagator`).
     """
 
     def __init__(self, mission: Mission, *, reflections: int | None = None,
                  combine: str | None = None,
-                 geometry: FloorPlanGeometry | None = None) -> None:
+                 geometry: FloorPlanGeometry | None = None, parallel: bool = False) -> None:
         self.mission = mission
         radio = mission.radio
         self.reflections = radio.reflections if reflections is None else int(reflections)
@@ -40,7 +41,8 @@ class RadioScene:
         self.rx_antenna = AntennaPattern.from_mission(mission.uav.receiver.antenna)
         self.propagator = Propagator(self.surfaces, self.transmitter, self.rx_antenna,
                                      reflections=self.reflections,
-                                     combine=self.combine)  # type: ignore[arg-type]
+                                     combine=self.combine,  # type: ignore[arg-type]
+                                     parallel=parallel)
         self.threshold_dbm = found_threshold_dbm(mission.victim.tx_power_dbm,
                                                  mission.victim.frequency_hz,
                                                  mission.search.found_radius_m)

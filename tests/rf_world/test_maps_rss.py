@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from rf_support import small_mission
+from rf_support import MISSIONS, small_mission
 
 from rf_world.errors import MapError
 from rf_world.geometry import FloorPlanGeometry
@@ -201,3 +201,39 @@ def test_found_region_is_near_the_victim_and_reachable(paper_mission: Mission) -
     dx, dy = np.abs(fx - ix), np.abs(fy - iy)
     octile = np.min(np.maximum(dx, dy) + (np.sqrt(2) - 1) * np.minimum(dx, dy))
     assert dist[iy, ix] > octile * grid.spec.spacing_m + 2.0
+
+
+def _child_map_max(mission: Mission) -> float:
+    return float(compute_map(mission).rss_dbm.max())
+
+
+def test_regression_forked_workers_can_compute_maps() -> None:
+    """numba's GNU OpenMP layer aborts forked children: maps must not need it by default."""
+    import multiprocessing as mp
+
+    m = small_mission(radio={"reflections": 1})
+    expected = float(compute_map(m).rss_dbm.max())
+    pool = mp.get_context("fork").Pool(1)
+    try:
+        got = pool.map_async(_child_map_max, [m]).get(timeout=120)
+    finally:
+        pool.terminate()
+    assert got == [expected]
+
+
+def test_parallel_kernel_matches_serial() -> None:
+    """Run in a subprocess: once OpenMP has started, this process could not fork safely."""
+    import subprocess
+    import sys
+
+    code = (
+        "import numpy as np\n"
+        "from rf_world.mission import load_mission\n"
+        "from rf_world.maps import compute_map\n"
+        f"m = load_mission({str(MISSIONS / 'floorplan2.yaml')!r})\n"
+        "a = compute_map(m).rss_dbm\n"
+        "b = compute_map(m, parallel=True).rss_dbm\n"
+        "print(float(np.abs(a - b).max()))\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=300, check=True)
+    assert float(proc.stdout.strip()) == 0.0
