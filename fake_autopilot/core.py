@@ -117,6 +117,8 @@ class Autopilot:
         self.counters: Counter[str] = Counter()
         self.outbox: list[tuple[int | None, Msg]] = []
         self.heartbeat_now = False
+        self._stale_guided_flag = False
+        self._last_base_mode = 0
         self.sim_t = 0.0
         self.now_wall = 0.0
         self.reset_vehicle()
@@ -430,6 +432,8 @@ class Autopilot:
                 self.position_ok) and self.flying:
             return Result.FAILED, "no position estimate"
         changed = custom != self.mode
+        if changed and self._last_base_mode & 8 and not self.p.base_mode(custom, False) & 8:
+            self._stale_guided_flag = True
         self.mode = custom
         self.offboard_failsafe_since = None
         self._enter(behaviour)
@@ -514,6 +518,8 @@ class Autopilot:
         self.armed = False
         self.phase = "ground"
         self.text(Severity.INFO, reason)
+        if self.p.name == "ardupilot":  # as recorded: a change notification at each disarm
+            self.outbox.append((None, self._param_msg("MOT_THST_HOVER", 65535)))
         if self.p.extra_heartbeat_on_arm:
             self.heartbeat_now = True
         return Result.ACCEPTED
@@ -890,9 +896,19 @@ class Autopilot:
 
     # ==== telemetry =======================================================================
     def heartbeat(self) -> Msg:
+        """The HEARTBEAT as of now (ArduPilot quirks as recorded: GUIDED_ENABLED is set while
+        booting and in the first heartbeat after leaving a mode that had it)."""
+        base = self.p.base_mode(self.mode, self.armed)
+        if self.p.name == "ardupilot":
+            if self.booting:
+                base |= 8
+            if self._stale_guided_flag:
+                base |= 8
+                self._stale_guided_flag = False
+            self._last_base_mode = base
         return Msg("HEARTBEAT", {
             "type": 2, "autopilot": self.p.autopilot,
-            "base_mode": self.p.base_mode(self.mode, self.armed), "custom_mode": self.mode,
+            "base_mode": base, "custom_mode": self.mode,
             "system_status": self.p.system_status(booting=self.booting, armed=self.armed,
                                                   flying=self.flying),
             "mavlink_version": 3})

@@ -263,6 +263,7 @@ def _copter_params(takeoff_alt_m: float, speed_mps: float) -> tuple[Param, ...]:
         Param("BATT_FS_CRT_ACT", 1, i8),
         Param("EK3_SRC1_POSXY", 3, i8),
         Param("MIS_TOTAL", 0, i16, read_only=True),
+        Param("MOT_THST_HOVER", 0.35),
         Param("STAT_RUNTIME", 0, i32, read_only=True),
         *_COMMON_FAKE_PARAMS,
     )

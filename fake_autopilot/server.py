@@ -26,7 +26,7 @@ from rf_world.mission import Mission
 __all__ = ["AutopilotServer", "run"]
 
 POSE_PERIOD_S = 0.05        # sim seconds between Zenoh pose samples (20 Hz sim)
-HEARTBEAT_PERIOD_S = 1.0    # wall seconds
+HEARTBEAT_PERIOD_S = 1.0    # sim seconds (as SITL with speed-up), but never slower than 1 Hz wall
 MAX_PEERS = 8
 PEER_TIMEOUT_S = 30.0
 
@@ -211,12 +211,12 @@ class AutopilotServer:
 
     def flush(self) -> None:
         core = self.core
-        if core.heartbeat_now:
-            core.heartbeat_now = False
-            self._send_heartbeat()
         box, core.outbox = core.outbox, []
         for link_id, msg in box:
             self.send(link_id, msg)
+        if core.heartbeat_now:
+            core.heartbeat_now = False
+            self._send_heartbeat()
 
     def _send_heartbeat(self) -> None:
         self.send(None, self.core.heartbeat())
@@ -244,7 +244,8 @@ class AutopilotServer:
                     self._wall0 = now
                 break
         if now >= self._next_hb:
-            self._next_hb = max(self._next_hb + HEARTBEAT_PERIOD_S, now - 0.5)
+            period = HEARTBEAT_PERIOD_S / max(1.0, self.config.speed)
+            self._next_hb = max(self._next_hb + period, now - period / 2)
             self._send_heartbeat()
         built: dict[int, Msg | None] = {}
         for link_id, mid in core.streams.due(now, self.config.speed):
