@@ -63,6 +63,10 @@ SLOW_ORIGIN_S = 20.0
 SLOW_ARMABLE_MANUAL_S = 23.6
 SLOW_GPS_S = 41.6
 
+_INT_RANGE = {ParamType.UINT8: (0, 255), ParamType.INT8: (-128, 127),
+              ParamType.UINT16: (0, 65535), ParamType.INT16: (-32768, 32767),
+              ParamType.UINT32: (0, 2 ** 32 - 1), ParamType.INT32: (-(2 ** 31), 2 ** 31 - 1)}
+
 
 @dataclass(frozen=True)
 class Setpoint:
@@ -220,8 +224,8 @@ class Autopilot:
         return x, y, self.kin.altitude_m, self.kin.heading_deg
 
     # ==== output helpers ==================================================================
-    def _send(self, name: str, link: int | None = None, **fields: object) -> None:
-        self.outbox.append((link, Msg(name, fields)))
+    def _send(self, msg_name: str, link: int | None = None, /, **fields: object) -> None:
+        self.outbox.append((link, Msg(msg_name, fields)))
 
     def text(self, severity: int, text: str, *, key: str | None = None,
              every_s: float = 0.0) -> None:
@@ -291,8 +295,12 @@ class Autopilot:
             self._send("MISSION_ACK", link, target_system=m.src_system,
                        target_component=m.src_component, type=0, mission_type=m.mission_type)
         elif isinstance(m, GpsGlobalOrigin):
-            self.origin = (m.latitude * 1e-7, m.longitude * 1e-7, m.altitude * 1e-3)
-            self._send("GPS_GLOBAL_ORIGIN", None, **self._origin_fields())
+            lat, lon, alt = m.latitude * 1e-7, m.longitude * 1e-7, m.altitude * 1e-3
+            if abs(lat) <= 89.0 and abs(lon) <= 180.0 and -1000.0 <= alt <= 10000.0:
+                self.origin = (lat, lon, alt)
+                self._send("GPS_GLOBAL_ORIGIN", None, **self._origin_fields())
+            else:
+                self._count("origin_refused")
         elif isinstance(m, RequestDataStream):
             groups = (tuple(DATA_STREAM_GROUPS) if m.stream_id == 0
                       else (m.stream_id,))
@@ -350,6 +358,10 @@ class Autopilot:
                     return Result.DENIED
                 lat, lon = (p[4] * 1e-7, p[5] * 1e-7) if c.is_int else (p[4], p[5])
                 n, e = global_to_ned(self.origin[0], self.origin[1], lat, lon)
+                x, y = self.kin.plan_xy(n, e)
+                if not (0 <= x <= self.size_m[0] and 0 <= y <= self.size_m[1]):
+                    self.text(Severity.WARNING, "Home refused: outside the building")
+                    return self._failed()
                 self.home = (n, e, 0.0)
             after.append(self._home_msg())
             return Result.ACCEPTED
@@ -366,6 +378,8 @@ class Autopilot:
             return Result.DENIED if self.p.name == "px4" else Result.FAILED
         if cmd == Cmd.SET_MESSAGE_INTERVAL:
             mid = int(p[0])
+            if not math.isfinite(p[1]):
+                return Result.DENIED
             if mid != 0:
                 self.streams.set_interval_us(link, mid, p[1])
             return Result.ACCEPTED
@@ -741,7 +755,8 @@ class Autopilot:
         value = self.p.decode_param(m.raw, m.param_type if m.param_type else ptype)
         if name not in self.param_ro and math.isfinite(value):
             if ptype != ParamType.REAL32:
-                value = float(int(value))
+                lo, hi = _INT_RANGE.get(ptype, (-(2 ** 31), 2 ** 31 - 1))
+                value = float(max(lo, min(hi, int(value))))
             self.params[name] = value
             self._apply_param(name)
         index = 65535 if self.p.echo_index_on_named_read else self.param_index[name]

@@ -16,6 +16,7 @@ from rf_world.geometry import FloorPlanGeometry
 __all__ = ["Limits", "Guidance", "Kinematics", "Battery", "wrap_pi"]
 
 G = 9.80665
+STOP_MARGIN_M = 1e-3  # FloorPlanGeometry.stop_point's default margin
 
 
 def wrap_pi(a: float) -> float:
@@ -107,8 +108,9 @@ class Kinematics:
         """Where the move a -> b (plan xy) ends, and whether a wall stopped it.
 
         Inside a disk around a point of known clearance c, every disk of radius r whose centre
-        stays within c - r of that point is wall free, so short steps there skip the exact
-        test. The exact test is `FloorPlanGeometry.stop_point`.
+        stays within c - r - 1 mm of that point is wall free (with the stop margin to spare),
+        so short steps there skip the exact test. The exact test is
+        `FloorPlanGeometry.stop_point`.
         """
         fc = self._free_centre
         if fc is not None:
@@ -117,7 +119,8 @@ class Kinematics:
                     and math.hypot(b[0] - fc[0], b[1] - fc[1]) < lim):
                 return b, False
         clearance = self.geometry.clearance(a)
-        margin = clearance - self.radius_m - 1e-6
+        # keep the wall rule's 1 mm stop margin inside the cached disk too
+        margin = clearance - self.radius_m - STOP_MARGIN_M
         if margin > 0.05:
             self._free_centre, self._free_radius = a, margin
             if math.hypot(b[0] - a[0], b[1] - a[1]) < margin:

@@ -129,7 +129,11 @@ class AutopilotServer:
         tick = min(0.005, max(0.001, self._dt / self.config.speed))
         try:
             while not self._stop.is_set():
-                self.tick()
+                try:
+                    self.tick()
+                except Exception:  # noqa: BLE001 - keep flying; the log shows the bug
+                    self.counters["tick_crash"] += 1
+                    self.log.exception("tick failed")
                 with contextlib.suppress(TimeoutError):
                     await asyncio.wait_for(self._stop.wait(), timeout=tick)
         finally:

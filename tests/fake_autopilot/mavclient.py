@@ -20,6 +20,9 @@ class Client:
                                                source_component=source[1])
         self.seen: list[Any] = []
         self._last_hb_sent = 0.0
+        self.stream: Callable[[], None] | None = None
+        """Called at 20 Hz while waiting (e.g. to stream offboard setpoints)."""
+        self._last_stream = 0.0
 
     @property
     def mav(self) -> Any:
@@ -34,9 +37,13 @@ class Client:
         self._last_hb_sent = time.monotonic()
 
     def recv(self, timeout: float = 0.2) -> Any:
-        if time.monotonic() - self._last_hb_sent > 1.0:
+        now = time.monotonic()
+        if now - self._last_hb_sent > 1.0:
             self.heartbeat()
-        m = self.conn.recv_match(blocking=True, timeout=timeout)
+        if self.stream is not None and now - self._last_stream >= 0.05:
+            self._last_stream = now
+            self.stream()
+        m = self.conn.recv_match(blocking=True, timeout=min(timeout, 0.05))
         if m is not None and m.get_type() != "BAD_DATA":
             self.seen.append(m)
         return m
