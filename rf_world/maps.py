@@ -14,7 +14,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
-import tempfile
+import uuid
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -32,7 +32,7 @@ if TYPE_CHECKING:
     from matplotlib.axes import Axes
 
 __all__ = ["MAP_FORMAT", "RssMap", "compute_map", "default_cache_dir", "draw_plan", "load_map",
-           "map_for", "plot_heatmap", "save_map"]
+           "map_for", "place_legend", "plot_heatmap", "save_map"]
 
 MAP_FORMAT = "rf-world-map/1"
 _KEYS = ("rss_dbm", "x_m", "y_m", "free", "found", "threshold_dbm", "meta")
@@ -111,16 +111,17 @@ def save_map(m: RssMap, path: str | os.PathLike[str]) -> Path:
     """Write a map as .npz (atomically: a temporary file renamed into place)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
+    # A unique sibling, created with the umask's permissions (mkstemp would make it 0600).
+    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex}.tmp")
     try:
-        with os.fdopen(fd, "wb") as fh:
+        with open(tmp, "xb") as fh:
             np.savez_compressed(fh, rss_dbm=m.rss_dbm.astype(np.float32), x_m=m.x_m, y_m=m.y_m,
                                 free=m.free.astype(bool), found=m.found.astype(bool),
                                 threshold_dbm=np.float64(m.threshold_dbm),
                                 meta=np.array(json.dumps(m.meta, sort_keys=True)))
         os.replace(tmp, path)
     except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+        tmp.unlink(missing_ok=True)
         raise
     return path
 
@@ -205,7 +206,7 @@ def draw_plan(ax: Axes, mission: Mission, *, victim: bool = True, start: bool = 
     for p in geo.pieces:
         xs, ys = (p.a[0], p.b[0]), (p.a[1], p.b[1])
         if p.kind == 2:
-            ax.plot(xs, ys, color="#00b4ff", linewidth=3.2, solid_capstyle="butt", zorder=5)
+            ax.plot(xs, ys, color="#ff8c00", linewidth=3.2, solid_capstyle="butt", zorder=5)
         else:
             ax.plot(xs, ys, color="black", linewidth=1.2 + 6.0 * p.thickness_m,
                     solid_capstyle="projecting", zorder=4)
@@ -218,10 +219,10 @@ def draw_plan(ax: Axes, mission: Mission, *, victim: bool = True, start: bool = 
         u = _host_direction(mission, i)
         c = np.asarray(op.center, float)
         lo, hi = c - u * op.width_m / 2, c + u * op.width_m / 2
-        ax.plot([lo[0], hi[0]], [lo[1], hi[1]], color="#39e639", linewidth=3.2,
+        ax.plot([lo[0], hi[0]], [lo[1], hi[1]], color="#ff00ff", linewidth=3.2,
                 solid_capstyle="butt", zorder=5)
-    ax.plot([], [], color="#39e639", linewidth=3, label="door")
-    ax.plot([], [], color="#00b4ff", linewidth=3, label="window")
+    ax.plot([], [], color="#ff00ff", linewidth=3, label="door")
+    ax.plot([], [], color="#ff8c00", linewidth=3, label="window")
     if victim:
         vx, vy = mission.victim.position
         ax.plot(vx, vy, marker="*", markersize=14, color="red", markeredgecolor="white",
@@ -241,7 +242,22 @@ def draw_plan(ax: Axes, mission: Mission, *, victim: bool = True, start: bool = 
     ax.set_xlabel("x (m, east)")
     ax.set_ylabel("y (m, north)")
     if legend:
-        ax.legend(loc="upper left", fontsize=7, framealpha=0.8)
+        place_legend(ax)
+
+
+def place_legend(ax: Axes) -> None:
+    """The plan's legend in one row under the x label (for figures saved with a tight box).
+
+    Call it after everything that resizes the axes (colour bars) has been added.
+    """
+    fig = ax.figure
+    ax.apply_aspect()
+    pos = ax.get_position()
+    height_in = float(fig.get_size_inches()[1]) if hasattr(fig, "get_size_inches") else 6.0
+    below = 34.0 / (height_in * 72.0)  # 34 pt: tick labels and the x label
+    fig.legend(*ax.get_legend_handles_labels(), loc="upper center",
+               bbox_to_anchor=(pos.x0 + pos.width / 2, pos.y0 - below), ncol=5, fontsize=7,
+               frameon=False, handlelength=1.5, columnspacing=1.0)
 
 
 def _host_direction(mission: Mission, host: int) -> NDArray[np.float64]:
@@ -264,6 +280,7 @@ def plot_heatmap(mission: Mission, rss_map: RssMap, path: str | os.PathLike[str]
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.patches import Rectangle
 
     if heading is None or heading == "best":
         data = rss_map.best_dbm()
@@ -284,10 +301,15 @@ def plot_heatmap(mission: Mission, rss_map: RssMap, path: str | os.PathLike[str]
     img = ax.imshow(shown, origin="lower", extent=extent, cmap="viridis", vmin=vmin, vmax=vmax,
                     interpolation="nearest", zorder=1)
     if rss_map.found.any():
-        ax.contour(rss_map.x_m, rss_map.y_m, rss_map.found.astype(float), levels=[0.5],
-                   colors="red", linewidths=1.2, zorder=3)
-    draw_plan(ax, mission)
+        fy, fx = np.nonzero(rss_map.found)
+        for ix, iy in zip(fx, fy, strict=True):  # outline every found cell
+            ax.add_patch(Rectangle((rss_map.x_m[ix] - s / 2, rss_map.y_m[iy] - s / 2), s, s,
+                                   fill=False, edgecolor="red", linewidth=1.0, zorder=3))
+        ax.plot([], [], marker="s", markerfacecolor="none", markeredgecolor="red",
+                linestyle="none", label="found")
+    draw_plan(ax, mission, legend=False)
     fig.colorbar(img, ax=ax, label="RSS (dBm)", shrink=0.8)
+    place_legend(ax)
     meta = rss_map.meta
     f_ghz = float(meta.get("frequency_hz", mission.victim.frequency_hz)) / 1e9
     n_found = int(rss_map.found.sum())

@@ -13,6 +13,7 @@ and G_max = `gain_dbi` (0 dBi by default, as in the paper). `omni` is `gain_dbi`
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -25,7 +26,7 @@ SLA_V_DB = 30.0  # TR 38.901 vertical side-lobe limit
 
 
 def _element_gain_db(directional: bool, gain_dbi: float, beamwidth_deg: float,
-                     front_to_back_db: float, phi_deg, theta_deg):  # type: ignore[no-untyped-def]
+                     front_to_back_db: float, phi_deg: Any, theta_deg: Any) -> Any:
     """TR 38.901 element gain (dBi); numpy-only so numba compiles the same source for scalars."""
     if not directional:
         return gain_dbi + 0.0 * phi_deg

@@ -20,6 +20,7 @@ numpy arrays here and scalars inside the numba propagation kernel.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -75,7 +76,8 @@ def complex_permittivity(material: str | int, frequency_hz: float) -> complex:
     return complex(eps, -17.98 * sigma / f_ghz)
 
 
-def _slab(eta: complex, thickness_m: float, k0: float, cos_theta):  # type: ignore[no-untyped-def]
+def _slab(eta: complex, thickness_m: float, k0: float, cos_theta: Any
+          ) -> tuple[Any, Any, Any, Any]:
     """(R_te, R_tm, T_te, T_tm) of a slab; `cos_theta` of the incidence angle (scalar or array).
 
     Written with numpy functions only so that numba can compile it for scalars.

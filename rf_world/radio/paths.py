@@ -39,6 +39,7 @@ __all__ = ["Path", "Surfaces", "Transmitter", "path_gain", "trace_paths"]
 FLOOR_MATERIAL = "concrete"
 FLOOR_THICKNESS_M = 0.2  # floor and ceiling slabs: 20 cm concrete
 _EPS = 1e-9
+_END_TOL = 1e-7  # m: wall ends are closed this much beyond their end points
 _PARALLEL_MIN = 512  # points; below this the thread start-up costs more than it saves
 
 _slab_nb = numba.njit(cache=True, inline="always", error_model="numpy")(_slab)
@@ -166,6 +167,14 @@ class _SceneArrays:
         if reflections > 2:
             raise ValueError("reflections above order 2 are not modelled")
         self.sequences = seqs
+        # Plane id of every reflector: collinear panels share one; floor n, ceiling n + 1.
+        plane = np.arange(n + 2, dtype=np.int64)
+        for i in range(n):
+            for j in range(i):
+                if self._coplanar(i, j):
+                    plane[i] = plane[j]
+                    break
+        self.plane = plane
         s_count = len(seqs)
         self.seq = np.full((s_count, 2), -1, dtype=np.int64)
         self.order = np.zeros(s_count, dtype=np.int64)
@@ -212,7 +221,8 @@ def _plane(s: int, n: int, x: float, y: float, z: float, pa: NDArray[np.float64]
 
 @numba.njit(cache=True, error_model="numpy")
 def _point_paths(rx: NDArray[np.float64], tx: NDArray[np.float64], seq: NDArray[np.int64],
-                 order: NDArray[np.int64], img: NDArray[np.float64], pa: NDArray[np.float64],
+                 order: NDArray[np.int64], img: NDArray[np.float64], plane: NDArray[np.int64],
+                 pa: NDArray[np.float64],
                  pu: NDArray[np.float64], pn: NDArray[np.float64], plen: NDArray[np.float64],
                  eta: NDArray[np.complex128], thick: NDArray[np.float64],
                  bounds: NDArray[np.float64], k0: float, wavelength: float,
@@ -223,6 +233,7 @@ def _point_paths(rx: NDArray[np.float64], tx: NDArray[np.float64], seq: NDArray[
     n = pa.shape[0]
     height = bounds[2]
     nodes = np.empty((4, 3))
+    cross = np.empty((max(n, 1), 3))  # per leg: (t along the leg, power factor, phase)
     for s in range(seq.shape[0]):
         k = order[s]
         out[s, 0] = 0.0
@@ -272,20 +283,48 @@ def _point_paths(rx: NDArray[np.float64], tx: NDArray[np.float64], seq: NDArray[
             length += dl
             if dl <= 0.0:
                 continue
-            # Walls crossed by this leg.
+            # Walls crossed by this leg. The planes reflecting at its two ends are skipped; any
+            # other wall whose plane a node lies on counts as crossed once, by the leg ending
+            # there (a floor reflection point on a wall's centre line is inside that wall).
+            # Wall ends are closed by a small tolerance so that no ray slips through the point
+            # where walls meet, and walls crossed at one and the same point (a corner, a T
+            # junction) count once, with the strongest loss.
+            ex0 = plane[seq[s, leg - 1]] if leg > 0 else -1
+            ex1 = plane[seq[s, leg]] if leg < k else -1
+            n_cross = 0
             for w in range(n):
+                if plane[w] == ex0 or plane[w] == ex1:
+                    continue
                 fp = (px - pa[w, 0]) * pn[w, 0] + (py - pa[w, 1]) * pn[w, 1]
                 fq = fp + dx * pn[w, 0] + dy * pn[w, 1]
-                if not ((fp > _EPS and fq < -_EPS) or (fp < -_EPS and fq > _EPS)):
+                if (fp > _EPS and fq > _EPS) or (fp < -_EPS and fq < -_EPS):
                     continue
+                if abs(fp) <= _EPS:
+                    continue  # starts on the plane: counted by the leg that ended there
                 t = fp / (fp - fq)
                 uu = (px + t * dx - pa[w, 0]) * pu[w, 0] + (py + t * dy - pa[w, 1]) * pu[w, 1]
-                if uu < 0.0 or uu > plen[w]:
+                if uu < -_END_TOL or uu > plen[w] + _END_TOL:
                     continue
                 ct = abs(dx * pn[w, 0] + dy * pn[w, 1]) / dl
                 _r_te, _r_tm, t_te, t_tm = _slab_nb(eta[w], thick[w], k0, ct)
-                power *= 0.5 * (abs(t_te) ** 2 + abs(t_tm) ** 2)
-                phase += math.atan2(t_te.imag, t_te.real)
+                pw = 0.5 * (abs(t_te) ** 2 + abs(t_tm) ** 2)
+                ph = math.atan2(t_te.imag, t_te.real)
+                same = -1
+                for c in range(n_cross):
+                    if abs(cross[c, 0] - t) * dl <= _END_TOL:
+                        same = c
+                        break
+                if same < 0:
+                    cross[n_cross, 0] = t
+                    cross[n_cross, 1] = pw
+                    cross[n_cross, 2] = ph
+                    n_cross += 1
+                elif pw < cross[same, 1]:
+                    cross[same, 1] = pw
+                    cross[same, 2] = ph
+            for c in range(n_cross):
+                power *= cross[c, 1]
+                phase += cross[c, 2]
             # Reflection at the end of this leg.
             if leg < k:
                 r = seq[s, leg]
@@ -322,7 +361,8 @@ def _point_paths(rx: NDArray[np.float64], tx: NDArray[np.float64], seq: NDArray[
 @numba.njit(cache=True, error_model="numpy")
 def _point_gain(i: int, points: NDArray[np.float64], headings: NDArray[np.float64],
                 tx: NDArray[np.float64], seq: NDArray[np.int64], order: NDArray[np.int64],
-                img: NDArray[np.float64], pa: NDArray[np.float64], pu: NDArray[np.float64],
+                img: NDArray[np.float64], plane: NDArray[np.int64],
+                pa: NDArray[np.float64], pu: NDArray[np.float64],
                 pn: NDArray[np.float64], plen: NDArray[np.float64],
                 eta: NDArray[np.complex128], thick: NDArray[np.float64],
                 bounds: NDArray[np.float64], k0: float, wavelength: float,
@@ -333,7 +373,7 @@ def _point_gain(i: int, points: NDArray[np.float64], headings: NDArray[np.float6
     n_seq = seq.shape[0]
     out = np.zeros((n_seq, 8))
     pts = np.zeros((n_seq, 2, 3))
-    _point_paths(points[i], tx, seq, order, img, pa, pu, pn, plen, eta, thick, bounds,
+    _point_paths(points[i], tx, seq, order, img, plane, pa, pu, pn, plen, eta, thick, bounds,
                  k0, wavelength, tx_ant, tx_boresight, out, pts)
     for h in range(headings.shape[1]):
         acc = 0.0
@@ -355,24 +395,40 @@ def _point_gain(i: int, points: NDArray[np.float64], headings: NDArray[np.float6
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _gain_serial(points, headings, tx, seq, order, img, pa, pu, pn, plen, eta, thick,  # type: ignore[no-untyped-def]
-                 bounds, k0, wavelength, tx_ant, tx_boresight, rx_ant, coherent):
+def _gain_serial(points: NDArray[np.float64], headings: NDArray[np.float64],
+                tx: NDArray[np.float64], seq: NDArray[np.int64], order: NDArray[np.int64],
+                img: NDArray[np.float64], plane: NDArray[np.int64],
+                pa: NDArray[np.float64], pu: NDArray[np.float64],
+                pn: NDArray[np.float64], plen: NDArray[np.float64],
+                eta: NDArray[np.complex128], thick: NDArray[np.float64],
+                bounds: NDArray[np.float64], k0: float, wavelength: float,
+                tx_ant: NDArray[np.float64], tx_boresight: float,
+                rx_ant: NDArray[np.float64], coherent: bool) -> NDArray[np.float64]:
     """Linear path gain [N, H] (received / transmitted power, antenna gains included)."""
     result = np.zeros((points.shape[0], headings.shape[1]))
     for i in range(points.shape[0]):
-        _point_gain(i, points, headings, tx, seq, order, img, pa, pu, pn, plen, eta, thick,
-                    bounds, k0, wavelength, tx_ant, tx_boresight, rx_ant, coherent, result)
+        _point_gain(i, points, headings, tx, seq, order, img, plane, pa, pu, pn, plen, eta,
+                    thick, bounds, k0, wavelength, tx_ant, tx_boresight, rx_ant, coherent,
+                    result)
     return result
 
 
 @numba.njit(cache=True, parallel=True, error_model="numpy")
-def _gain_parallel(points, headings, tx, seq, order, img, pa, pu, pn, plen, eta, thick,  # type: ignore[no-untyped-def]
-                   bounds, k0, wavelength, tx_ant, tx_boresight, rx_ant, coherent):
+def _gain_parallel(points: NDArray[np.float64], headings: NDArray[np.float64],
+                  tx: NDArray[np.float64], seq: NDArray[np.int64], order: NDArray[np.int64],
+                  img: NDArray[np.float64], plane: NDArray[np.int64],
+                  pa: NDArray[np.float64], pu: NDArray[np.float64],
+                  pn: NDArray[np.float64], plen: NDArray[np.float64],
+                  eta: NDArray[np.complex128], thick: NDArray[np.float64],
+                  bounds: NDArray[np.float64], k0: float, wavelength: float,
+                  tx_ant: NDArray[np.float64], tx_boresight: float,
+                  rx_ant: NDArray[np.float64], coherent: bool) -> NDArray[np.float64]:
     """`_gain_serial`, parallel over points (numba threads)."""
     result = np.zeros((points.shape[0], headings.shape[1]))
     for i in numba.prange(points.shape[0]):
-        _point_gain(i, points, headings, tx, seq, order, img, pa, pu, pn, plen, eta, thick,
-                    bounds, k0, wavelength, tx_ant, tx_boresight, rx_ant, coherent, result)
+        _point_gain(i, points, headings, tx, seq, order, img, plane, pa, pu, pn, plen, eta,
+                    thick, bounds, k0, wavelength, tx_ant, tx_boresight, rx_ant, coherent,
+                    result)
     return result
 
 
@@ -429,7 +485,7 @@ class Propagator:
         head = _as_headings(headings_deg, pts.shape[0])
         a = self._a
         kernel = _gain_parallel if self.parallel and len(pts) >= _PARALLEL_MIN else _gain_serial
-        return kernel(pts, head, a.tx, a.seq, a.order, a.img, a.pa, a.pu, a.pn, a.plen,
+        return kernel(pts, head, a.tx, a.seq, a.order, a.img, a.plane, a.pa, a.pu, a.pn, a.plen,
                             a.eta, a.thick, a.bounds, a.k0, a.wavelength, a.tx_ant,
                             a.tx_boresight, self._rx_ant, self.combine == "coherent")
 
@@ -446,7 +502,7 @@ class Propagator:
         n_seq = a.seq.shape[0]
         out = np.zeros((n_seq, 8))
         pts = np.zeros((n_seq, 2, 3))
-        _point_paths(rx, a.tx, a.seq, a.order, a.img, a.pa, a.pu, a.pn, a.plen, a.eta,
+        _point_paths(rx, a.tx, a.seq, a.order, a.img, a.plane, a.pa, a.pu, a.pn, a.plen, a.eta,
                      a.thick, a.bounds, a.k0, a.wavelength, a.tx_ant, a.tx_boresight, out, pts)
         paths = []
         for s in np.flatnonzero(out[:, 0]):

@@ -326,3 +326,31 @@ def test_a_doorway_is_a_gap_and_walls_end_where_they_end() -> None:
         expected = friis_dbm(np.linalg.norm(delta)) - slab_transmission_loss_db(
             material, thickness, F, angle)
         assert scene.rss_dbm([behind], 0.0)[0] == pytest.approx(float(expected), abs=0.01)
+
+
+def test_regression_floor_reflection_on_a_wall_line_pays_the_wall() -> None:
+    """A floor reflection point exactly under a wall's centre line used to skip its loss."""
+    walls = Surfaces.of([((10.0, -50.0), (10.0, 50.0), 0.2, "concrete")], floor=True)
+    tx = Transmitter(position_m=(14.0, 5.0, 1.0), power_dbm=25.0, frequency_hz=F)
+    prop = Propagator(walls, tx, OMNI, reflections=1)
+
+    def floor_path_db(x: float) -> float:
+        (p,) = [p for p in prop.trace([x, 5.0, 1.5]) if p.surfaces == (1,)]
+        return 10 * math.log10(p.power_gain)
+
+    at = floor_path_db(4.0)  # the floor reflection point is (10, 5, 0), on the wall's line
+    np.testing.assert_allclose([floor_path_db(3.99), floor_path_db(4.01)], [at, at], atol=0.1)
+
+
+def test_regression_a_ray_through_a_room_corner_is_not_counted_twice_or_leaked() -> None:
+    """Walls meeting at (30, 75); the victim's ray to cells on x - y = -45 passes the corner."""
+    corner = Surfaces.of([((30.0, 75.0), (50.0, 75.0), 0.2, "concrete"),
+                          ((30.0, 75.0), (30.0, 100.0), 0.2, "concrete")])
+    tx = Transmitter(position_m=(45.0, 90.0, 1.5), power_dbm=25.0, frequency_hz=F)
+    prop = Propagator(corner, tx, OMNI, reflections=0)
+    exact = prop.rss_dbm([[10.0, 55.0, 1.5]], 0.0)[0, 0]
+    beside = prop.rss_dbm([[10.0, 55.001, 1.5], [10.001, 55.0, 1.5]], 0.0)[:, 0]
+    np.testing.assert_allclose(beside, exact, atol=0.05)
+    one_wall = friis_dbm(np.array(math.dist((45, 90), (10, 55)))) - slab_transmission_loss_db(
+        "concrete", 0.2, F, 45.0)
+    assert exact == pytest.approx(float(one_wall), abs=0.01)
