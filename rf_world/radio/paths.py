@@ -34,7 +34,7 @@ from rf_world.radio.antennas import AntennaPattern, _element_gain_db
 from rf_world.radio.freespace import wavelength_m
 from rf_world.radio.materials import _slab, complex_permittivity
 
-__all__ = ["Path", "Surfaces", "Transmitter", "path_gain", "trace_paths"]
+__all__ = ["Path", "Propagator", "Surfaces", "Transmitter", "path_gain", "trace_paths"]
 
 FLOOR_MATERIAL = "concrete"
 FLOOR_THICKNESS_M = 0.2  # floor and ceiling slabs: 20 cm concrete
@@ -52,11 +52,12 @@ class Surfaces:
 
     `panels`: vertical wall slabs. `floor`/`ceiling`: whether those planes reflect (a
     `height_m` ceiling always bounds the scene). Floor and ceiling are slabs of
-    `slab_material` and `slab_thickness_m`.
+    `slab_material` and `slab_thickness_m` covering [0, size_x] x [0, size_y], or the whole
+    plane when `size_m` is None.
     """
 
     panels: Panels
-    size_m: tuple[float, float]
+    size_m: tuple[float, float] | None
     height_m: float
     floor: bool = True
     ceiling: bool = True
@@ -72,7 +73,7 @@ class Surfaces:
 
     @classmethod
     def of(cls, walls: list[tuple[tuple[float, float], tuple[float, float], float, str]],
-           *, size_m: tuple[float, float] = (1e4, 1e4), height_m: float = 3.0,
+           *, size_m: tuple[float, float] | None = None, height_m: float = 3.0,
            floor: bool = False, ceiling: bool = False) -> Surfaces:
         """A scene from explicit `(from, to, thickness_m, material)` walls (tests, studies)."""
         n = len(walls)
@@ -130,6 +131,8 @@ class _SceneArrays:
     """Flat arrays of a (surfaces, transmitter, order) triple, as the kernel wants them."""
 
     def __init__(self, surfaces: Surfaces, tx: Transmitter, reflections: int) -> None:
+        if not 0 <= reflections <= 2:
+            raise ValueError(f"reflection order must be 0, 1 or 2, got {reflections}")
         p = surfaces.panels
         n = len(p)
         d = p.b - p.a
@@ -147,7 +150,10 @@ class _SceneArrays:
         eta += [complex_permittivity(surfaces.slab_material, f)] * 2
         self.eta = np.asarray(eta, dtype=np.complex128)
         self.thick = np.concatenate([p.thickness_m, [surfaces.slab_thickness_m] * 2]).astype(float)
-        self.bounds = np.array([surfaces.size_m[0], surfaces.size_m[1], surfaces.height_m])
+        # Floor/ceiling extent (x_max, y_max; from 0) and the ceiling height.
+        w, h = surfaces.size_m if surfaces.size_m is not None else (math.inf, math.inf)
+        x_min = 0.0 if surfaces.size_m is not None else -math.inf
+        self.bounds = np.array([w, h, surfaces.height_m, x_min])
         self.k0 = 2.0 * math.pi / wavelength_m(f)
         self.wavelength = wavelength_m(f)
         self.tx = np.asarray(tx.position_m, dtype=float)
@@ -164,8 +170,6 @@ class _SceneArrays:
         if reflections >= 2:
             seqs += [(s1, s2) for s1 in reflectors for s2 in reflectors
                      if s1 != s2 and not self._coplanar(s1, s2)]
-        if reflections > 2:
-            raise ValueError("reflections above order 2 are not modelled")
         self.sequences = seqs
         # Plane id of every reflector: collinear panels share one; floor n, ceiling n + 1.
         plane = np.arange(n + 2, dtype=np.int64)
@@ -263,7 +267,7 @@ def _point_paths(rx: NDArray[np.float64], tx: NDArray[np.float64], seq: NDArray[
                 if uu < 0.0 or uu > plen[r] or zz < 0.0 or zz > height:
                     ok = False
                     break
-            elif xx < 0.0 or xx > bounds[0] or yy < 0.0 or yy > bounds[1]:
+            elif xx < bounds[3] or xx > bounds[0] or yy < bounds[3] or yy > bounds[1]:
                 ok = False
                 break
             nodes[j + 1, 0] = xx

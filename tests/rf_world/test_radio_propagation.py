@@ -354,3 +354,29 @@ def test_regression_a_ray_through_a_room_corner_is_not_counted_twice_or_leaked()
     one_wall = friis_dbm(np.array(math.dist((45, 90), (10, 55)))) - slab_transmission_loss_db(
         "concrete", 0.2, F, 45.0)
     assert exact == pytest.approx(float(one_wall), abs=0.01)
+
+
+def test_mission_combine_option_selects_the_coherent_sum() -> None:
+    m = small_mission(radio={"reflections": 2, "combine": "coherent"})
+    pts = np.column_stack([np.linspace(2, 18, 200), np.full(200, 4.0), np.full(200, 1.5)])
+    coherent = RadioScene(m).rss_dbm(pts, 0.0)
+    incoherent = RadioScene(m.with_changes(radio={"combine": "incoherent"})).rss_dbm(pts, 0.0)
+    # Interference: deep fades and gains around the power sum, the same mean power.
+    diff = coherent - incoherent
+    assert diff.min() < -6 and diff.max() > 2
+    assert abs(10 * np.log10(np.mean(10 ** (diff / 10)))) < 1.5
+
+
+def test_live_call_at_one_exact_pose_is_fast(paper_mission) -> None:  # type: ignore[no-untyped-def]
+    import time
+
+    scene = RadioScene(paper_mission)
+    rng = np.random.default_rng(0)
+    pose = np.array([[20.3, 7.9, 1.5]])
+    scene.rss_dbm(pose, 10.0, rng=rng)
+    times = []
+    for _ in range(50):
+        t0 = time.perf_counter()
+        scene.rss_dbm(pose, 10.0, rng=rng)
+        times.append(time.perf_counter() - t0)
+    assert float(np.median(times)) < 5e-3
