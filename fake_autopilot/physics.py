@@ -127,10 +127,21 @@ class Kinematics:
                 return b, False
         else:
             self._free_centre = None
-        if a == b:
+        length = math.hypot(b[0] - a[0], b[1] - a[1])
+        if length == 0.0:
             return b, False
-        end, blocked = self.geometry.stop_point(a, b, self.radius_m)
-        return (end[0], end[1]), blocked
+        # Test the move stretched by the margin, so that short unblocked steps cannot close in
+        # on a wall either: every position keeps the margin along its path.
+        k = (length + STOP_MARGIN_M) / length
+        b_ext = (a[0] + (b[0] - a[0]) * k, a[1] + (b[1] - a[1]) * k)
+        end, blocked = self.geometry.stop_point(a, b_ext, self.radius_m, STOP_MARGIN_M)
+        if not blocked:
+            return b, False
+        if math.hypot(end[0] - a[0], end[1] - a[1]) < 2 * STOP_MARGIN_M:
+            # Already stopped at this wall: stay put rather than creep closer step by step
+            # (the margin is measured along the path, so oblique re-tries would close in).
+            return a, True
+        return (end[0], end[1]), True
 
     # ---- one step ----------------------------------------------------------------------
     def step(self, dt: float, g: Guidance) -> StepResult:
