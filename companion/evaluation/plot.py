@@ -11,8 +11,8 @@ from companion.evaluation.evaluate import Evaluation
 __all__ = ["plot_evaluation"]
 
 _STYLE = {"q_policy": {"color": "white", "lw": 2.0, "ls": "-", "label": "Q-policy"},
-          "greedy_rss": {"color": "orange", "lw": 1.4, "ls": "--", "label": "greedy RSS ascent"},
-          "shortest": {"color": "magenta", "lw": 1.2, "ls": ":", "label": "shortest path"}}
+          "greedy_rss": {"color": "yellow", "lw": 1.4, "ls": "--", "label": "greedy RSS ascent"},
+          "shortest": {"color": "red", "lw": 1.2, "ls": ":", "label": "shortest path"}}
 
 
 def plot_evaluation(ev: Evaluation, path: str | Path, title: str | None = None,
