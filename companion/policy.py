@@ -220,8 +220,11 @@ class Observation:
 class StateEncoder(Protocol):
     """Maps an observation to a state index in [0, n_states)."""
 
-    name: str
-    n_states: int
+    @property
+    def name(self) -> str: ...
+
+    @property
+    def n_states(self) -> int: ...
 
     def encode(self, obs: Observation) -> int: ...
 

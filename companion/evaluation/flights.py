@@ -59,7 +59,8 @@ def fly_policy(world: SimWorld, policy: Policy, start: int, rng: np.random.Gener
     """Fly `policy` greedily from state `start` (see the module docstring for the rules)."""
     max_steps = max_steps or world.mission.search.max_steps
     nxt = world.next_state
-    states, actions = [start], []
+    states: list[int] = [start]
+    actions: list[int] = []
     s = start
     blocks = 0
     last_visit = {start: 0}
@@ -107,7 +108,8 @@ def fly_greedy_rss(world: SimWorld, start: int, max_steps: int | None = None) ->
     nxt = world.next_state
     s = start
     reading = world.start_rss[s]
-    states, actions = [start], []
+    states: list[int] = [start]
+    actions: list[int] = []
     t0 = time.perf_counter()
     outcome = "budget"
     if reading >= world.threshold_dbm:

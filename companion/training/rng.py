@@ -76,4 +76,5 @@ def sm_uniform(state: np.ndarray) -> float:
 
 @numba.njit(cache=True, inline="always")
 def sm_below(state: np.ndarray, n: int) -> int:
-    return np.int64(((sm_next(state) >> _U32) * np.uint64(n)) >> _U32)
+    # int64, not uint64: numba would turn uint64 mixed with int64 into float64.
+    return int(np.int64(((sm_next(state) >> _U32) * np.uint64(n)) >> _U32))

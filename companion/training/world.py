@@ -30,9 +30,14 @@ __all__ = ["RssMapLike", "SimWorld"]
 class RssMapLike(Protocol):
     """What training needs of an `rf_world.maps.RssMap`."""
 
-    rss_dbm: NDArray[np.float32]  # [n_headings, ny, nx]
-    found: NDArray[np.bool_]  # [ny, nx]
-    threshold_dbm: float
+    @property
+    def rss_dbm(self) -> NDArray[np.float32]: ...  # [n_headings, ny, nx]
+
+    @property
+    def found(self) -> NDArray[np.bool_]: ...  # [ny, nx]
+
+    @property
+    def threshold_dbm(self) -> float: ...
 
 
 @dataclass(frozen=True, eq=False)
@@ -52,8 +57,9 @@ class SimWorld:
     mission_start: int
 
     @classmethod
-    def build(cls, mission: Mission, rss_map: RssMapLike | None = None) -> SimWorld:
-        """The world of `mission`; the RSS map defaults to `rf_world.maps.map_for(mission)`."""
+    def build(cls, mission: Mission, rss_map: Any = None) -> SimWorld:
+        """The world of `mission`; `rss_map` (an `RssMap` or any `RssMapLike`) defaults to
+        `rf_world.maps.map_for(mission)`."""
         if rss_map is None:
             from rf_world.maps import map_for  # heavy: only when no map is given
 
