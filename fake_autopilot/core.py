@@ -376,9 +376,12 @@ class Autopilot:
         if cmd == Cmd.MISSION_START:
             self.text(Severity.WARNING, "No mission loaded")
             return Result.DENIED if self.p.name == "px4" else Result.FAILED
+        if cmd in (Cmd.SET_MESSAGE_INTERVAL, Cmd.GET_MESSAGE_INTERVAL, Cmd.REQUEST_MESSAGE) and (
+                not 0 <= p[0] <= 65535):
+            return Result.DENIED
         if cmd == Cmd.SET_MESSAGE_INTERVAL:
             mid = int(p[0])
-            if not math.isfinite(p[1]):
+            if not (math.isfinite(p[1]) and -1 <= p[1] <= 2**31 - 1):
                 return Result.DENIED
             if mid != 0:
                 self.streams.set_interval_us(link, mid, p[1])

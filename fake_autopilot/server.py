@@ -155,6 +155,7 @@ class AutopilotServer:
                 "wall_hits": self.core.wall_hits,
                 "setpoints_refused": int(self.core.params["FAKE_SP_REFUSED"]),
                 "bad_input": dict(self.codec.counters),
+                "handled": dict(self.core.counters),
                 "overrun_sim_s": round(self.overrun_sim_s, 3)}
 
     # ---- inbound -----------------------------------------------------------------------

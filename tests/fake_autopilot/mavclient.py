@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import struct
 import time
 from collections.abc import Callable
 from typing import Any
@@ -87,6 +88,13 @@ class Client:
         mask = 3576 if yaw is None else 2552
         self.mav.set_position_target_local_ned_send(0, 1, 1, frame, mask, n, e, d, 0, 0, 0,
                                                     0, 0, 0, yaw or 0.0, 0)
+
+    def param_value(self, name: str, *, bytewise: bool) -> float:
+        """A parameter's value, decoding PX4's bytewise integers (PARAM_ENCODE_BYTEWISE)."""
+        m = self.param(name)
+        if bytewise and m.param_type != 9:
+            return float(struct.unpack("<i", struct.pack("<f", m.param_value))[0])
+        return float(m.param_value)
 
     def param(self, name: str, timeout: float = 3.0) -> Any:
         self.mav.param_request_read_send(1, 1, name.encode(), -1)

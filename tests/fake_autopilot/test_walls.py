@@ -105,7 +105,7 @@ def test_setpoint_behind_wall_stops_at_wall(mission_path: Path, personality: str
         clearance = geo.clearance((x, y))
         assert mission.uav.radius_m - 1e-5 <= clearance < mission.uav.radius_m + 0.02  # float32
         assert not geo.inside_wall([(x, y)])[0]
-        assert c.param("FAKE_WALL_HITS").param_value > 0
+        assert c.param_value("FAKE_WALL_HITS", bytewise=personality == "px4") == 1
         nv = c.wait("NAMED_VALUE_INT", lambda m: m.name == "WALLHITS", already=True)
         assert nv.value == 1
         # it stays there: the next samples do not creep through
