@@ -35,7 +35,7 @@ from typing import Any, TextIO
 
 import numpy as np
 
-__all__ = ["Stack", "configure", "policy_for", "run", "wall_penetrations"]
+__all__ = ["PoseWatcher", "Stack", "configure", "policy_for", "run", "wall_penetrations"]
 
 MOSQUITTO_PATHS = ("/usr/sbin/mosquitto", "/usr/local/sbin/mosquitto")
 
@@ -239,7 +239,7 @@ class Stack:
             child.stop()
 
 
-class _PoseWatcher:
+class PoseWatcher:
     """Ground truth from Zenoh: every pose, and the liveliness of the processes."""
 
     def __init__(self, endpoints: list[str], uav: str) -> None:
@@ -377,10 +377,10 @@ def run(args: argparse.Namespace) -> int:
         raise KeyboardInterrupt
 
     previous = signal.signal(signal.SIGTERM, on_term)
-    watcher: _PoseWatcher | None = None
+    watcher: PoseWatcher | None = None
     code = 1
     try:
-        watcher = _PoseWatcher(stack.zenoh_endpoints, stack.uav)
+        watcher = PoseWatcher(stack.zenoh_endpoints, stack.uav)
         code, wall_s = _fly(stack, watcher, args.timeout_s)
         stack.stop_all()  # first, so that the autopilot's closing statistics are in its log
         _summary(args, mission, stack, watcher, code, wall_s)
@@ -398,7 +398,7 @@ def run(args: argparse.Namespace) -> int:
     return code
 
 
-def _fly(stack: Stack, watcher: _PoseWatcher, timeout_s: float) -> tuple[int, float]:
+def _fly(stack: Stack, watcher: PoseWatcher, timeout_s: float) -> tuple[int, float]:
     mosquitto = shutil.which("mosquitto") or next(
         (p for p in MOSQUITTO_PATHS if Path(p).exists()), None)
     cmds = stack.commands(mosquitto)
@@ -450,7 +450,7 @@ def _wait(cond: Any, timeout_s: float, what: str, child: Child) -> None:
         time.sleep(0.02)
 
 
-def _summary(args: argparse.Namespace, mission: Any, stack: Stack, watcher: _PoseWatcher,
+def _summary(args: argparse.Namespace, mission: Any, stack: Stack, watcher: PoseWatcher,
              code: int, wall_s: float) -> None:
     from companion.evaluation.metrics import spl
     from companion.training.world import SimWorld

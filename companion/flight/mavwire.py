@@ -85,7 +85,8 @@ class LinkUrl:
 
 @dataclass(frozen=True)
 class Position:
-    """LOCAL_POSITION_NED: metres and m/s from the take-off point; `mono` when it arrived."""
+    """LOCAL_POSITION_NED: metres and m/s from the take-off point; `mono` when it arrived,
+    `boot_s` the autopilot's own clock (time_boot_ms / 1000)."""
 
     mono: float
     north_m: float
@@ -94,6 +95,7 @@ class Position:
     vn_mps: float
     ve_mps: float
     vd_mps: float
+    boot_s: float = math.nan
 
     @property
     def speed_mps(self) -> float:
@@ -283,7 +285,8 @@ class Wire:
             st.custom_mode = msg.custom_mode
             st.system_status = msg.system_status
         elif kind == "LOCAL_POSITION_NED":
-            st.position = Position(now, msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz)
+            st.position = Position(now, msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz,
+                                   msg.time_boot_ms / 1000.0)
         elif kind == "ATTITUDE":
             st.yaw_deg = math.degrees(msg.yaw) % 360.0
         elif kind == "EXTENDED_SYS_STATE":

@@ -10,6 +10,7 @@ of several.
 from __future__ import annotations
 
 import asyncio
+import collections
 import contextlib
 import logging
 import math
@@ -64,6 +65,7 @@ class RssInput:
         self._subscriber: Any = None
         self._waiters: list[tuple[float, asyncio.Future[RssReading]]] = []
         self.latest: RssReading | None = None
+        self._recent: collections.deque[RssReading] = collections.deque(maxlen=256)
         self.received = 0
         self.dropped = 0
 
@@ -90,8 +92,18 @@ class RssInput:
 
     # -- the event loop ----------------------------------------------------------------------
 
+    def _first_after(self, mark: float) -> RssReading | None:
+        """The oldest reading kept that arrived after `mark`."""
+        if self.latest is None or self.latest.received_mono <= mark:
+            return None
+        for reading in self._recent:
+            if reading.received_mono > mark:
+                return reading
+        return None
+
     def _deliver(self, reading: RssReading) -> None:
         self.latest = reading
+        self._recent.append(reading)
         self.received += 1
         if not self._waiters:
             return
@@ -105,30 +117,42 @@ class RssInput:
                 keep.append((after, fut))
         self._waiters = keep
 
-    async def next_after(self, after_mono: float, timeout_s: float) -> RssReading:
-        """The first reading that arrived after `after_mono`; `RssSilent` after `timeout_s`."""
-        latest = self.latest
-        if latest is not None and latest.received_mono > after_mono:
-            return latest
-        fut: asyncio.Future[RssReading] = self._loop.create_future()
-        self._waiters.append((after_mono, fut))
-        try:
-            return await asyncio.wait_for(fut, timeout_s)
-        except TimeoutError:
-            raise RssSilent(timeout_s, None if self.latest is None
-                            else self.latest.received_mono) from None
+    async def next_after(self, after_mono: float, timeout_s: float,
+                         min_t: float | None = None) -> RssReading:
+        """The first reading that arrived after `after_mono` (and, with `min_t`, was taken at
+        or after `min_t` on the sample's own clock); `RssSilent` after `timeout_s`."""
+        loop = self._loop
+        deadline = loop.time() + timeout_s
+        mark = after_mono
+        while True:
+            reading_or_none = self._first_after(mark)
+            if reading_or_none is not None:
+                reading = reading_or_none
+            else:
+                fut: asyncio.Future[RssReading] = loop.create_future()
+                self._waiters.append((mark, fut))
+                try:
+                    reading = await asyncio.wait_for(fut, max(0.0, deadline - loop.time()))
+                except TimeoutError:
+                    raise RssSilent(timeout_s, None if self.latest is None
+                                    else self.latest.received_mono) from None
+            if min_t is None or reading.sample.t >= min_t:
+                return reading
+            mark = reading.received_mono  # taken before min_t: still in the pipeline
 
-    async def fresh(self, after_mono: float, count: int, timeout_s: float
-                    ) -> tuple[float, list[RssReading]]:
+    async def fresh(self, after_mono: float, count: int, timeout_s: float,
+                    min_t: float | None = None) -> tuple[float, list[RssReading]]:
         """`count` consecutive readings that arrived after `after_mono`, and their mean (dBm).
 
-        The first one is the first to arrive after `after_mono`, so a reading taken before an
-        arrival is never used for the decision after it.
+        The first one is the first to arrive after `after_mono` whose timestamp is at or after
+        `min_t` (the arrival on the autopilot's clock, when the receiver shares it), so a reading
+        taken before an arrival is never used for the decision after it, even if it was still
+        on its way.
         """
         readings: list[RssReading] = []
         mark = after_mono
         for _ in range(count):
-            reading = await self.next_after(mark, timeout_s)
+            reading = await self.next_after(mark, timeout_s, min_t)
             readings.append(reading)
             mark = reading.received_mono
         return mean_dbm([r.sample.rss_dbm for r in readings]), readings

@@ -64,7 +64,7 @@ class FlightOptions:
     """With on_found hover: how long to hover before landing (an operator may land or rtl)."""
     seed: int = 0
     """Seed of the random replacement of a move a wall stopped."""
-    arrival_tol_m: float = 0.1
+    arrival_tol_m: float = 0.05
     """Horizontal distance to the setpoint that counts as arrived."""
     yaw_tol_deg: float = 3.0
     """Heading error that counts as arrived (a directional reading needs the right heading)."""
@@ -167,6 +167,8 @@ class Flight:
         self.log_path = log_path
         self._on_progress = progress
         self._found: Decision | None = None
+        self._arrival_boot_s: float | None = None
+        self._clock_shared: bool | None = None
 
     # -- records ------------------------------------------------------------------------------
 
@@ -415,7 +417,8 @@ class Flight:
         """A fresh reading after `mark`; on silence hold, wait, and land after `rss_land_s`."""
         o = self.opt
         try:
-            mean, readings = await self.rss.fresh(mark, o.samples_per_step, o.rss_timeout_s)
+            mean, readings = await self.rss.fresh(mark, o.samples_per_step, o.rss_timeout_s,
+                                                  self._min_sample_t())
         except RssSilent as exc:
             self.failsafes.append("rss_silent")
             self.log.error("RSS silent: %s; holding position", exc)
@@ -443,6 +446,25 @@ class Flight:
             self._first_rss_t = last.sample.t
         return mean, last
 
+    def _min_sample_t(self) -> float | None:
+        """The arrival on the autopilot's clock, if the receiver stamps samples on that clock.
+
+        The simulated receiver stamps each sample with the time of the pose it was computed
+        at, which is the autopilot's time_boot_ms clock; a receiver with a clock of its own
+        (more than 5 s apart) is only held to "arrived after the arrival" on our clock.
+        """
+        arrival = self._arrival_boot_s
+        latest = self.rss.latest
+        if arrival is None or not math.isfinite(arrival) or latest is None:
+            return None
+        if self._clock_shared is None:
+            self._clock_shared = abs(latest.sample.t - arrival) < 5.0
+            if not self._clock_shared:
+                self.log.warning("RSS timestamps (t=%.1f) are not on the autopilot's clock "
+                                 "(%.1f s): freshness by arrival time only",
+                                 latest.sample.t, arrival)
+        return arrival if self._clock_shared else None
+
     def _horizontal_error(self, north_m: float, east_m: float) -> float:
         p = self.link.position
         return math.inf if p is None else math.hypot(p.north_m - north_m, p.east_m - east_m)
@@ -469,7 +491,8 @@ class Flight:
             err = math.hypot(p.north_m - north_m, p.east_m - east_m)
             yaw = self.link.state.yaw_deg
             yaw_ok = yaw is None or _angle_diff(yaw, yaw_deg) <= o.yaw_tol_deg
-            if err <= o.arrival_tol_m and yaw_ok and p.speed_mps < 0.3:
+            if err <= o.arrival_tol_m and yaw_ok and p.speed_mps < 0.2:
+                self._arrival_boot_s = p.boot_s
                 return "arrived"
             xy = (p.north_m, p.east_m)
             moved = last_xy is None or math.dist(xy, last_xy) > 1e-3

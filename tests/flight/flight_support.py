@@ -175,3 +175,134 @@ class MqttRecorder:
     def events(self, kind: str | None = None) -> list[dict[str, Any]]:
         out = [b for t, b in self.messages if t.endswith("/events") and isinstance(b, dict)]
         return [b for b in out if kind is None or b.get("event") == kind]
+
+
+# -- a whole SIL stack under the test's control ---------------------------------------------------
+
+# `companion fly` with rf_world made unimportable: the flight proves it never needs it.
+FLY_NO_RF_WORLD = [PY, "-c", "import sys; sys.modules['rf_world'] = None; "
+                   "from companion.cli import main; sys.exit(main(sys.argv[1:]))", "fly"]
+
+
+class FlightStack:
+    """Mosquitto, rf-world serve, fake-autopilot and companion fly, each a process of its own.
+
+    Ports are fresh per stack; the companion also listens on a Zenoh endpoint of its own so a
+    test can inject samples to it; a `PoseWatcher` follows the ground truth.
+    """
+
+    def __init__(self, tmp: Path, *, mission: Path, policy: Path, personality: str,
+                 backend: str, speed: float = 20.0, fly_args: tuple[str, ...] = (),
+                 uav: str | None = None) -> None:
+        import uuid
+        self.tmp = tmp
+        self.mission = mission
+        self.policy = policy
+        self.personality = personality
+        self.backend = backend
+        self.speed = speed
+        self.fly_args = list(fly_args)
+        self.uav = uav or f"u{uuid.uuid4().hex[:6]}"
+        self.z_rf = free_port()
+        self.z_ap = free_port()
+        self.z_fly = free_port()
+        self.mav = free_port(socket.SOCK_DGRAM)
+        self.broker = Mosquitto()
+        self.rf: Proc | None = None
+        self.ap: Proc | None = None
+        self.fly: Proc | None = None
+        self.watcher: Any = None
+        self.recorder: MqttRecorder | None = None
+        self.out = tmp / "out"
+        self._n = 0
+
+    def _log(self, name: str) -> Path:
+        self._n += 1
+        return self.tmp / f"{self._n:02d}-{name}.log"
+
+    @property
+    def endpoints(self) -> list[str]:
+        return [f"tcp/127.0.0.1:{p}" for p in (self.z_rf, self.z_ap, self.z_fly)]
+
+    def start_rf(self) -> Proc:
+        self.rf = Proc([str(REPO / ".venv/bin/rf-world"), "serve", str(self.mission),
+                        "--uav", self.uav, "--zenoh-listen", f"tcp/127.0.0.1:{self.z_rf}",
+                        "--silence-s", "60"], self._log("rf-world"))
+        return self.rf
+
+    def start_ap(self) -> Proc:
+        self.ap = Proc([str(REPO / ".venv/bin/fake-autopilot"), str(self.mission),
+                        "--personality", self.personality, "--speed", f"{self.speed:g}",
+                        "--uav", self.uav, "--link", f"udpout://127.0.0.1:{self.mav}",
+                        "--zenoh-connect", f"tcp/127.0.0.1:{self.z_rf}",
+                        "--zenoh-listen", f"tcp/127.0.0.1:{self.z_ap}",
+                        "--tlog", str(self.tmp / f"autopilot-{self._n}.tlog")],
+                       self._log("autopilot"))
+        return self.ap
+
+    def fly_cmd(self, *extra: str) -> list[str]:
+        return [*FLY_NO_RF_WORLD, "--policy", str(self.policy), "--mission", str(self.mission),
+                "--link", f"udpin://127.0.0.1:{self.mav}", "--backend", self.backend,
+                "--uav", self.uav, "--mqtt", self.broker.url,
+                "--zenoh-connect", f"tcp/127.0.0.1:{self.z_rf}",
+                "--zenoh-listen", f"tcp/127.0.0.1:{self.z_fly}",
+                "--out", str(self.out), "--json", str(self.tmp / "flight.json"),
+                *self.fly_args, *extra]
+
+    def __enter__(self) -> FlightStack:
+        from companion.sil import PoseWatcher
+
+        self.broker.start()
+        self.recorder = MqttRecorder(self.broker.port, f"sar/{self.uav}/#").__enter__()
+        self.start_rf()
+        self.watcher = PoseWatcher(self.endpoints[:2], self.uav)
+        wait_until(lambda: "rf-world" in self.watcher.alive, 60, "rf-world's token")
+        self.start_ap()
+        wait_until(lambda: "fake-autopilot" in self.watcher.alive, 30, "the autopilot's token")
+        self.fly = Proc(self.fly_cmd(), self._log("fly"))
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for p in (self.fly, self.ap, self.rf):
+            if p is not None:
+                p.stop()
+        if self.recorder is not None:
+            self.recorder.__exit__()
+        if self.watcher is not None:
+            self.watcher.close()
+        self.broker.stop()
+
+    # -- observations ----------------------------------------------------------------------
+
+    def steps_reported(self) -> int:
+        """The highest step count in the MQTT status messages so far."""
+        assert self.recorder is not None
+        steps = [b.get("steps", 0) for t, b in list(self.recorder.messages)
+                 if t.endswith("/status") and isinstance(b, dict)]
+        return max([0, *[s for s in steps if isinstance(s, int)]])
+
+    def wait_steps(self, n: int, timeout_s: float = 60) -> None:
+        wait_until(lambda: self.steps_reported() >= n, timeout_s, f"step {n} on MQTT")
+
+    def wait_event(self, kind: str, timeout_s: float = 60, **match: Any) -> dict[str, Any]:
+        assert self.recorder is not None
+        rec = self.recorder
+
+        def found() -> dict[str, Any] | None:
+            for e in rec.events(kind):
+                if all(e.get(k) == v for k, v in match.items()):
+                    return e
+            return None
+        wait_until(lambda: found() is not None, timeout_s, f"MQTT event {kind} {match}")
+        out = found()
+        assert out is not None
+        return out
+
+    def result(self, timeout_s: float = 120) -> tuple[int, dict[str, Any]]:
+        assert self.fly is not None
+        code = self.fly.wait(timeout_s)
+        try:
+            summary = json.loads((self.tmp / "flight.json").read_text())
+        except OSError:
+            summary = {}
+        return code, summary
