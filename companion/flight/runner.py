@@ -322,6 +322,7 @@ class Flight:
             return self._result("failed", "autopilot link lost")
         st = self.link.state
         restarted = not st.armed
+        self._clock_shared = None  # a restarted autopilot's clock starts again
         self.log.warning("autopilot link back (%s); resuming the search",
                          "vehicle restarted on the ground" if restarted else "still flying")
         self.link.pause_setpoints(False)
@@ -352,7 +353,12 @@ class Flight:
             await self._fly_to(n, e, self._yaw_now(), purpose="recentre")
         p0 = self.link.position
         if p0 is not None:
+            # A (re)start: the drone may have been moved (an autopilot restart puts it back at
+            # the take-off point), which is no loop of the policy's; and the arrival time of a
+            # previous autopilot's clock means nothing now.
+            self.loops = LoopDetector()
             self.loops.start(self.policy.encoder.encode(Observation(p0.north_m, p0.east_m)))
+            self._arrival_boot_s = p0.boot_s
         mark = time.monotonic()
         while True:
             rss_dbm, last = await self._fresh_rss(mark)
