@@ -37,9 +37,9 @@ def add_world_flags(parser: argparse.ArgumentParser) -> None:
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    parser.formatter_class = argparse.ArgumentDefaultsHelpFormatter
     parser.add_argument("mission", metavar="MISSION", help="mission YAML file")
-    parser.add_argument("--out", default="q.npz", metavar="Q_NPZ", help="policy file to write")
+    parser.add_argument("--out", default="q.npz", metavar="Q_NPZ",
+                        help="policy file to write (default: q.npz)")
     parser.add_argument("--curve", default=None, metavar="PNG",
                         help="learning-curve PNG (default: next to --out, *.curve.png)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -56,6 +56,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
             kwargs["choices"] = _SPECIAL[f.name]
         if kind is _bool:
             kwargs["metavar"] = "{true,false}"
+        elif f.name not in _SPECIAL:
+            kwargs["metavar"] = {int: "N", float: "X", str: "NAME"}[kind]
         group.add_argument(flag, dest=f"cfg_{f.name}", **kwargs)
 
 
