@@ -1,0 +1,102 @@
+"""`companion sil`: the whole stack in one command, its summary, and nothing left behind."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+from conftest import FP1, FP2
+from flight_support import REPO, wait_until
+
+from companion.sil import policy_for
+from rf_world.mission import load_mission
+
+SIL = [str(REPO / ".venv/bin/companion"), "sil"]
+
+
+def processes_mentioning(text: str) -> list[str]:
+    """Command lines of live processes that mention `text` (our run directory)."""
+    out = []
+    for pid in os.listdir("/proc"):
+        if not pid.isdigit() or int(pid) == os.getpid():
+            continue
+        try:
+            cmd = Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode()
+        except OSError:
+            continue
+        if text in cmd:
+            out.append(f"{pid}: {cmd}")
+    return out
+
+
+def test_sil_flies_and_cleans_up(tmp_path: Path, policies: dict[str, Path]) -> None:
+    out = tmp_path / "runs"
+    res = subprocess.run([*SIL, str(FP2), "--policy", str(policies["floorplan2"]),
+                          "--speed", "20", "--personality", "ardupilot", "--backend",
+                          "pymavlink", "--json", str(tmp_path / "sil.json"), "--out", str(out)],
+                         capture_output=True, text=True, cwd=REPO, timeout=180)
+    assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
+    assert "victim_found" in res.stdout, res.stdout
+    assert re.search(r"wall penetrations +0 ", res.stdout), res.stdout
+    figures = json.loads((tmp_path / "sil.json").read_text())
+    assert figures["summary"]["success_rate"] == 1.0
+    assert figures["summary"]["wall_penetrations"] == 0
+    assert abs(figures["summary"]["spl"] - 1.0) < 1e-9
+    start = figures["per_start"][0]
+    assert start["estimate_error_m"] <= load_mission(FP2).search.found_radius_m
+    run_dir = Path(figures["run_dir"])
+    for name in ("companion.log", "rf-world.log", "autopilot.log", "autopilot.tlog",
+                 "mosquitto.log"):
+        assert (run_dir / name).exists(), name
+    assert list(run_dir.glob("*/trajectory.png"))
+    wait_until(lambda: not processes_mentioning(str(out)), 10, "no process left")
+
+
+def test_sil_ctrl_c_leaves_nothing(tmp_path: Path, policies: dict[str, Path]) -> None:
+    out = tmp_path / "runs"
+    proc = subprocess.Popen([*SIL, str(FP2), "--policy", str(policies["floorplan2"]),
+                             "--speed", "5", "--out", str(out)], cwd=REPO,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            start_new_session=True)
+    try:
+        assert proc.stdout is not None
+        deadline = time.monotonic() + 90
+        for line in proc.stdout:
+            if "status searching" in line:
+                break
+            assert time.monotonic() < deadline, "the search did not start"
+        assert len(processes_mentioning(str(out))) >= 4  # mosquitto, rf-world, autopilot, fly
+        proc.send_signal(signal.SIGINT)  # what Ctrl-C sends to the foreground process
+        rest, _ = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert proc.returncode == 1
+    assert "interrupted" in rest
+    wait_until(lambda: not processes_mentioning(str(out)), 10, "no process left after Ctrl-C")
+
+
+def test_sil_refuses_a_policy_for_another_mission(tmp_path: Path,
+                                                   policies: dict[str, Path]) -> None:
+    res = subprocess.run([*SIL, str(FP2), "--policy", str(policies["floorplan1"]),
+                          "--out", str(tmp_path)], capture_output=True, text=True, cwd=REPO,
+                         timeout=60)
+    assert res.returncode == 2
+    assert "mission sha256" in res.stderr and "floorplan1" in res.stderr
+    assert not list(tmp_path.iterdir())  # nothing was started
+
+
+def test_policy_is_trained_once_and_cached(tmp_path: Path) -> None:
+    said: list[str] = []
+    mission = load_mission(FP1)
+    first = policy_for(mission, None, tmp_path, said.append)
+    second = policy_for(mission, None, tmp_path, said.append)
+    assert first == second and first.is_file()
+    assert any("training a policy" in s for s in said)
+    assert "cached" in said[-1]
