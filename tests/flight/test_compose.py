@@ -1,0 +1,112 @@
+"""docker-compose.yml without a Docker engine: it parses, every service's command runs with
+`--help` here, every flag parses with the real parsers, and the services agree on ports, Zenoh
+endpoints and keys, the drone id, the mission and the policy the Dockerfile trains."""
+
+from __future__ import annotations
+
+import argparse
+import re
+import shutil
+import subprocess
+from pathlib import Path
+from urllib.parse import urlsplit
+
+import pytest
+import yaml
+from flight_support import REPO
+
+COMPOSE = REPO / "docker-compose.yml"
+DOCKERFILE = REPO / "Dockerfile"
+APP = "/app"
+
+
+@pytest.fixture(scope="module")
+def compose() -> dict:
+    data = yaml.safe_load(COMPOSE.read_text())
+    assert set(data["services"]) == {"mosquitto", "rf-world", "autopilot", "companion"}
+    return data
+
+
+def local(path: str) -> Path:
+    assert path.startswith(APP + "/"), path
+    return REPO / path[len(APP) + 1:]
+
+
+def parsed(compose: dict, service: str) -> argparse.Namespace:
+    """The service's command parsed by the very parser of its CLI (unknown flags fail)."""
+    cmd = compose["services"][service]["command"]
+    parser = argparse.ArgumentParser(exit_on_error=False)
+    if cmd[:2] == ["rf-world", "serve"]:
+        from rf_world.serve import configure
+        configure(parser)
+        return parser.parse_args(cmd[2:])
+    if cmd[0] == "fake-autopilot":
+        from fake_autopilot.cli import build_parser
+        return build_parser().parse_args(cmd[1:])
+    if cmd[:2] == ["companion", "fly"]:
+        from companion.flight.cli import configure
+        configure(parser)
+        return parser.parse_args(cmd[2:])
+    raise AssertionError(f"unexpected command {cmd}")
+
+
+def ip(compose: dict, service: str) -> str:
+    return compose["services"][service]["networks"]["sil"]["ipv4_address"]
+
+
+@pytest.mark.parametrize("service", ["rf-world", "autopilot", "companion"])
+def test_every_command_runs_help_here(compose: dict, service: str) -> None:
+    cmd = list(compose["services"][service]["command"])
+    exe = REPO / ".venv" / "bin" / cmd[0]
+    out = subprocess.run([str(exe), *cmd[1:], "--help"], capture_output=True, text=True,
+                         timeout=60, cwd=REPO)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.startswith("usage:")
+
+
+def test_mosquitto_command(compose: dict) -> None:
+    svc = compose["services"]["mosquitto"]
+    assert svc["image"].startswith("eclipse-mosquitto:2")
+    assert svc["command"][0] == "mosquitto" and "1883:1883" in svc["ports"]
+    exe = shutil.which("mosquitto") or "/usr/sbin/mosquitto"
+    if not Path(exe).exists():
+        pytest.skip("mosquitto not installed")
+    out = subprocess.run([exe, "-h"], capture_output=True, text=True, timeout=10)
+    assert "mosquitto version" in out.stdout + out.stderr
+
+
+def test_services_agree(compose: dict) -> None:
+    rf, ap, fly = (parsed(compose, s) for s in ("rf-world", "autopilot", "companion"))
+    # One drone id, hence the same Zenoh keys sar/<uav>/sim/pose and sar/<uav>/rf/rss.
+    assert rf.uav == ap.uav == fly.uav
+    # One mission, present in the image (COPY missions) and in the repository.
+    assert rf.mission == str(ap.mission) == fly.mission
+    assert local(rf.mission).is_file()
+    # Zenoh: rf-world listens, the others connect to that very address and port.
+    (listen,) = rf.zenoh_listen
+    port = listen.rsplit(":", 1)[1]
+    for who in (ap, fly):
+        (connect,) = who.zenoh_connect
+        assert connect == f"tcp/{ip(compose, 'rf-world')}:{port}"
+    # MAVLink: the autopilot sends to the companion's address and the port it listens on.
+    (link,) = ap.link
+    out = urlsplit(link)
+    into = urlsplit(fly.link)
+    assert (out.scheme, into.scheme) == ("udpout", "udpin")
+    assert out.hostname == ip(compose, "companion") and out.port == into.port
+    # MQTT: the companion reports to the broker's address and port.
+    mq = urlsplit(fly.mqtt)
+    assert mq.hostname == ip(compose, "mosquitto") and mq.port == 1883
+    assert ap.personality in ("px4", "ardupilot") and fly.backend in ("mavsdk", "pymavlink")
+
+
+def test_dockerfile_builds_what_compose_runs(compose: dict) -> None:
+    text = DOCKERFILE.read_text()
+    assert re.search(r"^WORKDIR /app$", text, re.M)
+    for src in re.findall(r"^COPY (\S+)", text, re.M):
+        assert (REPO / src).exists(), f"Dockerfile copies {src}, which is not in the repo"
+    fly = parsed(compose, "companion")
+    trained = re.findall(r"companion train (\S+) --out (\S+)", text)
+    assert (f"{fly.mission[len(APP) + 1:]}", fly.policy[len(APP) + 1:]) in trained
+    for svc in ("rf-world", "autopilot", "companion"):
+        assert compose["services"][svc]["build"] == "."
