@@ -81,7 +81,7 @@ class AutopilotServer:
         self._wall0 = 0.0
         self._sim0 = 0.0
         self._next_hb = 0.0
-        self._next_pose = 0.0
+        self._pose_every = max(1, int(round(POSE_PERIOD_S * config.physics_rate_hz)))
         self.steps = 0
         self.tx_frames = 0
         self.rx_frames = 0
@@ -237,7 +237,7 @@ class AutopilotServer:
         while core.sim_t + dt <= target + 1e-9:
             core.step(dt, now)
             self.steps += 1
-            if core.sim_t >= self._next_pose:
+            if self.steps % self._pose_every == 0:
                 self._publish_pose()
             if core.outbox or core.heartbeat_now:
                 self.flush()
@@ -264,7 +264,6 @@ class AutopilotServer:
             self.tlog.flush()
 
     def _publish_pose(self) -> None:
-        self._next_pose = max(self._next_pose + POSE_PERIOD_S, self.core.sim_t - POSE_PERIOD_S)
         if self.pose is not None:
             x, y, z, h = self.core.plan_pose()
             self.pose.publish(self.core.sim_t, x, y, z, h)
