@@ -133,19 +133,25 @@ def fly_greedy_rss(world: SimWorld, start: int, max_steps: int | None = None) ->
 
 
 def fly_shortest(world: SimWorld, start: int) -> Flight:
-    """The shortest collision-free path to the nearest found cell (the reference itself)."""
-    spec = world.grid.spec
+    """The shortest collision-free path to the nearest found cell (the DESIGN reference).
+
+    Walks down `world.shortest_m` (one Dijkstra for all starts), choosing among equally short
+    continuations the lowest (distance, state) as `SearchGrid.shortest_path` does. Its
+    `found` means reaching a found cell, whatever the heading of the last move.
+    """
     t0 = time.perf_counter()
-    iy, ix = divmod(start, spec.nx)
-    cells = world.grid.shortest_path((iy, ix), world.found.reshape(spec.shape))
-    states = tuple(spec.state(iy, ix) for iy, ix in cells)
-    actions = []
-    for a_state, b_state in zip(states, states[1:], strict=False):
-        row = world.next_state[a_state]
-        actions.append(int(np.flatnonzero(row == b_state)[0]))
-    outcome = "found" if states else "unreachable"
-    return Flight(start, states or (start,), tuple(actions), outcome, 0,
-                  time.perf_counter() - t0)
+    dist = world.shortest_m
+    if not np.isfinite(dist[start]):
+        return Flight(start, (start,), (), "unreachable", 0, time.perf_counter() - t0)
+    states, actions = [start], []
+    s = start
+    while dist[s] > 0:
+        _d, t, a = min((dist[t] + world.step_len_m[a], int(t), a)
+                       for a, t in enumerate(world.next_state[s]) if t >= 0)
+        states.append(t)
+        actions.append(a)
+        s = t
+    return Flight(start, tuple(states), tuple(actions), "found", 0, time.perf_counter() - t0)
 
 
 def segments_clear(world: SimWorld, flights: list[Flight]) -> NDArray[np.int64]:
