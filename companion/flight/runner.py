@@ -300,6 +300,7 @@ class Flight:
     async def _link_lost(self) -> FlightResult | None:
         o = self.opt
         self.link.pause_setpoints(True)
+        held_before = self.link.wire.dropped_setpoints
         self.failsafes.append("link_lost")
         self.log.error("autopilot link lost (no heartbeat for %.1f s): setpoints stopped, "
                        "waiting up to %.0f s for it to come back", o.link_timeout_s,
@@ -326,6 +327,8 @@ class Flight:
         self.log.warning("autopilot link back (%s); resuming the search",
                          "vehicle restarted on the ground" if restarted else "still flying")
         self.link.pause_setpoints(False)
+        held = self.link.wire.dropped_setpoints - held_before
+        self.log.info("%d setpoint(s) held back while the link was down", held)
         if restarted:
             await self._take_off()
         elif not self.link.position_control_active():
@@ -333,7 +336,7 @@ class Flight:
             await self.link.start_position_control(n, e, -o.altitude_m, self._yaw_now(),
                                                    o.prepare_timeout_s)
         self.event("failsafe", reason="link_restored", action="resume",
-                   restarted=restarted, steps=self.progress.steps)
+                   restarted=restarted, setpoints_held=held, steps=self.progress.steps)
         self.set_state("searching")
         return None
 

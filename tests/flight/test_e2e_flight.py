@@ -33,6 +33,8 @@ def test_e2e_floorplan2(tmp_path: Path, policies: dict[str, Path],
         assert code == 0, stack.fly.text()[-3000:]
         found = stack.wait_event("victim_found", 10)
         xy = stack.watcher.xy()
+        telemetry = [b for t, b in list(stack.recorder.messages)
+                     if t.endswith("/telemetry") and isinstance(b, dict)]
     assert summary["outcome"] == "found"
     # The flown cell path is the one the evaluation predicts for the same policy.
     predicted = [tuple(p) for p in predicted_fp2["path_xy"]]  # type: ignore[attr-defined]
@@ -55,6 +57,9 @@ def test_e2e_floorplan2(tmp_path: Path, policies: dict[str, Path],
     assert found["rss_dbm"] >= found["threshold_dbm"]
     assert math.isclose(found["path_m"], predicted_fp2["path_m"], abs_tol=1e-3)
     assert found["time_s"] > 0
+    # 1 Hz telemetry while flying: position, heading, RSS.
+    assert len(telemetry) >= 3
+    assert {"x", "y", "z", "heading_deg", "rss_dbm"} <= set(telemetry[-1])
     # Flight log, trajectory PNG and the MAVLink tlog are there and readable.
     assert Path(summary["plot"]).stat().st_size > 10_000
     assert len(Path(summary["flight_log"]).read_text().splitlines()) > summary["steps"]

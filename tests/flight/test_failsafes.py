@@ -78,6 +78,7 @@ def test_autopilot_restart_resumes(tmp_path: Path, policies: dict[str, Path]) ->
         stack.start_ap()
         back = stack.wait_event("failsafe", 60, reason="link_restored")
         assert back["action"] == "resume" and back["restarted"] is True
+        assert back["setpoints_held"] > 0  # MAVSDK kept streaming: nothing left the socket
         code, summary = stack.result(120)
     assert code == 0, stack.fly.text()[-2000:]
     assert summary["outcome"] == "found" and "link_lost" in summary["failsafes"]
