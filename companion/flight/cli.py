@@ -10,6 +10,7 @@ import argparse
 import asyncio
 import json
 import logging
+import signal
 import sys
 import time
 from pathlib import Path
@@ -116,6 +117,9 @@ def run(args: argparse.Namespace) -> int:
     except OSError as exc:
         print(f"companion fly: {exc}", file=sys.stderr)
         return 2
+    except asyncio.CancelledError:
+        print("companion fly: stopped by a signal", file=sys.stderr)
+        return 1
     _report(result, log)
     if args.json:
         Path(args.json).write_text(json.dumps(result.summary(), indent=2))
@@ -132,14 +136,33 @@ async def _fly(args: argparse.Namespace, policy: Policy, mission: FlightMission 
     log.info("companion fly: policy %s (mission %s, %d states), backend %s, link %s, RSS %s, "
              "MQTT %s; log in %s", args.policy, policy.meta.mission_name,
              policy.grid.n_states, args.backend, args.link, rss_key(args.uav), broker, out)
+    loop = asyncio.get_running_loop()
+    main_task = asyncio.current_task()
     try:
         async with Reporter(url=broker, uav=args.uav, logger=log) as reporter:
             await link.open()
             flight = Flight(policy=policy, link=link, rss=rss, reporter=reporter,
                             options=options, logger=log, log_path=out / "flight.jsonl",
                             mission=mission)
+
+            def on_signal(signum: signal.Signals) -> None:
+                # First SIGINT/SIGTERM: as an operator abort (land where it is); a second one,
+                # or one before the search began, ends the process at once.
+                if flight.state_name in ("searching", "failsafe", "armed") and \
+                        not flight.signalled:
+                    flight.signalled = True
+                    log.warning("%s: aborting the search, landing (again to quit at once)",
+                                signum.name)
+                    reporter.commands.put_nowait("abort")
+                elif main_task is not None:
+                    main_task.cancel()
+
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                loop.add_signal_handler(sig, on_signal, sig)
             result = await flight.run()
     finally:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            loop.remove_signal_handler(sig)
         await link.close()
         rss.close()
         session.close()

@@ -158,6 +158,7 @@ class Flight:
         self.latencies_ms: list[float] = []
         self.failsafes: list[str] = []
         self.state_name = "connecting"
+        self.signalled = False
         self.last_rss: float | None = None
         self.last_rss_t: float | None = None
         self._first_rss_t: float | None = None
@@ -211,6 +212,13 @@ class Flight:
             self.log.error("flight failed: %s", exc)
             self.event("failsafe", reason="link_error", detail=str(exc))
             result = self._result("failed", str(exc))
+        except Exception as exc:  # a bug must not leave the vehicle flying without a plan
+            self.log.exception("flight failed on an internal error; landing")
+            self.event("failsafe", reason="internal_error", action="land",
+                       detail=f"{type(exc).__name__}: {exc}")
+            with contextlib.suppress(Exception):
+                await asyncio.wait_for(self.link.land(), 5.0)
+            result = self._result("failed", f"internal error: {type(exc).__name__}: {exc}")
         finally:
             telemetry.cancel()
             with contextlib.suppress(asyncio.CancelledError):

@@ -160,3 +160,18 @@ def test_operator_rtl_returns_home(tmp_path: Path, policies: dict[str, Path]) ->
     assert "returning" in states(stack) and states(stack)[-1] == "landed"
     x0, y0 = mission.uav.start
     assert math.hypot(xy[-1][0] - x0, xy[-1][1] - y0) < 0.5
+
+
+def test_sigterm_mid_flight_lands_first(tmp_path: Path, policies: dict[str, Path]) -> None:
+    import os
+    import signal
+
+    with FlightStack(tmp_path, mission=FP2, policy=policies["floorplan2"], personality="px4",
+                     backend="mavsdk") as stack:
+        stack.wait_steps(4)
+        assert stack.fly is not None
+        os.kill(stack.fly.proc.pid, signal.SIGTERM)
+        code, summary = stack.result(30)
+    assert code == 1 and summary["outcome"] == "aborted"
+    assert states(stack)[-1] == "landed"
+    assert "SIGTERM: aborting the search" in stack.fly.text()
