@@ -84,6 +84,8 @@ class Kinematics:
         self.roll = self.pitch = 0.0
         self._free_centre: tuple[float, float] | None = None
         self._free_radius = 0.0
+        self._blocked: tuple[tuple[float, float], float, float, float] | None = None
+        self._clearance_at: tuple[tuple[float, float], float] | None = None
 
     # ---- frames ------------------------------------------------------------------------
     def plan_xy(self, n: float | None = None, e: float | None = None) -> tuple[float, float]:
@@ -107,10 +109,14 @@ class Kinematics:
                    ) -> tuple[tuple[float, float], bool]:
         """Where the move a -> b (plan xy) ends, and whether a wall stopped it.
 
-        Inside a disk around a point of known clearance c, every disk of radius r whose centre
-        stays within c - r - 1 mm of that point is wall free (with the stop margin to spare),
-        so short steps there skip the exact test. The exact test is
-        `FloorPlanGeometry.stop_point`.
+        The exact test is `FloorPlanGeometry.stop_point`, with two caches that give the same
+        answers for less work:
+        - inside a disk around a point of known clearance c, every disk of radius r whose
+          centre stays within c - r - 1 mm of that point is wall free (with the stop margin to
+          spare), so short steps there skip the exact test;
+        - a blocked move remembers its start, direction and the distance to contact; a later
+          move from the same point in the same direction (a vehicle pressed against a wall)
+          has the same contact distance.
         """
         fc = self._free_centre
         if fc is not None:
@@ -118,30 +124,49 @@ class Kinematics:
             if (math.hypot(a[0] - fc[0], a[1] - fc[1]) < lim
                     and math.hypot(b[0] - fc[0], b[1] - fc[1]) < lim):
                 return b, False
-        clearance = self.geometry.clearance(a)
+        length = math.hypot(b[0] - a[0], b[1] - a[1])
+        if length == 0.0:
+            return b, False
+        ux, uy = (b[0] - a[0]) / length, (b[1] - a[1]) / length
+        bc = self._blocked
+        if bc is not None and bc[0] == a and abs(bc[1] - ux) < 1e-12 and abs(bc[2] - uy) < 1e-12:
+            return self._finish_blocked(a, b, length, ux, uy, bc[3])
+        if self._clearance_at is None or self._clearance_at[0] != a:
+            self._clearance_at = (a, self.geometry.clearance(a))
+        clearance = self._clearance_at[1]
         # keep the wall rule's 1 mm stop margin inside the cached disk too
         margin = clearance - self.radius_m - STOP_MARGIN_M
         if margin > 0.05:
             self._free_centre, self._free_radius = a, margin
-            if math.hypot(b[0] - a[0], b[1] - a[1]) < margin:
+            if length < margin:
                 return b, False
         else:
             self._free_centre = None
-        length = math.hypot(b[0] - a[0], b[1] - a[1])
-        if length == 0.0:
-            return b, False
         # Test the move stretched by the margin, so that short unblocked steps cannot close in
         # on a wall either: every position keeps the margin along its path.
-        k = (length + STOP_MARGIN_M) / length
-        b_ext = (a[0] + (b[0] - a[0]) * k, a[1] + (b[1] - a[1]) * k)
+        reach = length + STOP_MARGIN_M
+        b_ext = (a[0] + ux * reach, a[1] + uy * reach)
         end, blocked = self.geometry.stop_point(a, b_ext, self.radius_m, STOP_MARGIN_M)
         if not blocked:
             return b, False
-        if math.hypot(end[0] - a[0], end[1] - a[1]) < 2 * STOP_MARGIN_M:
+        go = math.hypot(end[0] - a[0], end[1] - a[1])
+        contact = go + STOP_MARGIN_M if go > 0 else 0.0   # 0.0: within the margin already
+        self._blocked = (a, ux, uy, contact)
+        return self._finish_blocked(a, b, length, ux, uy, contact)
+
+    @staticmethod
+    def _finish_blocked(a: tuple[float, float], b: tuple[float, float], length: float,
+                        ux: float, uy: float, contact: float
+                        ) -> tuple[tuple[float, float], bool]:
+        """The end of a move of `length` along (ux, uy) whose contact distance is known."""
+        if contact > 0 and length + STOP_MARGIN_M <= contact:
+            return b, False
+        go = max(0.0, contact - STOP_MARGIN_M)
+        if go < 2 * STOP_MARGIN_M:
             # Already stopped at this wall: stay put rather than creep closer step by step
             # (the margin is measured along the path, so oblique re-tries would close in).
             return a, True
-        return (end[0], end[1]), True
+        return (a[0] + ux * go, a[1] + uy * go), True
 
     # ---- one step ----------------------------------------------------------------------
     def step(self, dt: float, g: Guidance) -> StepResult:
