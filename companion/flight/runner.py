@@ -32,6 +32,7 @@ import numpy as np
 
 from companion.flight.link import Link, LinkError
 from companion.flight.mission_file import FlightMission
+from companion.flight.motion import MoveMonitor
 from companion.flight.mqtt import Reporter
 from companion.flight.rss import RssInput, RssSilent
 from companion.flight.search import (
@@ -494,30 +495,22 @@ class Flight:
             await self.link.move_to(north_m, east_m, -o.altitude_m, yaw_deg)
         t_sent = time.monotonic()
         deadline = t_sent + o.move_timeout_s
-        still = 0
-        last_xy: tuple[float, float] | None = None
-        updates = 0
+        judge = MoveMonitor(north_m, east_m, yaw_deg, arrival_tol_m=o.arrival_tol_m,
+                            yaw_tol_deg=o.yaw_tol_deg)
+        texts = self.link.wire.statustexts
         while True:
             remaining = deadline - time.monotonic()
             if remaining <= 0:
                 raise LinkError(purpose, f"no arrival at N {north_m:.2f} E {east_m:.2f} "
                                          f"within {o.move_timeout_s:g} s")
             p = await self.link.next_position(time.monotonic(), remaining)
-            updates += 1
             self.trace_xy.append(self.grid.plan_of_ned(p.north_m, p.east_m))
-            err = math.hypot(p.north_m - north_m, p.east_m - east_m)
-            yaw = self.link.state.yaw_deg
-            yaw_ok = yaw is None or _angle_diff(yaw, yaw_deg) <= o.yaw_tol_deg
-            if err <= o.arrival_tol_m and yaw_ok and p.speed_mps < 0.2:
+            wall = bool(texts) and texts[-1].mono > t_sent and "wall" in texts[-1].text.lower()
+            verdict = judge.update(p, self.link.state.yaw_deg, wall)
+            if verdict == "arrived":
                 self._arrival_boot_s = p.boot_s
-                return "arrived"
-            xy = (p.north_m, p.east_m)
-            moved = last_xy is None or math.dist(xy, last_xy) > 1e-3
-            last_xy = xy
-            still = 0 if moved or p.speed_mps > 0.02 else still + 1
-            # Stopped short and not turning: a wall is in the way.
-            if still >= 5 and updates >= 8 and err > o.arrival_tol_m and yaw_ok:
-                return "blocked"
+            if verdict is not None:
+                return verdict
 
     async def _finish_search(self, d: Decision) -> FlightResult:
         xy = self.plan_xy()
@@ -602,10 +595,6 @@ class Flight:
                                         heading_deg=self.link.state.yaw_deg,
                                         rss_dbm=self.last_rss, state=self.state_name)
             await asyncio.sleep(1.0)
-
-
-def _angle_diff(a_deg: float, b_deg: float) -> float:
-    return abs((a_deg - b_deg + 180.0) % 360.0 - 180.0)
 
 
 def _jsonable(value: Any) -> Any:
