@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import hashlib
 from functools import cached_property, lru_cache
+from pathlib import Path as FilePath
 from typing import Any
 
 import numpy as np
@@ -17,8 +19,24 @@ from rf_world.radio.stochastic import ShadowingField, sample_rss_dbm
 
 __all__ = ["MODEL_VERSION", "RadioScene", "rss_dbm", "scene_for"]
 
-# Bump when the physics changes: cached maps carry it and are recomputed on a mismatch.
-MODEL_VERSION = "rf-1"
+
+
+def _model_fingerprint() -> str:
+    """sha256 (12 hex) of the radio model's source and the map builder: what a map depends on.
+
+    A hand-bumped version string was forgotten once and served maps up to 19 dB stale; keying
+    the cache on the code itself makes any change to the physics recompute the maps.
+    """
+    here = FilePath(__file__).resolve().parent
+    h = hashlib.sha256()
+    for src in [*sorted(here.glob("*.py")), here.parent / "maps.py", here.parent / "geometry.py"]:
+        h.update(src.name.encode())
+        h.update(src.read_bytes())
+    return h.hexdigest()[:12]
+
+
+# Cached maps carry it and are recomputed on a mismatch.
+MODEL_VERSION = f"rf-1-{_model_fingerprint()}"
 
 
 class RadioScene:
