@@ -66,9 +66,22 @@ def test_e2e_floorplan2(tmp_path: Path, policies: dict[str, Path],
     from pymavlink import mavutil
     tlog = mavutil.mavlink_connection(summary["tlog"])
     kinds = set()
+    companion_types = set()
+    setpoint_t: list[float] = []
+    land_t = None
     while (m := tlog.recv_match()) is not None:
         kinds.add((m.get_type(), m.get_srcComponent()))
-    assert ("HEARTBEAT", 191) in kinds and ("HEARTBEAT", 1) in kinds
+        if m.get_type() == "HEARTBEAT" and m.get_srcComponent() == 191:
+            companion_types.add(m.type)
+        elif m.get_type() == "SET_POSITION_TARGET_LOCAL_NED" and land_t is None:
+            setpoint_t.append(m._timestamp)
+        elif m.get_type() == "COMMAND_LONG" and m.command == 21 and land_t is None:
+            land_t = m._timestamp
+    assert ("HEARTBEAT", 1) in kinds and ("LOCAL_POSITION_NED", 1) in kinds
+    assert companion_types == {18}, "companion heartbeat must be ONBOARD_CONTROLLER"
     assert ("SET_POSITION_TARGET_LOCAL_NED", 191) in kinds
-    assert ("LOCAL_POSITION_NED", 1) in kinds
+    if personality == "px4":
+        # OFFBOARD needs a stream faster than 2 Hz, from before the switch until the landing.
+        gaps = [b - a for a, b in zip(setpoint_t, setpoint_t[1:], strict=False)]
+        assert setpoint_t and max(gaps) < 0.5
 
