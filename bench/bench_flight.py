@@ -75,18 +75,18 @@ def main(argv: list[str] | None = None) -> int:
                 lat = _latencies(Path(figures["run_dir"]))
                 pooled += lat
                 rows.append((pair, run, start["outcome"], start["steps"], start["wall_s"],
-                             wall, np.median(lat), np.percentile(lat, 99), len(lat)))
+                             wall, float(np.median(lat)), float(np.percentile(lat, 99)), len(lat)))
     print(f"bench_flight: {mission.name}, --speed {args.speed:g}, {args.runs} run(s) per pair")
     print(f"{'pair':<22} {'run':>3} {'outcome':>8} {'steps':>5} {'search s':>9} "
           f"{'sil wall s':>10} {'lat med ms':>10} {'lat p99 ms':>10} {'n':>4}")
     for pair, run, outcome, steps, search, wall, med, p99, n in rows:
         print(f"{pair:<22} {run:>3} {outcome:>8} {steps:>5} {search:>9.2f} {wall:>10.2f} "
               f"{med:>10.3f} {p99:>10.3f} {n:>4}")
-    med, p99 = float(np.median(pooled)), float(np.percentile(pooled, 99))
+    pooled_med, pooled_p99 = float(np.median(pooled)), float(np.percentile(pooled, 99))
     worst = max(r[5] for r in rows)
-    ok_lat, ok_wall = med < LATENCY_TARGET_MS, worst < FLIGHT_TARGET_S
+    ok_lat, ok_wall = pooled_med < LATENCY_TARGET_MS, worst < FLIGHT_TARGET_S
     print(f"control latency (RSS sample in -> setpoint on the wire), all steps: median "
-          f"{med:.3f} ms, p99 {p99:.3f} ms, n={len(pooled)}  "
+          f"{pooled_med:.3f} ms, p99 {pooled_p99:.3f} ms, n={len(pooled)}  "
           f"[target median < {LATENCY_TARGET_MS:g} ms: {'met' if ok_lat else 'MISSED'}]")
     print(f"whole SIL flight wall time: worst {worst:.2f} s  "
           f"[target < {FLIGHT_TARGET_S:g} s: {'met' if ok_wall else 'MISSED'}]")
