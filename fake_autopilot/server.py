@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import functools
 import json
 import logging
 import socket
@@ -94,15 +95,12 @@ class AutopilotServer:
             spec = link.spec
             family = socket.AF_INET6 if ":" in spec.host else socket.AF_INET
             if spec.mode == "in":
-                transport, _ = await loop.create_datagram_endpoint(
-                    lambda i=i: _Proto(self, i), local_addr=(spec.host, spec.port),
-                    family=family)
+                local = (spec.host, spec.port)
             else:
-                bind_host = "::" if family == socket.AF_INET6 else "0.0.0.0"
-                transport, _ = await loop.create_datagram_endpoint(
-                    lambda i=i: _Proto(self, i), local_addr=(bind_host, spec.bind_port),
-                    family=family)
-            link.transport = transport  # type: ignore[assignment]
+                local = ("::" if family == socket.AF_INET6 else "0.0.0.0", spec.bind_port)
+            transport, _ = await loop.create_datagram_endpoint(
+                functools.partial(_Proto, self, i), local_addr=local, family=family)
+            link.transport = transport
             sockname = transport.get_extra_info("sockname")
             link.local = (sockname[0], sockname[1])
         if self.config.zenoh:

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import math
+from typing import Any, Literal
 
 import pytest
+from fa_support import MISSIONS
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -18,13 +20,11 @@ from fake_autopilot.protocol import Command, Heartbeat, PositionTarget, Result
 from rf_world.geometry import FloorPlanGeometry
 from rf_world.mission import load_mission
 
-from .conftest import MISSIONS
-
 MISSION_OBJS = [load_mission(p) for p in MISSIONS]
 GEOMS = [FloorPlanGeometry(m.floorplan) for m in MISSION_OBJS]
 
 
-def make(personality: str = "px4", **cfg: object) -> Autopilot:
+def make(personality: Literal["px4", "ardupilot"] = "px4", **cfg: Any) -> Autopilot:
     return Autopilot(MISSION_OBJS[0], AutopilotConfig(personality=personality, **cfg))
 
 

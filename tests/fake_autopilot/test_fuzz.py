@@ -17,12 +17,11 @@ import time
 from typing import Any
 
 import pytest
+from fa_mavclient import Client
+from fa_support import MISSION1, free_udp_port
 from pymavlink.dialects.v10 import ardupilotmega as mav1
 from pymavlink.dialects.v20 import ardupilotmega as mav2
 from pymavlink.generator.mavcrc import x25crc
-
-from .conftest import MISSION1, free_udp_port
-from .mavclient import Client
 
 pytestmark = pytest.mark.timeout(120)
 N_PACKETS = 6000

@@ -13,9 +13,8 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-
-from .conftest import MISSION1, free_udp_port
-from .mavclient import Client
+from fa_mavclient import Client
+from fa_support import MISSION1, free_udp_port
 
 pytestmark = pytest.mark.timeout(60)
 MAVPROXY = shutil.which("mavproxy.py", path=str(Path(sys.executable).parent))

@@ -8,13 +8,12 @@ import math
 from typing import Any
 
 import pytest
+from fa_support import MISSION1, free_udp_port
 from mavsdk.asyncio import Configuration, Mavsdk
 from mavsdk.asyncio.plugins.action import ActionAsync
 from mavsdk.asyncio.plugins.offboard import OffboardAsync, PositionNedYaw
 from mavsdk.asyncio.plugins.telemetry import FlightMode, TelemetryAsync
-
-from .conftest import MISSION1, free_udp_port
-from .test_mavsdk_px4 import first
+from test_mavsdk_px4 import first
 
 pytestmark = pytest.mark.timeout(60)
 

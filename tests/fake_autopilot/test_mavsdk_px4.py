@@ -9,13 +9,12 @@ from collections.abc import AsyncIterator, Awaitable, Callable
 from typing import Any, TypeVar
 
 import pytest
+from fa_support import MISSION1, free_udp_port
 from mavsdk.asyncio import Configuration, Mavsdk
 from mavsdk.asyncio.plugins.action import ActionAsync
 from mavsdk.asyncio.plugins.offboard import OffboardAsync, OffboardError, PositionNedYaw
 from mavsdk.asyncio.plugins.param import ParamAsync
 from mavsdk.asyncio.plugins.telemetry import FlightMode, TelemetryAsync
-
-from .conftest import MISSION1, free_udp_port
 
 T = TypeVar("T")
 pytestmark = pytest.mark.timeout(90)
@@ -77,9 +76,9 @@ async def fly(port: int) -> dict[str, Any]:
                                             lambda m: m == FlightMode.OFFBOARD, 5)
         for n, e, yaw in ((3.0, 0.0, 0.0), (3.0, 2.0, 90.0)):
             await off.set_position_ned(PositionNedYaw(n, e, -1.2, yaw))
-            pv = await first(tel.subscribe_position_velocity_ned(),
-                             lambda p, n=n, e=e: math.hypot(p.position.north_m - n,
-                                                            p.position.east_m - e) < 0.1, 20)
+            def arrived(p: Any, n: float = n, e: float = e) -> bool:
+                return math.hypot(p.position.north_m - n, p.position.east_m - e) < 0.1
+            pv = await first(tel.subscribe_position_velocity_ned(), arrived, 20)
         seen["leg_end"] = pv.position
         seen["heading"] = (await first(tel.subscribe_heading(),
                                        lambda h: abs(h.heading_deg - 90) < 3, 10)).heading_deg

@@ -7,9 +7,8 @@ from collections.abc import Iterator
 from typing import Any
 
 import pytest
-
-from .conftest import MISSION1, free_udp_port
-from .mavclient import Client
+from fa_mavclient import Client
+from fa_support import MISSION1, free_udp_port
 
 pytestmark = pytest.mark.timeout(90)
 

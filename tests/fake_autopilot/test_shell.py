@@ -13,12 +13,11 @@ from typing import Any
 
 import pytest
 import zenoh
+from fa_mavclient import Client
+from fa_support import MISSION1, REPO, free_udp_port
 from pymavlink import mavutil
 
 from sar_common.zenoh import Pose, alive_key, pose_key, zenoh_config
-
-from .conftest import MISSION1, REPO, free_udp_port
-from .mavclient import Client
 
 pytestmark = pytest.mark.timeout(60)
 

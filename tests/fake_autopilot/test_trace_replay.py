@@ -23,10 +23,9 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from fa_support import MISSION1, free_udp_port
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import ardupilotmega as mav2
-
-from .conftest import MISSION1, free_udp_port
 
 TRACES = Path("/work/shared/traces")
 RECORDINGS = sorted(TRACES.glob("*.tlog")) if TRACES.exists() else []

@@ -8,12 +8,11 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from fa_mavclient import Client
+from fa_support import MISSIONS, free_udp_port
 
 from rf_world.geometry import FloorPlanGeometry
 from rf_world.mission import Mission, load_mission
-
-from .conftest import MISSIONS, free_udp_port
-from .mavclient import Client
 
 pytestmark = pytest.mark.timeout(90)
 
