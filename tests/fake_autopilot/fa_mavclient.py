@@ -24,6 +24,8 @@ class Client:
         self.stream: Callable[[], None] | None = None
         """Called at 20 Hz while waiting (e.g. to stream offboard setpoints)."""
         self._last_stream = 0.0
+        self.send_heartbeats = True
+        """False: stop the companion heartbeat (to trigger the heartbeat-loss failsafe)."""
 
     @property
     def mav(self) -> Any:
@@ -39,7 +41,7 @@ class Client:
 
     def recv(self, timeout: float = 0.2) -> Any:
         now = time.monotonic()
-        if now - self._last_hb_sent > 1.0:
+        if self.send_heartbeats and now - self._last_hb_sent > 1.0:
             self.heartbeat()
         if self.stream is not None and now - self._last_stream >= 0.05:
             self._last_stream = now
