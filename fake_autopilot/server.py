@@ -194,6 +194,8 @@ class AutopilotServer:
             stale = [a for a, t in link.peers.items() if now - t > PEER_TIMEOUT_S]
             for a in stale:
                 del link.peers[a]
+            if not link.peers:
+                return
             for addr in link.peers:
                 tr.sendto(frame, addr)
         self.tx_frames += 1
@@ -252,6 +254,9 @@ class AutopilotServer:
             self._send_heartbeat()
         built: dict[int, Msg | None] = {}
         for link_id, mid in core.streams.due(now, self.config.speed):
+            link = self.links[link_id]
+            if link.spec.mode == "in" and not link.peers:
+                continue   # a server link nobody has talked to yet
             if mid not in built:
                 built[mid] = core.build(mid)
             msg = built[mid]
