@@ -17,7 +17,9 @@ from companion.sil import wall_penetrations
 from companion.training.trainer import grid_meta
 from rf_world.mission import load_mission
 
-PAIRS = [("mavsdk", "px4"), ("pymavlink", "ardupilot")]
+# The two pairs of the issue first; the cross pairs show each backend flies both personalities.
+PAIRS = [("mavsdk", "px4"), ("pymavlink", "ardupilot"), ("mavsdk", "ardupilot"),
+         ("pymavlink", "px4")]
 
 
 @pytest.mark.parametrize(("backend", "personality"), PAIRS)
