@@ -243,3 +243,51 @@ def test_link_urls(url: str, mode: str, port: int) -> None:
 def test_bad_link_urls(url: str) -> None:
     with pytest.raises(LinkUrlError):
         parse_link_url(url)
+
+
+def test_reposition_rtl_and_hold() -> None:
+    ap = make("px4")
+    ap.handle(cmd(400, 1), 0, 0.0)
+    ap.handle(cmd(22, 0, 0, 0, math.nan, math.nan, math.nan, math.nan), 0, 0.0)
+    run(ap, 4)
+    acks(ap)
+    lat0, lon0, alt0 = ap.origin
+    lat = lat0 + math.degrees(3.0 / 6378137.0)          # 3 m north
+    c = Command(1, 191, 192, (-1, 1, 0, math.nan, lat * 1e7, lon0 * 1e7, alt0 + 2.0), 1, 1,
+                is_int=True, frame=0)
+    ap.handle(c, 0, 1.0)
+    assert acks(ap) == [Result.ACCEPTED] and ap.behaviour == Behaviour.HOLD
+    run(ap, 8)
+    assert (ap.kin.n, ap.kin.e, ap.kin.d) == (pytest.approx(3.0, abs=0.05),
+                                              pytest.approx(0.0, abs=0.05),
+                                              pytest.approx(-2.0, abs=0.05))
+    ap.handle(cmd(20), 0, 2.0)                            # RTL: straight home, then land
+    assert acks(ap) == [Result.ACCEPTED] and ap.behaviour == Behaviour.RTL
+    run(ap, 20)
+    assert not ap.flying and math.hypot(ap.kin.n, ap.kin.e) < 0.3
+    # a reposition outside the building is refused, with a STATUSTEXT
+    ap2 = make("px4")
+    ap2.handle(cmd(400, 1), 0, 0.0)
+    ap2.handle(cmd(22, 0, 0, 0, math.nan, math.nan, math.nan, math.nan), 0, 0.0)
+    run(ap2, 4)
+    far = Command(1, 191, 192, (-1, 1, 0, math.nan, (lat0 + 0.01) * 1e7, lon0 * 1e7, alt0 + 2),
+                  1, 1, is_int=True, frame=0)
+    ap2.outbox.clear()
+    ap2.handle(far, 0, 1.0)
+    texts = [m.fields["text"] for _, m in ap2.outbox if m.name == "STATUSTEXT"]
+    assert acks(ap2) == [Result.DENIED] and "Setpoint refused: outside the building" in texts
+
+
+def test_gps_origin_and_external_estimates_accepted() -> None:
+    from fake_autopilot.protocol import Accepted, GpsGlobalOrigin
+    ap = make("ardupilot")
+    ap.handle(GpsGlobalOrigin(1, 191, 1, 473977420, 85455940, 488000), 0, 0.0)
+    echoed = [m for _, m in ap.outbox if m.name == "GPS_GLOBAL_ORIGIN"]
+    assert echoed and echoed[0].fields["latitude"] == 473977420
+    gpi = ap.build(33)
+    assert gpi is not None and gpi.fields["lat"] == 473977420 and gpi.fields["alt"] == 488000
+    for name in ("ODOMETRY", "VISION_POSITION_ESTIMATE"):
+        ap.handle(Accepted(1, 191, name), 0, 0.0)
+    assert ap.counters["rx_Accepted"] == 2
+    ap.handle(GpsGlobalOrigin(1, 191, 1, 2_000_000_000, 0, 0), 0, 0.0)   # 200 deg: refused
+    assert ap.origin[0] == pytest.approx(47.397742)
