@@ -45,6 +45,9 @@ radio:
   noise_db: 0.0
   seed: 0
 training:
+  # alpha and gamma below are the paper's and apply to `algorithm: paper`; the default
+  # algorithm uses its own preset (alpha 1, gamma 1; see companion/training/config.py) unless
+  # `companion train --alpha/--gamma` say otherwise. `companion train` prints what it uses.
   episodes: 30000
   starts: mission
   alpha: 0.1
