@@ -140,8 +140,7 @@ class Flight:
 
     def __init__(self, *, policy: Policy, link: Link, rss: RssInput, reporter: Reporter,
                  options: FlightOptions, logger: logging.Logger, log_path: Path | None = None,
-                 mission: FlightMission | None = None,
-                 progress: Any = None) -> None:
+                 mission: FlightMission | None = None) -> None:
         self.policy = policy
         self.link = link
         self.rss = rss
@@ -167,8 +166,7 @@ class Flight:
         self._t0 = time.monotonic()
         self._log_fh = open(log_path, "w", encoding="utf-8") if log_path else None  # noqa: SIM115
         self.log_path = log_path
-        self._on_progress = progress
-        self._found: Decision | None = None
+        self._finishing = False
         self._arrival_boot_s: float | None = None
         self._clock_shared: bool | None = None
 
@@ -180,8 +178,6 @@ class Flight:
             line = {"t": round(time.monotonic() - self._t0, 4), "kind": kind, **fields}
             self._log_fh.write(json.dumps(line, default=_jsonable) + "\n")
             self._log_fh.flush()
-        if self._on_progress is not None:
-            self._on_progress(kind, fields)
 
     def plan_xy(self) -> tuple[float, float] | None:
         p = self.link.position
@@ -286,6 +282,13 @@ class Flight:
                     task.cancel()
         if search in done:
             return search.result()
+        if self._finishing:
+            # Landing, returning or hovering after the search: that is not interrupted. A
+            # command goes back to the queue for the hover to read; a lost link shows as a
+            # landing that does not finish.
+            if command in done:
+                self.reporter.commands.put_nowait(command.result())
+            return await search
         search.cancel()
         with contextlib.suppress(asyncio.CancelledError):
             await search
@@ -518,7 +521,7 @@ class Flight:
         sim = None if self._first_rss_t is None or self.last_rss_t is None else \
             self.last_rss_t - self._first_rss_t
         if d.kind == "found":
-            self._found = d
+            self._finishing = True
             self.set_state("found")
             self.log.warning("victim found: RSS %.2f dBm >= %.2f dBm at (%.2f, %.2f) after %d "
                              "steps, %.1f m", d.rss_dbm, self.limits.threshold_dbm,
@@ -559,12 +562,14 @@ class Flight:
             await self._finish_land()
 
     async def _finish_land(self) -> None:
+        self._finishing = True
         await self.link.land()
         self.record("land")
         await self.link.wait_landed(self.opt.land_timeout_s)
         self.set_state("landed")
 
     async def _finish_rtl(self) -> None:
+        self._finishing = True
         await self.link.return_to_launch()
         self.set_state("returning")
         await self.link.wait_landed(self.opt.land_timeout_s)

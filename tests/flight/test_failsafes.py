@@ -175,3 +175,17 @@ def test_sigterm_mid_flight_lands_first(tmp_path: Path, policies: dict[str, Path
     assert code == 1 and summary["outcome"] == "aborted"
     assert states(stack)[-1] == "landed"
     assert "SIGTERM: aborting the search" in stack.fly.text()
+
+
+def test_hover_after_found_until_the_operator_says_rtl(tmp_path: Path,
+                                                       policies: dict[str, Path]) -> None:
+    with FlightStack(tmp_path, mission=FP2, policy=policies["floorplan2"],
+                     personality="ardupilot", backend="pymavlink",
+                     fly_args=("--on-found", "hover", "--hover-s", "60")) as stack:
+        stack.wait_event("victim_found", 60)
+        wait_until(lambda: "hovering" in stack.fly.text(), 10, "the hover")
+        publish(stack.broker.port, f"sar/{stack.uav}/cmd", b"rtl")
+        code, summary = stack.result(60)
+    assert code == 0 and summary["outcome"] == "found"
+    seen = states(stack)
+    assert seen.index("found") < seen.index("returning") < seen.index("landed")
