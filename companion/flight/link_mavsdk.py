@@ -16,8 +16,10 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import json
+import logging
 from typing import Any
 
+from mavsdk import logging as mavsdk_logging
 from mavsdk.asyncio import ComponentType, Configuration, Mavsdk, System
 from mavsdk.asyncio.plugins.action import ActionAsync, ActionError
 from mavsdk.asyncio.plugins.mavlink_direct import (
@@ -53,18 +55,32 @@ class MavsdkLink(Link):
         config = Configuration.create_with_component_type(ComponentType.COMPANION_COMPUTER)
         config.system_id = 1
         config.component_id = 191
+        mavsdk_logging.log_subscribe(self._mavsdk_log)
         self._mavsdk = Mavsdk(config)
-        await self._mavsdk.add_any_connection("raw://")
-        # The private binding object is the only place the raw-bytes API is exposed.
+        # The private binding object is the only place the raw-bytes API is exposed. Subscribe
+        # before adding the connection, so that not even the first heartbeat is lost.
         raw = self._mavsdk._mavsdk  # noqa: SLF001
         raw.subscribe_raw_bytes_to_be_sent(self.wire.send_raw)
+        await self._mavsdk.add_any_connection("raw://")
         self.wire.on_raw = raw.pass_received_raw_bytes
+
+    def _mavsdk_log(self, level: mavsdk_logging.LogLevel, message: str, file: str | None,
+                    line: int) -> bool:
+        """MAVSDK's own log lines (on its threads) into ours, instead of its coloured stdout."""
+        if "No raw connection available" in message:  # expected: we subscribe first
+            return True
+        py_level = {mavsdk_logging.LogLevel.DEBUG: logging.DEBUG,
+                    mavsdk_logging.LogLevel.INFO: logging.DEBUG,
+                    mavsdk_logging.LogLevel.WARN: logging.WARNING}.get(level, logging.ERROR)
+        self.log.log(py_level, "MAVSDK: %s", message)
+        return True
 
     async def close(self) -> None:
         self.wire.on_raw = None
         if self._mavsdk is not None:
             self._mavsdk.destroy()
             self._mavsdk = None
+            mavsdk_logging.log_unsubscribe()
         await super().close()
 
     async def wait_vehicle(self, timeout_s: float) -> None:
