@@ -512,7 +512,7 @@ def _summary(args: argparse.Namespace, mission: Any, stack: Stack, watcher: Pose
             "ratio": path_m / shortest if success and shortest > 0 else None,
             "spl": spl(success, shortest, path_m), "wall_blocks": flight.get("wall_blocks"),
             "wall_penetrations": pen, "flight_time_s": flight.get("search_sim_s"),
-            "compute_s": None, "wall_s": flight.get("search_wall_s"),
+            "compute_s": _decide_s(stack.run_dir), "wall_s": flight.get("search_wall_s"),
             "estimate_xy": est, "estimate_error_m": err, "latency_ms": lat,
             "cells": flight.get("cells"), "failsafes": flight.get("failsafes"),
         }
@@ -524,6 +524,18 @@ def _summary(args: argparse.Namespace, mission: Any, stack: Stack, watcher: Pose
                            "wall_penetrations": pen},
                "run_dir": str(stack.run_dir), "exit_code": code}
         Path(args.json).write_text(json.dumps(out, indent=2))
+
+
+def _decide_s(run_dir: Path) -> float:
+    """Seconds the companion spent deciding (policy steps), from its flight log."""
+    total = 0.0
+    for log in run_dir.glob("*/flight.jsonl"):
+        for line in log.read_text().splitlines():
+            with contextlib.suppress(ValueError):
+                rec = json.loads(line)
+                if rec.get("kind") == "step":
+                    total += float(rec.get("decide_ms", 0.0)) / 1e3
+    return total
 
 
 def _autopilot_stats(log: Path) -> dict[str, Any] | None:
