@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import hashlib
 import json
 import math
 import os
@@ -72,7 +73,8 @@ def free_port(kind: int = socket.SOCK_STREAM) -> int:
 
 def policy_for(mission: Any, policy_path: str | None, cache_dir: Path,
                say: Any = print) -> Path:
-    """The policy to fly: the one given (checked against the mission) or a cached training.
+    """The policy to fly: the one given (checked against the mission) or a cached training
+    (`companion.training.trainer.train` with the mission's settings).
 
     Raises `PolicyError` for a policy trained for another mission.
     """
@@ -84,7 +86,14 @@ def policy_for(mission: Any, policy_path: str | None, cache_dir: Path,
     if policy_path is not None:
         load_policy(policy_path, expect)
         return Path(policy_path)
-    cached = cache_dir / f"{mission.name}-{mission.sha256[:16]}.npz"
+    config = TrainConfig.from_mission(mission)
+    # Keyed by the mission's parsed form, the training settings and the radio model version
+    # (the RSS map it trains on): a change to any of them trains again.
+    from rf_world.radio import MODEL_VERSION
+
+    key = hashlib.sha256(json.dumps({"mission": mission.sha256, "train": config.hyper(),
+                                     "radio": MODEL_VERSION}, sort_keys=True).encode())
+    cached = cache_dir / f"{mission.name}-{key.hexdigest()[:16]}.npz"
     if cached.is_file():
         try:
             load_policy(cached, expect)
@@ -93,7 +102,6 @@ def policy_for(mission: Any, policy_path: str | None, cache_dir: Path,
             return cached
         except Exception as exc:  # noqa: BLE001 - a damaged cache is retrained
             say(f"policy cache {cached} unusable ({exc}); training again")
-    config = TrainConfig.from_mission(mission)
     say(f"training a policy for {mission.name}: {config.episodes} episodes "
         f"(cached in {cache_dir}) ...")
     t0 = time.perf_counter()
