@@ -44,7 +44,8 @@ services:
     command: ["companion", "fly", "--policy", "/app/policies/floorplan1.npz",
               "--mission", "/app/missions/floorplan1.yaml", "--link", "udpin://0.0.0.0:14540",
               "--backend", "mavsdk", "--mqtt", "mqtt://172.28.0.10:1883", "--uav", "uav1",
-              "--zenoh-connect", "tcp/172.28.0.11:7447", "--out", "/app/flights"]
+              "--zenoh-connect", "tcp/172.28.0.11:7447", "--out", "/app/flights",
+              "--connect-timeout-s", "60"]
     depends_on: [mosquitto, rf-world, autopilot]
     volumes: ["./flights:/app/flights"]
     networks:

@@ -36,9 +36,11 @@ def processes_mentioning(text: str) -> list[str]:
 
 def test_sil_flies_and_cleans_up(tmp_path: Path, policies: dict[str, Path]) -> None:
     out = tmp_path / "runs"
+    uav = f"sil{os.getpid()}"
     res = subprocess.run([*SIL, str(FP2), "--policy", str(policies["floorplan2"]),
                           "--speed", "20", "--personality", "ardupilot", "--backend",
-                          "pymavlink", "--json", str(tmp_path / "sil.json"), "--out", str(out)],
+                          "pymavlink", "--json", str(tmp_path / "sil.json"), "--out", str(out),
+                          "--uav", uav],
                          capture_output=True, text=True, cwd=REPO, timeout=180)
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
     assert "victim_found" in res.stdout, res.stdout
@@ -54,13 +56,15 @@ def test_sil_flies_and_cleans_up(tmp_path: Path, policies: dict[str, Path]) -> N
                  "mosquitto.log"):
         assert (run_dir / name).exists(), name
     assert list(run_dir.glob("*/trajectory.png"))
-    wait_until(lambda: not processes_mentioning(str(out)), 10, "no process left")
+    wait_until(lambda: not processes_mentioning(str(out)) and not processes_mentioning(uav), 10,
+               "no process left")
 
 
 def test_sil_ctrl_c_leaves_nothing(tmp_path: Path, policies: dict[str, Path]) -> None:
     out = tmp_path / "runs"
+    uav = f"ctrlc{os.getpid()}"  # on every child's command line (rf-world's too)
     proc = subprocess.Popen([*SIL, str(FP2), "--policy", str(policies["floorplan2"]),
-                             "--speed", "5", "--out", str(out)], cwd=REPO,
+                             "--speed", "5", "--out", str(out), "--uav", uav], cwd=REPO,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                             start_new_session=True)
     try:
@@ -70,7 +74,10 @@ def test_sil_ctrl_c_leaves_nothing(tmp_path: Path, policies: dict[str, Path]) ->
             if "status searching" in line:
                 break
             assert time.monotonic() < deadline, "the search did not start"
-        assert len(processes_mentioning(str(out))) >= 4  # mosquitto, rf-world, autopilot, fly
+        # sil itself, rf-world, the autopilot and companion fly name the drone; mosquitto's
+        # configuration is in the run directory.
+        assert len(processes_mentioning(uav)) >= 4
+        assert len(processes_mentioning(str(out))) >= 3
         proc.send_signal(signal.SIGINT)  # what Ctrl-C sends to the foreground process
         rest, _ = proc.communicate(timeout=30)
     finally:
@@ -79,7 +86,8 @@ def test_sil_ctrl_c_leaves_nothing(tmp_path: Path, policies: dict[str, Path]) ->
             proc.wait()
     assert proc.returncode == 1
     assert "interrupted" in rest
-    wait_until(lambda: not processes_mentioning(str(out)), 10, "no process left after Ctrl-C")
+    wait_until(lambda: not processes_mentioning(str(out)) and not processes_mentioning(uav), 10,
+               "no process left after Ctrl-C")
 
 
 def test_sil_refuses_a_policy_for_another_mission(tmp_path: Path,
