@@ -128,7 +128,13 @@ class Proc:
 
 
 class MqttRecorder:
-    """A separate MQTT subscriber, in a thread of its own, recording every message."""
+    """A separate MQTT subscriber, in a thread of its own, recording every message.
+
+    A durable session (fixed client id, clean_session False, QoS 1) on a broker with
+    persistence: what is published while it reconnects is kept for it. It iterates the message
+    stream without timeouts (a cancelled `anext` could drop a message just received) and is
+    stopped by cancelling its task.
+    """
 
     def __init__(self, url_port: int, topic: str) -> None:
         import threading
@@ -137,8 +143,9 @@ class MqttRecorder:
         self.identifier = f"recorder-{uuid.uuid4().hex[:8]}"
         self.topic = topic
         self.messages: list[tuple[str, dict[str, Any] | str]] = []
-        self._stop = False
-        self._thread = threading.Thread(target=lambda: asyncio.run(self._run()), daemon=True)
+        self._thread = threading.Thread(target=self._main, daemon=True)
+        self._loop: asyncio.AbstractEventLoop | None = None
+        self._task: asyncio.Task[None] | None = None
         self.subscribed = False
 
     def __enter__(self) -> MqttRecorder:
@@ -147,22 +154,25 @@ class MqttRecorder:
         return self
 
     def __exit__(self, *exc: object) -> None:
-        self._stop = True
+        if self._loop is not None and self._task is not None:
+            self._loop.call_soon_threadsafe(self._task.cancel)
         self._thread.join(5)
 
+    def _main(self) -> None:
+        with contextlib.suppress(asyncio.CancelledError):
+            asyncio.run(self._run())
+
     async def _run(self) -> None:
-        while not self._stop:
+        self._loop = asyncio.get_running_loop()
+        self._task = asyncio.current_task()
+        while True:
             try:
                 async with aiomqtt.Client("127.0.0.1", self.port, keepalive=5,
                                           identifier=self.identifier,
                                           clean_session=False) as client:
                     await client.subscribe(self.topic, qos=1)
                     self.subscribed = True
-                    while not self._stop:
-                        try:
-                            msg = await asyncio.wait_for(anext(client.messages), 0.2)
-                        except TimeoutError:
-                            continue
+                    async for msg in client.messages:
                         raw = msg.payload if isinstance(msg.payload, bytes) else b""
                         try:
                             body: dict[str, Any] | str = json.loads(raw)

@@ -189,3 +189,18 @@ def test_hover_after_found_until_the_operator_says_rtl(tmp_path: Path,
     assert code == 0 and summary["outcome"] == "found"
     seen = states(stack)
     assert seen.index("found") < seen.index("returning") < seen.index("landed")
+
+
+def test_autopilot_back_too_late_lands(tmp_path: Path, policies: dict[str, Path]) -> None:
+    """The link back after --link-resume-s: the search is given up, land when it is back."""
+    with FlightStack(tmp_path, mission=FP2, policy=policies["floorplan2"],
+                     personality="ardupilot", backend="pymavlink",
+                     fly_args=("--link-resume-s", "1")) as stack:
+        stack.wait_steps(5)
+        assert stack.ap is not None
+        stack.ap.stop()
+        stack.wait_event("failsafe", 20, reason="link_not_restored", action="land_when_back")
+        stack.start_ap()
+        code, summary = stack.result(60)
+    assert code == 1 and summary["reason"] == "autopilot link lost"
+    assert states(stack)[-1] == "landed"
