@@ -442,7 +442,9 @@ class Flight:
                                                   self._min_sample_t())
         except RssSilent as exc:
             self.failsafes.append("rss_silent")
-            self.log.error("RSS silent: %s; holding position", exc)
+            hint = "" if exc.last_mono is not None else (
+                f" (is a receiver publishing {self.rss.key} on matching --zenoh endpoints?)")
+            self.log.error("RSS silent: %s%s; holding position", exc, hint)
             n, e = self._nearest_centre_ned()
             await self.link.move_to(n, e, -o.altitude_m, self._yaw_now())
             self.event("failsafe", reason="rss_silent", action="hold",
