@@ -87,12 +87,16 @@ def policy_for(mission: Any, policy_path: str | None, cache_dir: Path,
         load_policy(policy_path, expect)
         return Path(policy_path)
     config = TrainConfig.from_mission(mission)
-    # Keyed by the mission's parsed form, the training settings and the radio model version
-    # (the RSS map it trains on): a change to any of them trains again.
+    # Keyed by the mission's parsed form, the training settings, the radio model version (the
+    # RSS map it trains on) and the training code itself: a change to any of them trains again.
+    import companion.training as training_pkg
     from rf_world.radio import MODEL_VERSION
+    from sar_common.fingerprint import source_fingerprint
 
+    trainer = source_fingerprint(Path(training_pkg.__file__).parent.glob("*.py"))
     key = hashlib.sha256(json.dumps({"mission": mission.sha256, "train": config.hyper(),
-                                     "radio": MODEL_VERSION}, sort_keys=True).encode())
+                                     "radio": MODEL_VERSION, "trainer": trainer},
+                                    sort_keys=True).encode())
     cached = cache_dir / f"{mission.name}-{key.hexdigest()[:16]}.npz"
     if cached.is_file():
         try:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import hashlib
 from functools import cached_property, lru_cache
 from pathlib import Path as FilePath
 from typing import Any
@@ -16,23 +15,21 @@ from rf_world.radio.antennas import AntennaPattern
 from rf_world.radio.freespace import found_threshold_dbm
 from rf_world.radio.paths import Path, Propagator, Surfaces, Transmitter
 from rf_world.radio.stochastic import ShadowingField, sample_rss_dbm
+from sar_common.fingerprint import source_fingerprint
 
 __all__ = ["MODEL_VERSION", "RadioScene", "rss_dbm", "scene_for"]
 
 
 
 def _model_fingerprint() -> str:
-    """sha256 (12 hex) of the radio model's source and the map builder: what a map depends on.
+    """Fingerprint of the radio model's source and the map builder: what a map depends on.
 
     A hand-bumped version string was forgotten once and served maps up to 19 dB stale; keying
     the cache on the code itself makes any change to the physics recompute the maps.
     """
     here = FilePath(__file__).resolve().parent
-    h = hashlib.sha256()
-    for src in [*sorted(here.glob("*.py")), here.parent / "maps.py", here.parent / "geometry.py"]:
-        h.update(src.name.encode())
-        h.update(src.read_bytes())
-    return h.hexdigest()[:12]
+    return source_fingerprint([*here.glob("*.py"), here.parent / "maps.py",
+                               here.parent / "geometry.py"])
 
 
 # Cached maps carry it and are recomputed on a mismatch.
