@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import copy
 from pathlib import Path
 from typing import Any
 
@@ -10,16 +9,6 @@ from rf_world.mission import Mission, parse_mission
 
 MISSIONS = Path(__file__).resolve().parents[2] / "missions"
 PAPER_PLANS = ("floorplan1", "floorplan2")
-
-
-def _merge(base: dict[str, Any], extra: dict[str, Any]) -> dict[str, Any]:
-    out = copy.deepcopy(base)
-    for key, value in extra.items():
-        if isinstance(value, dict) and isinstance(out.get(key), dict):
-            out[key] = _merge(out[key], value)
-        else:
-            out[key] = value
-    return out
 
 
 def small_mission(**sections: Any) -> Mission:
@@ -33,4 +22,5 @@ def small_mission(**sections: Any) -> Mission:
                 "receiver": {"antenna": {"pattern": "omni"}}},
         "radio": {"reflections": 0},
     }
-    return parse_mission(_merge(base, sections), source="<test>")
+    mission = parse_mission(base, source="<test>")
+    return mission.with_changes(**sections) if sections else mission
