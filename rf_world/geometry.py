@@ -186,13 +186,42 @@ class FloorPlanGeometry:
     def clearance_many(self, points: ArrayLike) -> NDArray[np.float64]:
         """Distance (m) from each point to the nearest wall surface; 0 inside a wall."""
         p = np.asarray(points, dtype=float).reshape(-1, 2)
-        a, b = self._ea[None], self._eb[None]
+        d = np.full(len(p), np.inf)
+        # In blocks of nearby points, against the edges that can be nearest to some point of
+        # the block: the cost grows with the plan's size, not with its square. Exact: an edge
+        # farther from the block's box than every point's nearest edge so far cannot be nearer.
+        order = np.lexsort((p[:, 0], np.floor(p[:, 1] / 8.0)))
+        lo_e = np.minimum(self._ea, self._eb)
+        hi_e = np.maximum(self._ea, self._eb)
+        for block in np.array_split(order, max(1, len(order) // 256)):
+            if not len(block) or not len(self._ea):
+                continue
+            pb = p[block]
+            gap = np.maximum(0.0, np.maximum(lo_e - pb.max(axis=0), pb.min(axis=0) - hi_e))
+            box_dist = np.hypot(gap[:, 0], gap[:, 1])
+            reach = max(float(np.partition(box_dist, min(7, len(box_dist) - 1))[
+                min(7, len(box_dist) - 1)]), 1.0)
+            while True:
+                near = box_dist <= reach
+                db = self._edge_distance(pb, self._ea[near], self._eb[near])
+                if np.all(db <= reach) or near.all():
+                    break
+                reach = float(db.max())
+            d[block] = db
+        return np.where(self.inside_wall(p), 0.0, d)
+
+    @staticmethod
+    def _edge_distance(p: NDArray[np.float64], ea: NDArray[np.float64], eb: NDArray[np.float64]
+                       ) -> NDArray[np.float64]:
+        """Distance (m) from each point [M, 2] to the nearest of the edges (ea, eb) [E, 2]."""
+        if not len(ea):
+            return np.full(len(p), np.inf)
+        a, b = ea[None], eb[None]
         ab = b - a
         t = np.clip(np.einsum("mnk,mnk->mn", p[:, None] - a, ab) / np.einsum("mnk,mnk->mn", ab, ab),
                     0.0, 1.0)
         q = a + t[..., None] * ab
-        d = np.min(np.linalg.norm(p[:, None] - q, axis=2), axis=1)
-        return np.where(self.inside_wall(p), 0.0, d)
+        return np.asarray(np.min(np.linalg.norm(p[:, None] - q, axis=2), axis=1))
 
     def clearance(self, point: ArrayLike) -> float:
         return float(self.clearance_many(point)[0])

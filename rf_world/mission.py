@@ -143,7 +143,7 @@ class Shadowing(_Frozen):
 
 
 class Radio(_Frozen):
-    reflections: Annotated[int, Field(ge=0, le=2)] = 2
+    reflections: Annotated[int, Field(ge=0, le=6)] = 2  # image-method order (walls, floor, ceiling)
     shadowing: Shadowing = Shadowing()
     fading: Literal["none", "rician", "rayleigh"] = "none"
     rician_k_db: float = 6.0

@@ -1,9 +1,17 @@
-"""The numba kernels of `rf_world.radio.paths`: per-point path finding and summation.
+"""The numba kernels of `rf_world.radio.paths`: per-point path evaluation and summation.
 
-Arrays come from `paths._SceneArrays`: reflector sequences with their transmitter images, plane
-ids, wall panels (origin `pa`, unit direction `pu`, unit normal `pn`, length `plen`), complex
-permittivities and thicknesses of every reflector (panels, then floor, then ceiling), plan
-bounds and antenna parameters. The physics is described in `paths`.
+For each receiver point the kernel walks the plan-view image tree (`rf_world.radio.beams`):
+a node whose beam holds the point gives one plan-view path, back-traced through its windows.
+Its legs cross walls (each a P.2040 slab transmission at the actual 3-D incidence angle), its
+wall reflections are slab reflections. The path is then combined with every vertical bounce
+pattern (`rf_world.radio.vertical`) the reflection order still allows: the unfolded 3-D path
+is a straight line of length L = sqrt(L2^2 + Z^2) (L2 plan-view, Z vertical unfolded), whose
+horizontal fraction c = L2 / L scales every wall incidence cosine and whose vertical fraction
+Z / L is the incidence cosine of every floor/ceiling bounce.
+
+Slab coefficients come from per-material tables over the incidence cosine (`lut`, built by
+`paths._SceneArrays`): [material, k, 0..5] = (unpolarised |R|^2, |T|^2, Re/Im R_te,
+Re/Im T_te). Paths whose power bound falls below `floor_gain` are abandoned early.
 """
 
 from __future__ import annotations
@@ -15,235 +23,341 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rf_world.radio.antennas import _element_gain_db
-from rf_world.radio.materials import _slab
+from rf_world.radio.tiles import last_leg_candidates, tile_nodes
 
-__all__ = ["gain_parallel", "gain_serial", "point_paths"]
+__all__ = ["gain_parallel", "gain_serial", "point_records"]
 
 _EPS = 1e-9
 _END_TOL = 1e-7  # m: wall ends are closed this much beyond their end points
+_MAX_CROSS = 256  # crossings kept per path (more only near degenerate geometry)
 
-_slab_nb = numba.njit(cache=True, inline="always", error_model="numpy")(_slab)
 _gain_db_nb = numba.njit(cache=True, inline="always", error_model="numpy")(_element_gain_db)
 
 
-@numba.njit(cache=True, inline="always", error_model="numpy")
-def _plane(s: int, n: int, x: float, y: float, z: float, pa: NDArray[np.float64],
-           pn: NDArray[np.float64], height: float) -> float:
-    """Signed distance (m) of a point to reflector `s`'s plane."""
-    if s < n:
-        return (x - pa[s, 0]) * pn[s, 0] + (y - pa[s, 1]) * pn[s, 1]
-    if s == n:
-        return z
-    return z - height
+@numba.njit(cache=True, inline="always")
+def _lut(lut: NDArray[np.float64], m: int, c: float, col: int) -> float:
+    """Linear interpolation of table column `col` of material `m` at incidence cosine c."""
+    n = lut.shape[1] - 1
+    x = min(max(c, 0.0), 1.0) * n
+    k = min(int(x), n - 1)
+    f = x - k
+    return lut[m, k, col] * (1.0 - f) + lut[m, k + 1, col] * f
+
+
+@numba.njit(cache=True, inline="always")
+def _phase(lut: NDArray[np.float64], m: int, c: float, col: int) -> float:
+    return math.atan2(_lut(lut, m, c, col + 1), _lut(lut, m, c, col))
 
 
 @numba.njit(cache=True, error_model="numpy")
-def point_paths(rx: NDArray[np.float64], tx: NDArray[np.float64], seq: NDArray[np.int64],
-                order: NDArray[np.int64], img: NDArray[np.float64], plane: NDArray[np.int64],
-                pa: NDArray[np.float64], pu: NDArray[np.float64], pn: NDArray[np.float64],
-                plen: NDArray[np.float64], eta: NDArray[np.complex128],
-                thick: NDArray[np.float64], bounds: NDArray[np.float64], k0: float,
-                wavelength: float, tx_ant: NDArray[np.float64], tx_boresight: float,
-                out: NDArray[np.float64], pts: NDArray[np.float64]) -> None:
-    """Fill `out[s]` = (valid, power_gain, phase, length, aod_az, aod_zen, aoa_az, aoa_zen)
-    and `pts[s]` the reflection points, for every sequence `s`, at receiver point `rx`."""
-    n = pa.shape[0]
-    height = bounds[2]
-    nodes = np.empty((4, 3))
-    cross = np.empty((max(n, 1), 3))  # per leg: (t along the leg, power factor, phase)
-    for s in range(seq.shape[0]):
-        k = order[s]
-        out[s, 0] = 0.0
-        # Back-trace reflection points from the receiver toward the images.
-        nodes[k + 1, 0] = rx[0]
-        nodes[k + 1, 1] = rx[1]
-        nodes[k + 1, 2] = rx[2]
-        nodes[0, 0] = tx[0]
-        nodes[0, 1] = tx[1]
-        nodes[0, 2] = tx[2]
+def _point(rx: NDArray[np.float64], heads: NDArray[np.float64], tx: NDArray[np.float64],
+           parent: NDArray[np.int64], panel: NDArray[np.int64], order: NDArray[np.int64],
+           img: NDArray[np.float64], win: NDArray[np.float64], cert: NDArray[np.float64],
+           pa: NDArray[np.float64], pu: NDArray[np.float64], pn: NDArray[np.float64],
+           plen: NDArray[np.float64], plane: NDArray[np.int64], mat: NDArray[np.int64],
+           t_max: NDArray[np.float64], lut: NDArray[np.float64], slab_mat: int,
+           vz: NDArray[np.float64], vn: NDArray[np.int64], vsign: NDArray[np.float64],
+           max_order: int, k0: float, wavelength: float, tx_ant: NDArray[np.float64],
+           tx_boresight: float, rx_ant: NDArray[np.float64], gain_max: float,
+           floor_gain: float, coherent: bool, acc: NDArray[np.float64],
+           nodes: NDArray[np.int64], n_nodes: int, cand_start: NDArray[np.int64],
+           cand: NDArray[np.int64], last_start: NDArray[np.int64], last: NDArray[np.int64],
+           record: bool, rec: NDArray[np.float64], rec_pts: NDArray[np.float64]) -> int:
+    """Sum every path at `rx` into `acc[h]` (power, or re/im pairs at [h, 0:2] if coherent).
+
+    Only the nodes `nodes[:n_nodes]` are tried. The walls a leg may cross: for a node's
+    incoming leg `cand[cand_start[node]:cand_start[node + 1]]`, for the last leg (to `rx`) of
+    the nn-th node tried `last[last_start[nn]:last_start[nn + 1]]`.
+
+    With `record`, also store each path in `rec` (node, pattern, power gain without the
+    receiver antenna, phase, length, aod az/zen, aoa az/zen) and its plan-view points in
+    `rec_pts`; returns the number of paths.
+    """
+    n_pat = vz.shape[0]
+    k_fs = wavelength / (4.0 * math.pi)
+    pts = np.empty((max_order + 2, 2))
+    cross_t = np.empty(_MAX_CROSS)
+    cross_m = np.empty(_MAX_CROSS, dtype=np.int64)
+    cross_c = np.empty(_MAX_CROSS)
+    leg_cross = np.empty(_MAX_CROSS, dtype=np.int64)
+    refl_c = np.empty(max_order + 1)
+    chain = np.empty(max_order + 1, dtype=np.int64)
+    n_rec = 0
+    px, py, pz = rx[0], rx[1], rx[2]
+    for nn in range(n_nodes):
+        node = nodes[nn]
+        k = order[node]
+        if node > 0:
+            q = panel[node]
+            ix, iy = img[node, 0], img[node, 1]
+            s_img = (ix - pa[q, 0]) * pn[q, 0] + (iy - pa[q, 1]) * pn[q, 1]
+            s_rx = (px - pa[q, 0]) * pn[q, 0] + (py - pa[q, 1]) * pn[q, 1]
+            if not ((s_img > _EPS and s_rx < -_EPS) or (s_img < -_EPS and s_rx > _EPS)):
+                continue
+            ax, ay = win[node, 0] - ix, win[node, 1] - iy
+            bx, by = win[node, 2] - ix, win[node, 3] - iy
+            dx, dy = px - ix, py - iy
+            s = ax * by - ay * bx
+            c1 = ax * dy - ay * dx
+            c2 = dx * by - dy * bx
+            tol = 1e-12 * (abs(s) + 1.0)
+            if s > 0.0:
+                if c1 < -tol or c2 < -tol:
+                    continue
+            elif c1 > tol or c2 > tol:
+                continue
+        l2 = math.hypot(px - img[node, 0], py - img[node, 1])
+        fs = k_fs / max(l2, _EPS)
+        floor = floor_gain if node > 0 else 0.0  # the direct path is always traced
+        if gain_max * cert[node] * fs * fs < floor:
+            continue
+        # Back-trace the reflection points, receiver first.
+        j = node
+        for d in range(k, 0, -1):
+            chain[d] = j
+            j = parent[j]
+        pts[k + 1, 0], pts[k + 1, 1] = px, py
+        pts[0, 0], pts[0, 1] = tx[0], tx[1]
         ok = True
-        for j in range(k - 1, -1, -1):
-            r = seq[s, j]
-            px, py, pz = nodes[j + 2, 0], nodes[j + 2, 1], nodes[j + 2, 2]
-            qx, qy, qz = img[s, j, 0], img[s, j, 1], img[s, j, 2]
-            fp = _plane(r, n, px, py, pz, pa, pn, height)
-            fq = _plane(r, n, qx, qy, qz, pa, pn, height)
-            if not ((fp > _EPS and fq < -_EPS) or (fp < -_EPS and fq > _EPS)):
+        for d in range(k, 0, -1):
+            j = chain[d]
+            q = panel[j]
+            cx, cy = pts[d + 1, 0], pts[d + 1, 1]
+            fp = (cx - pa[q, 0]) * pn[q, 0] + (cy - pa[q, 1]) * pn[q, 1]
+            fq = (img[j, 0] - pa[q, 0]) * pn[q, 0] + (img[j, 1] - pa[q, 1]) * pn[q, 1]
+            if fp == fq:
                 ok = False
                 break
             t = fp / (fp - fq)
-            xx = px + t * (qx - px)
-            yy = py + t * (qy - py)
-            zz = pz + t * (qz - pz)
-            if r < n:
-                uu = (xx - pa[r, 0]) * pu[r, 0] + (yy - pa[r, 1]) * pu[r, 1]
-                if uu < 0.0 or uu > plen[r] or zz < 0.0 or zz > height:
-                    ok = False
-                    break
-            elif xx < bounds[3] or xx > bounds[0] or yy < bounds[3] or yy > bounds[1]:
+            xx = cx + t * (img[j, 0] - cx)
+            yy = cy + t * (img[j, 1] - cy)
+            uu = (xx - pa[q, 0]) * pu[q, 0] + (yy - pa[q, 1]) * pu[q, 1]
+            if uu < -_END_TOL or uu > plen[q] + _END_TOL:
                 ok = False
                 break
-            nodes[j + 1, 0] = xx
-            nodes[j + 1, 1] = yy
-            nodes[j + 1, 2] = zz
+            pts[d, 0], pts[d, 1] = xx, yy
         if not ok:
             continue
-        power = 1.0
-        phase = 0.0
-        length = 0.0
+        # Walls crossed by each plan-view leg (incidence cosine in plan view).
+        bound = gain_max * fs * fs
+        n_cross = 0
         for leg in range(k + 1):
-            px, py, pz = nodes[leg, 0], nodes[leg, 1], nodes[leg, 2]
-            dx = nodes[leg + 1, 0] - px
-            dy = nodes[leg + 1, 1] - py
-            dz = nodes[leg + 1, 2] - pz
-            dl = math.sqrt(dx * dx + dy * dy + dz * dz)
-            length += dl
+            x0, y0 = pts[leg, 0], pts[leg, 1]
+            ddx, ddy = pts[leg + 1, 0] - x0, pts[leg + 1, 1] - y0
+            dl = math.hypot(ddx, ddy)
+            if leg < k:
+                q = panel[chain[leg + 1]]
+                refl_c[leg] = abs(ddx * pn[q, 0] + ddy * pn[q, 1]) / dl if dl > 0.0 else 1.0
             if dl <= 0.0:
                 continue
-            # Walls crossed by this leg. The planes reflecting at its two ends are skipped; any
-            # other wall whose plane a node lies on counts as crossed once, by the leg ending
-            # there (a floor reflection point on a wall's centre line is inside that wall).
-            # Wall ends are closed by a small tolerance so that no ray slips through the point
-            # where walls meet, and walls crossed at one and the same point (a corner, a T
-            # junction) count once, with the strongest loss.
-            ex0 = plane[seq[s, leg - 1]] if leg > 0 else -1
-            ex1 = plane[seq[s, leg]] if leg < k else -1
-            n_cross = 0
-            for w in range(n):
+            # The planes reflecting at this leg's two ends are skipped; a node on another
+            # wall's plane counts that wall once, for the leg ending there. Walls crossed at
+            # one point (a corner, a T junction) count once, with the strongest loss.
+            ex0 = plane[panel[chain[leg]]] if leg > 0 else -1
+            ex1 = plane[panel[chain[leg + 1]]] if leg < k else -1
+            first = n_cross
+            if leg < k:
+                c_lo, c_hi = cand_start[chain[leg + 1]], cand_start[chain[leg + 1] + 1]
+            else:
+                c_lo, c_hi = last_start[nn], last_start[nn + 1]
+            for ci in range(c_lo, c_hi):
+                w = cand[ci] if leg < k else last[ci]
                 if plane[w] == ex0 or plane[w] == ex1:
                     continue
-                fp = (px - pa[w, 0]) * pn[w, 0] + (py - pa[w, 1]) * pn[w, 1]
-                fq = fp + dx * pn[w, 0] + dy * pn[w, 1]
+                fp = (x0 - pa[w, 0]) * pn[w, 0] + (y0 - pa[w, 1]) * pn[w, 1]
+                fq = fp + ddx * pn[w, 0] + ddy * pn[w, 1]
                 if (fp > _EPS and fq > _EPS) or (fp < -_EPS and fq < -_EPS):
                     continue
                 if abs(fp) <= _EPS:
-                    continue  # starts on the plane: counted by the leg that ended there
+                    continue
                 t = fp / (fp - fq)
-                uu = (px + t * dx - pa[w, 0]) * pu[w, 0] + (py + t * dy - pa[w, 1]) * pu[w, 1]
+                uu = (x0 + t * ddx - pa[w, 0]) * pu[w, 0] + (y0 + t * ddy - pa[w, 1]) * pu[w, 1]
                 if uu < -_END_TOL or uu > plen[w] + _END_TOL:
                     continue
-                ct = abs(dx * pn[w, 0] + dy * pn[w, 1]) / dl
-                _r_te, _r_tm, t_te, t_tm = _slab_nb(eta[w], thick[w], k0, ct)
-                pw = 0.5 * (abs(t_te) ** 2 + abs(t_tm) ** 2)
-                ph = math.atan2(t_te.imag, t_te.real)
+                ct = abs(ddx * pn[w, 0] + ddy * pn[w, 1]) / dl
                 same = -1
-                for c in range(n_cross):
-                    if abs(cross[c, 0] - t) * dl <= _END_TOL:
+                for c in range(first, n_cross):
+                    if abs(cross_t[c] - t) * dl <= _END_TOL:
                         same = c
                         break
                 if same < 0:
-                    cross[n_cross, 0] = t
-                    cross[n_cross, 1] = pw
-                    cross[n_cross, 2] = ph
+                    if n_cross == _MAX_CROSS:
+                        continue
+                    cross_t[n_cross] = t
+                    cross_m[n_cross] = mat[w]
+                    cross_c[n_cross] = ct
+                    leg_cross[n_cross] = leg
                     n_cross += 1
-                elif pw < cross[same, 1]:
-                    cross[same, 1] = pw
-                    cross[same, 2] = ph
-            for c in range(n_cross):
-                power *= cross[c, 1]
-                phase += cross[c, 2]
-            # Reflection at the end of this leg.
-            if leg < k:
-                r = seq[s, leg]
-                ct = abs(dx * pn[r, 0] + dy * pn[r, 1]) / dl if r < n else abs(dz) / dl
-                r_te, r_tm, _t_te, _t_tm = _slab_nb(eta[r], thick[r], k0, ct)
-                power *= 0.5 * (abs(r_te) ** 2 + abs(r_tm) ** 2)
-                phase += math.atan2(r_te.imag, r_te.real)
-        if length <= 0.0:
+                    bound *= t_max[w]
+                    if bound < floor:
+                        break
+                elif _lut(lut, mat[w], ct, 1) < _lut(lut, cross_m[same], cross_c[same], 1):
+                    cross_m[same] = mat[w]
+                    cross_c[same] = ct
+            if bound < floor:
+                break
+        if bound < floor:
             continue
-        # Angles of departure (tx -> first node) and arrival (rx -> previous node).
-        ax, ay, az = nodes[1, 0] - tx[0], nodes[1, 1] - tx[1], nodes[1, 2] - tx[2]
+        # Departure azimuth: first plan-view leg; arrival azimuth: toward the previous point.
+        ax, ay = pts[1, 0] - tx[0], pts[1, 1] - tx[1]
         aod_az = math.degrees(math.atan2(ax, ay)) % 360.0
-        aod_zen = math.degrees(math.atan2(math.sqrt(ax * ax + ay * ay), az))
-        bx, by, bz = nodes[k, 0] - rx[0], nodes[k, 1] - rx[1], nodes[k, 2] - rx[2]
+        bx, by = pts[k, 0] - px, pts[k, 1] - py
         aoa_az = math.degrees(math.atan2(bx, by)) % 360.0
-        aoa_zen = math.degrees(math.atan2(math.sqrt(bx * bx + by * by), bz))
-        g_tx = _gain_db_nb(tx_ant[0] > 0.5, tx_ant[1], tx_ant[2], tx_ant[3],
-                           aod_az - tx_boresight, aod_zen)
-        fs = wavelength / (4.0 * math.pi * length)
-        out[s, 0] = 1.0
-        out[s, 1] = power * fs * fs * 10.0 ** (g_tx / 10.0)
-        out[s, 2] = phase - k0 * length
-        out[s, 3] = length
-        out[s, 4] = aod_az
-        out[s, 5] = aod_zen
-        out[s, 6] = aoa_az
-        out[s, 7] = aoa_zen
-        for j in range(k):
-            pts[s, j, 0] = nodes[j + 1, 0]
-            pts[s, j, 1] = nodes[j + 1, 1]
-            pts[s, j, 2] = nodes[j + 1, 2]
+        want_phase = coherent or record
+        tx_dir = tx_ant[0] > 0.5
+        rx_dir = rx_ant[0] > 0.5
+        g_tx_omni = 10.0 ** (tx_ant[1] / 10.0)
+        g_rx_omni = 10.0 ** (rx_ant[1] / 10.0)
+        for p in range(n_pat):
+            nv = vn[p]
+            if nv + k > max_order:
+                continue
+            dz_aoa = vz[p] - pz
+            zz = abs(dz_aoa)
+            length = math.sqrt(l2 * l2 + zz * zz)
+            if length <= 0.0:
+                continue
+            c3 = l2 / length
+            power = 1.0
+            phase = 0.0
+            for c in range(n_cross):
+                cc = cross_c[c] * c3
+                power *= _lut(lut, cross_m[c], cc, 1)
+                if want_phase:
+                    phase += _phase(lut, cross_m[c], cc, 4)
+            for d in range(k):
+                m = mat[panel[chain[d + 1]]]
+                cc = refl_c[d] * c3
+                power *= _lut(lut, m, cc, 0)
+                if want_phase:
+                    phase += _phase(lut, m, cc, 2)
+            if nv > 0:
+                cv = zz / length
+                power *= _lut(lut, slab_mat, cv, 0) ** nv
+                if want_phase:
+                    phase += nv * _phase(lut, slab_mat, cv, 2)
+            aoa_zen = math.degrees(math.atan2(l2, dz_aoa))
+            aod_zen = 0.0
+            if tx_dir or record:
+                dz_aod = (pz - tx[2]) if nv == 0 else vsign[p] * zz
+                aod_zen = math.degrees(math.atan2(l2, dz_aod))
+            g_tx = g_tx_omni
+            if tx_dir:
+                g_tx = 10.0 ** (_gain_db_nb(True, tx_ant[1], tx_ant[2], tx_ant[3],
+                                            aod_az - tx_boresight, aod_zen) / 10.0)
+            fsl = wavelength / (4.0 * math.pi * length)
+            gain = power * fsl * fsl * g_tx
+            if gain * gain_max < floor:
+                continue
+            ph = phase - k0 * length
+            for h in range(heads.shape[0]):
+                pw = gain * g_rx_omni
+                if rx_dir:
+                    pw = gain * 10.0 ** (_gain_db_nb(True, rx_ant[1], rx_ant[2], rx_ant[3],
+                                                     aoa_az - heads[h], aoa_zen) / 10.0)
+                if coherent:
+                    amp = math.sqrt(pw)
+                    acc[h, 0] += amp * math.cos(ph)
+                    acc[h, 1] += amp * math.sin(ph)
+                else:
+                    acc[h, 0] += pw
+            if record and n_rec < rec.shape[0]:
+                rec[n_rec, 0] = node
+                rec[n_rec, 1] = p
+                rec[n_rec, 2] = gain
+                rec[n_rec, 3] = ph
+                rec[n_rec, 4] = length
+                rec[n_rec, 5] = aod_az
+                rec[n_rec, 6] = aod_zen
+                rec[n_rec, 7] = aoa_az
+                rec[n_rec, 8] = aoa_zen
+                for d in range(k + 2):
+                    rec_pts[n_rec, d, 0] = pts[d, 0]
+                    rec_pts[n_rec, d, 1] = pts[d, 1]
+                n_rec += 1
+    return n_rec
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _point_gain(i: int, points: NDArray[np.float64], headings: NDArray[np.float64],
-                tx: NDArray[np.float64], seq: NDArray[np.int64], order: NDArray[np.int64],
-                img: NDArray[np.float64], plane: NDArray[np.int64],
-                pa: NDArray[np.float64], pu: NDArray[np.float64],
-                pn: NDArray[np.float64], plen: NDArray[np.float64],
-                eta: NDArray[np.complex128], thick: NDArray[np.float64],
-                bounds: NDArray[np.float64], k0: float, wavelength: float,
-                tx_ant: NDArray[np.float64], tx_boresight: float,
-                rx_ant: NDArray[np.float64], coherent: bool, result: NDArray[np.float64]
-                ) -> None:
-    """Fill `result[i, :]`: the linear path gain at point i for each of its headings."""
-    n_seq = seq.shape[0]
-    out = np.zeros((n_seq, 8))
-    pts = np.zeros((n_seq, 2, 3))
-    point_paths(points[i], tx, seq, order, img, plane, pa, pu, pn, plen, eta, thick, bounds,
-                k0, wavelength, tx_ant, tx_boresight, out, pts)
-    for h in range(headings.shape[1]):
-        acc = 0.0
-        re = 0.0
-        im = 0.0
-        for s in range(n_seq):
-            if out[s, 0] == 0.0:
-                continue
-            g_rx = _gain_db_nb(rx_ant[0] > 0.5, rx_ant[1], rx_ant[2], rx_ant[3],
-                               out[s, 6] - headings[i, h], out[s, 7])
-            p = out[s, 1] * 10.0 ** (g_rx / 10.0)
+def _group_gain(g: int, points: NDArray[np.float64], headings: NDArray[np.float64],
+                order_idx: NDArray[np.int64], starts: NDArray[np.int64],
+                scene: tuple, rx_ant: NDArray[np.float64], coherent: bool,
+                result: NDArray[np.float64]) -> None:
+    """Fill `result` for the points of group g (`order_idx[starts[g]:starts[g + 1]]`)."""
+    (tx, parent, panel, order, img, win, cert, pa, pu, pn, plen, plane, mat, t_max, lut,
+     slab_mat, vz, vn, vsign, max_order, k0, wavelength, tx_ant, tx_boresight, gain_max,
+     floor_gain, cand_start, cand, height) = scene
+    lo, hi = starts[g], starts[g + 1]
+    xlo, ylo, xhi, yhi = math.inf, math.inf, -math.inf, -math.inf
+    for j in range(lo, hi):
+        p = points[order_idx[j]]
+        xlo, xhi = min(xlo, p[0]), max(xhi, p[0])
+        ylo, yhi = min(ylo, p[1]), max(yhi, p[1])
+    nodes = np.empty(parent.shape[0], dtype=np.int64)
+    n_list = tile_nodes(xlo, ylo, xhi, yhi, scene, nodes)
+    last_start, last = last_leg_candidates(xlo, ylo, xhi, yhi, scene, nodes, n_list)
+    rec = np.zeros((0, 9))
+    rec_pts = np.zeros((0, 1, 2))
+    acc = np.zeros((headings.shape[1], 2))
+    for j in range(lo, hi):
+        i = order_idx[j]
+        acc[:] = 0.0
+        _point(points[i], headings[i], tx, parent, panel, order, img, win, cert, pa, pu, pn,
+               plen, plane, mat, t_max, lut, slab_mat, vz, vn, vsign, max_order, k0,
+               wavelength, tx_ant, tx_boresight, rx_ant, gain_max, floor_gain, coherent, acc,
+               nodes, n_list, cand_start, cand, last_start, last, False, rec, rec_pts)
+        for h in range(headings.shape[1]):
             if coherent:
-                amp = math.sqrt(p)
-                re += amp * math.cos(out[s, 2])
-                im += amp * math.sin(out[s, 2])
+                result[i, h] = acc[h, 0] * acc[h, 0] + acc[h, 1] * acc[h, 1]
             else:
-                acc += p
-        result[i, h] = re * re + im * im if coherent else acc
+                result[i, h] = acc[h, 0]
 
 
 @numba.njit(cache=True, error_model="numpy")
 def gain_serial(points: NDArray[np.float64], headings: NDArray[np.float64],
-                tx: NDArray[np.float64], seq: NDArray[np.int64], order: NDArray[np.int64],
-                img: NDArray[np.float64], plane: NDArray[np.int64],
-                pa: NDArray[np.float64], pu: NDArray[np.float64],
-                pn: NDArray[np.float64], plen: NDArray[np.float64],
-                eta: NDArray[np.complex128], thick: NDArray[np.float64],
-                bounds: NDArray[np.float64], k0: float, wavelength: float,
-                tx_ant: NDArray[np.float64], tx_boresight: float,
-                rx_ant: NDArray[np.float64], coherent: bool) -> NDArray[np.float64]:
-    """Linear path gain [N, H] (received / transmitted power, antenna gains included)."""
+                order_idx: NDArray[np.int64], starts: NDArray[np.int64],
+                scene: tuple, rx_ant: NDArray[np.float64],
+                coherent: bool) -> NDArray[np.float64]:
+    """Linear path gain [N, H] (received / transmitted power, antenna gains included).
+
+    Points are evaluated in groups (`order_idx[starts[g]:starts[g + 1]]`, a small patch of the
+    plan each) that share one list of the image-tree nodes that can reach them.
+    """
     result = np.zeros((points.shape[0], headings.shape[1]))
-    for i in range(points.shape[0]):
-        _point_gain(i, points, headings, tx, seq, order, img, plane, pa, pu, pn, plen, eta,
-                    thick, bounds, k0, wavelength, tx_ant, tx_boresight, rx_ant, coherent,
-                    result)
+    for g in range(starts.shape[0] - 1):
+        _group_gain(g, points, headings, order_idx, starts, scene, rx_ant, coherent, result)
     return result
 
 
 @numba.njit(cache=True, parallel=True, error_model="numpy")
 def gain_parallel(points: NDArray[np.float64], headings: NDArray[np.float64],
-                  tx: NDArray[np.float64], seq: NDArray[np.int64], order: NDArray[np.int64],
-                  img: NDArray[np.float64], plane: NDArray[np.int64],
-                  pa: NDArray[np.float64], pu: NDArray[np.float64],
-                  pn: NDArray[np.float64], plen: NDArray[np.float64],
-                  eta: NDArray[np.complex128], thick: NDArray[np.float64],
-                  bounds: NDArray[np.float64], k0: float, wavelength: float,
-                  tx_ant: NDArray[np.float64], tx_boresight: float,
-                  rx_ant: NDArray[np.float64], coherent: bool) -> NDArray[np.float64]:
-    """`gain_serial`, parallel over points (numba threads)."""
+                  order_idx: NDArray[np.int64], starts: NDArray[np.int64],
+                  scene: tuple, rx_ant: NDArray[np.float64],
+                  coherent: bool) -> NDArray[np.float64]:
+    """`gain_serial`, parallel over groups (numba threads)."""
     result = np.zeros((points.shape[0], headings.shape[1]))
-    for i in numba.prange(points.shape[0]):
-        _point_gain(i, points, headings, tx, seq, order, img, plane, pa, pu, pn, plen, eta,
-                    thick, bounds, k0, wavelength, tx_ant, tx_boresight, rx_ant, coherent,
-                    result)
+    for g in numba.prange(starts.shape[0] - 1):
+        _group_gain(g, points, headings, order_idx, starts, scene, rx_ant, coherent, result)
     return result
+
+
+@numba.njit(cache=True, error_model="numpy")
+def point_records(rx: NDArray[np.float64], scene: tuple,
+                  capacity: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Every path at one point: `rec` [n, 9] and plan-view points [n, order + 2, 2]."""
+    (tx, parent, panel, order, img, win, cert, pa, pu, pn, plen, plane, mat, t_max, lut,
+     slab_mat, vz, vn, vsign, max_order, k0, wavelength, tx_ant, tx_boresight, gain_max,
+     floor_gain, cand_start, cand, height) = scene
+    heads = np.zeros(1)
+    acc = np.zeros((1, 2))
+    rec = np.zeros((capacity, 9))
+    rec_pts = np.zeros((capacity, max_order + 2, 2))
+    omni = np.array([0.0, 0.0, 65.0, 30.0])
+    nodes = np.arange(parent.shape[0])
+    last_start, last = last_leg_candidates(rx[0], rx[1], rx[0], rx[1], scene, nodes,
+                                           parent.shape[0])
+    n = _point(rx, heads, tx, parent, panel, order, img, win, cert, pa, pu, pn, plen, plane,
+               mat, t_max, lut, slab_mat, vz, vn, vsign, max_order, k0, wavelength, tx_ant,
+               tx_boresight, omni, gain_max, floor_gain, False, acc, nodes, parent.shape[0],
+               cand_start, cand, last_start, last, True, rec, rec_pts)
+    return rec[:n].copy(), rec_pts[:n].copy()

@@ -35,6 +35,7 @@ __all__ = [
     "relative_permittivity",
     "slab_coefficients",
     "slab_reflection_loss_db",
+    "slab_table",
     "slab_transmission_loss_db",
 ]
 
@@ -126,3 +127,18 @@ def slab_reflection_loss_db(material: str | int, thickness_m: float, frequency_h
                                                  incidence_deg)
     power = 0.5 * (np.abs(r_te) ** 2 + np.abs(r_tm) ** 2)
     return np.asarray(-10.0 * np.log10(power))
+
+
+def slab_table(eta: complex, thickness_m: float, k0: float, n: int = 4097
+               ) -> NDArray[np.float64]:
+    """The slab's coefficients on a uniform grid of incidence cosines 0..1, [n, 6]:
+    unpolarised |R|^2 and |T|^2, then Re/Im of R_te and of T_te (for phases).
+
+    The propagation kernel interpolates it linearly (`rf_world.radio.kernel._lut`).
+    """
+    ct = np.linspace(0.0, 1.0, n)
+    r_te, r_tm, t_te, t_tm = _slab(eta, float(thickness_m), k0, ct)
+    return np.ascontiguousarray(np.stack([
+        0.5 * (np.abs(r_te) ** 2 + np.abs(r_tm) ** 2),
+        0.5 * (np.abs(t_te) ** 2 + np.abs(t_tm) ** 2),
+        r_te.real, r_te.imag, t_te.real, t_te.imag], axis=1))

@@ -2,20 +2,25 @@
 
 The scene is a set of planar reflectors: the vertical wall panels (centre lines of the walls,
 window panes included, doors are gaps) and the horizontal floor (z = 0) and ceiling
-(z = `height_m`). For every sequence of up to `reflections` distinct reflectors the
-transmitter is mirrored successively (the image method); a path exists for a receiver point
-when back-tracing from the receiver toward the last image hits each reflector inside its
-bounds, in order. On every leg of every path each wall panel the leg crosses multiplies the
-path by its P.2040 slab transmission at the leg's incidence angle; each reflection by the slab
-reflection at its incidence angle. Antenna gains are applied per path at the angle of departure
-(transmitter) and arrival (receiver, for each requested heading). Paths are summed in power
-(incoherent, the default) or in complex amplitude (coherent).
+(z = `height_m`). Every sequence of up to `reflections` reflections (walls, floor and ceiling
+together) whose back-traced path hits each reflector inside its bounds is a path. On every leg
+each wall panel the leg crosses multiplies the path by its P.2040 slab transmission at the
+leg's incidence angle; each reflection by the slab reflection at its incidence angle. Antenna
+gains are applied per path at the angle of departure (transmitter) and arrival (receiver, for
+each requested heading). Paths are summed in power (incoherent, the default) or in complex
+amplitude (coherent).
+
+How the paths are found: walls are vertical and span floor to ceiling, so a path is a
+plan-view path (wall reflections, found by 2-D beam tracing: `rf_world.radio.beams`) combined
+with a vertical bounce pattern (`rf_world.radio.vertical`). Paths that cannot reach a power
+gain of `floor_gain_db` are culled per image and per patch of the plan (`rf_world.radio.tiles`),
+which keeps the cost about linear in the building's size; the direct path is always traced.
 
 Polarisation: walls see an unpolarised wave, so a path's power coefficient at each interaction
 is the mean of the TE and TM powers. The coherent sum uses that magnitude with the TE phase.
 
 The per-point work is a numba kernel (`rf_world.radio.kernel`, optionally parallel over
-points); the scene arrays are built once per `Propagator`.
+patches of points); the scene arrays are built once per `Propagator`.
 """
 
 from __future__ import annotations
@@ -30,14 +35,19 @@ from numpy.typing import ArrayLike, NDArray
 from rf_world.geometry import MATERIALS, FloorPlanGeometry, Panels
 from rf_world.mission import Mission
 from rf_world.radio.antennas import AntennaPattern
+from rf_world.radio.beams import build_tree, node_candidates
 from rf_world.radio.freespace import wavelength_m
-from rf_world.radio.kernel import gain_parallel, gain_serial, point_paths
-from rf_world.radio.materials import complex_permittivity
+from rf_world.radio.kernel import gain_parallel, gain_serial, point_records
+from rf_world.radio.materials import complex_permittivity, slab_table
+from rf_world.radio.vertical import VerticalPatterns, fold_points, fold_z
 
 __all__ = ["Path", "Propagator", "Surfaces", "Transmitter", "path_gain", "trace_paths"]
 
 FLOOR_MATERIAL = "concrete"
 FLOOR_THICKNESS_M = 0.2  # floor and ceiling slabs: 20 cm concrete
+MAX_REFLECTIONS = 8
+_GROUP_M = 4.0  # m: points evaluated together share one list of the images reaching them
+FLOOR_GAIN_DB = -150.0  # paths bound to stay below this power gain are not traced
 _PARALLEL_MIN = 512  # points; below this the thread start-up costs more than it saves
 
 
@@ -124,11 +134,13 @@ class Path:
 
 
 class _SceneArrays:
-    """Flat arrays of a (surfaces, transmitter, order) triple, as the kernel wants them."""
+    """The arrays of a (surfaces, transmitter, receiver antenna, order) as the kernel wants them:
+    wall panels, slab tables, the plan-view image tree and the vertical bounce patterns."""
 
-    def __init__(self, surfaces: Surfaces, tx: Transmitter, reflections: int) -> None:
-        if not 0 <= reflections <= 2:
-            raise ValueError(f"reflection order must be 0, 1 or 2, got {reflections}")
+    def __init__(self, surfaces: Surfaces, tx: Transmitter, rx_antenna: AntennaPattern,
+                 reflections: int, floor_gain: float) -> None:
+        if not 0 <= reflections <= MAX_REFLECTIONS:
+            raise ValueError(f"reflection order must be 0..{MAX_REFLECTIONS}, got {reflections}")
         p = surfaces.panels
         n = len(p)
         d = p.b - p.a
@@ -137,75 +149,82 @@ class _SceneArrays:
             raise ValueError("a wall panel has zero length")
         u = d / length[:, None]
         self.n_panels = n
+        self.height_m = float(surfaces.height_m)
         self.pa = np.ascontiguousarray(p.a, dtype=float).reshape(n, 2)
         self.pu = np.ascontiguousarray(u).reshape(n, 2)
         self.pn = np.ascontiguousarray(np.stack([-u[:, 1], u[:, 0]], axis=1)).reshape(n, 2)
         self.plen = np.ascontiguousarray(length).reshape(n)
-        f = tx.frequency_hz
-        eta = [complex_permittivity(int(m), f) for m in p.material]
-        eta += [complex_permittivity(surfaces.slab_material, f)] * 2
-        self.eta = np.asarray(eta, dtype=np.complex128)
-        self.thick = np.concatenate([p.thickness_m, [surfaces.slab_thickness_m] * 2]).astype(float)
-        # Floor/ceiling extent (x_max, y_max; from 0) and the ceiling height.
-        w, h = surfaces.size_m if surfaces.size_m is not None else (math.inf, math.inf)
-        x_min = 0.0 if surfaces.size_m is not None else -math.inf
-        self.bounds = np.array([w, h, surfaces.height_m, x_min])
-        self.k0 = 2.0 * math.pi / wavelength_m(f)
-        self.wavelength = wavelength_m(f)
-        self.tx = np.asarray(tx.position_m, dtype=float)
-        self.tx_ant = tx.antenna.as_array()
-        self.tx_boresight = float(tx.boresight_deg)
-        reflectors = list(range(n))
-        if surfaces.floor:
-            reflectors.append(n)
-        if surfaces.ceiling:
-            reflectors.append(n + 1)
-        seqs: list[tuple[int, ...]] = [()]
-        if reflections >= 1:
-            seqs += [(s,) for s in reflectors]
-        if reflections >= 2:
-            seqs += [(s1, s2) for s1 in reflectors for s2 in reflectors
-                     if s1 != s2 and not self._coplanar(s1, s2)]
-        self.sequences = seqs
-        # Plane id of every reflector: collinear panels share one; floor n, ceiling n + 1.
-        plane = np.arange(n + 2, dtype=np.int64)
+        # Plane id of every panel: collinear panels share one.
+        plane = np.arange(n, dtype=np.int64)
         for i in range(n):
             for j in range(i):
                 if self._coplanar(i, j):
                     plane[i] = plane[j]
                     break
         self.plane = plane
-        s_count = len(seqs)
-        self.seq = np.full((s_count, 2), -1, dtype=np.int64)
-        self.order = np.zeros(s_count, dtype=np.int64)
-        self.img = np.zeros((s_count, 2, 3))
-        for k, sq in enumerate(seqs):
-            self.order[k] = len(sq)
-            img = self.tx.copy()
-            for j, s in enumerate(sq):
-                self.seq[k, j] = s
-                img = self._mirror(img, s)
-                self.img[k, j] = img
+        f = tx.frequency_hz
+        self.k0 = 2.0 * math.pi / wavelength_m(f)
+        self.wavelength = wavelength_m(f)
+        # One slab table per distinct (material, thickness); the floor/ceiling slab last.
+        keys = [(int(m), float(t)) for m, t in zip(p.material, p.thickness_m, strict=True)]
+        slab = (MATERIALS.index(surfaces.slab_material), float(surfaces.slab_thickness_m))
+        distinct = sorted(set(keys) | {slab})
+        tables = [slab_table(complex_permittivity(m, f), t, self.k0) for m, t in distinct]
+        self.lut = np.ascontiguousarray(np.stack(tables))
+        self.mat = np.asarray([distinct.index(k) for k in keys], dtype=np.int64).reshape(n)
+        self.slab_mat = distinct.index(slab)
+        # The most a crossing keeps, over all angles (for the pruning bounds).
+        self.t_max = np.asarray(self.lut[self.mat, :, 1].max(axis=1) if n else [], dtype=float)
+        self.tx = np.asarray(tx.position_m, dtype=float)
+        self.tx_ant = tx.antenna.as_array()
+        self.tx_boresight = float(tx.boresight_deg)
+        self.gain_max = 10.0 ** ((tx.antenna.gain_dbi + rx_antenna.gain_dbi) / 10.0)
+        self.floor_gain = float(floor_gain)
+        self.max_order = int(reflections)
+        (self.parent, self.panel, self.order, self.img, self.win,
+         self.cert) = build_tree(self.tx[:2].copy(), self.pa, self.pu, self.pn, self.plen,
+                                  self.plane, self.t_max, np.ascontiguousarray(self.lut[:, :, 0]),
+                                  self.mat, self.max_order, self.height_m + 1.0,
+                                  self.wavelength, self.gain_max, self.floor_gain)
+        self.cand_start, self.cand = node_candidates(self.parent, self.win, self.pa, self.pu,
+                                                     self.pn, self.plen)
+        self.vertical = VerticalPatterns.build(float(self.tx[2]), self.height_m, self.max_order,
+                                               floor=surfaces.floor, ceiling=surfaces.ceiling)
 
-    def _mirror(self, p: NDArray[np.float64], s: int) -> NDArray[np.float64]:
-        q = p.copy()
-        n = self.n_panels
-        if s < n:
-            dist = float((p[:2] - self.pa[s]) @ self.pn[s])
-            q[:2] = p[:2] - 2.0 * dist * self.pn[s]
-        elif s == n:
-            q[2] = -p[2]
-        else:
-            q[2] = 2.0 * self.bounds[2] - p[2]
-        return q
+    def kernel_args(self) -> tuple:
+        """The scene tuple the kernels unpack (see `rf_world.radio.kernel`)."""
+        v = self.vertical
+        return (self.tx, self.parent, self.panel, self.order, self.img, self.win, self.cert,
+                self.pa, self.pu, self.pn, self.plen, self.plane, self.mat, self.t_max,
+                self.lut, self.slab_mat, v.z_img, v.bounces, v.first_sign, self.max_order,
+                self.k0, self.wavelength, self.tx_ant, self.tx_boresight, self.gain_max,
+                self.floor_gain, self.cand_start, self.cand, self.height_m)
 
     def _coplanar(self, s1: int, s2: int) -> bool:
-        n = self.n_panels
-        if s1 >= n or s2 >= n:
-            return False
         parallel = abs(float(self.pn[s1] @ self.pu[s2])) < 1e-12
         same_line = abs(float((self.pa[s2] - self.pa[s1]) @ self.pn[s1])) < 1e-9
         return parallel and same_line
+
+    def panel_sequence(self, node: int) -> list[int]:
+        """The wall panels of a tree node's plan-view path, in path order."""
+        out = []
+        while node > 0:
+            out.append(int(self.panel[node]))
+            node = int(self.parent[node])
+        return out[::-1]
+
+
+def _groups(pts: NDArray[np.float64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Points grouped by `_GROUP_M` square patches: (point order, group start offsets)."""
+    if len(pts) == 0:
+        return np.zeros(0, dtype=np.int64), np.zeros(1, dtype=np.int64)
+    cell = np.floor(pts[:, :2] / _GROUP_M).astype(np.int64)
+    cell -= cell.min(axis=0)
+    key = cell[:, 1] * (int(cell[:, 0].max()) + 1) + cell[:, 0]
+    order_idx = np.argsort(key, kind="stable").astype(np.int64)
+    sorted_key = key[order_idx]
+    starts = np.flatnonzero(np.diff(sorted_key)) + 1
+    return order_idx, np.concatenate([[0], starts, [len(pts)]]).astype(np.int64)
 
 
 def _as_points(points_xyz: ArrayLike) -> NDArray[np.float64]:
@@ -235,6 +254,10 @@ def _as_headings(headings_deg: ArrayLike, n: int) -> NDArray[np.float64]:
 class Propagator:
     """The deterministic model for one (surfaces, transmitter, receiver antenna, order).
 
+    `reflections` is the image-method order: wall, floor and ceiling reflections together.
+    Paths whose power gain is bound to stay below `floor_gain_db` (dB; -160 by default, far
+    under any receiver's sensitivity) are not traced (`rf_world.radio.beams`).
+
     `parallel` runs large batches on numba's threads. It is off by default: the serial kernel
     already computes a whole order-2 map in a fraction of a second, and numba's OpenMP layer
     aborts a forked child (multiprocessing) that runs a parallel kernel after its parent did.
@@ -243,7 +266,7 @@ class Propagator:
     def __init__(self, surfaces: Surfaces, tx: Transmitter, rx_antenna: AntennaPattern, *,
                  reflections: int = 2,
                  combine: Literal["incoherent", "coherent"] = "incoherent",
-                 parallel: bool = False) -> None:
+                 parallel: bool = False, floor_gain_db: float = FLOOR_GAIN_DB) -> None:
         if combine not in ("incoherent", "coherent"):
             raise ValueError(f"combine must be 'incoherent' or 'coherent', got {combine!r}")
         self.surfaces = surfaces
@@ -252,18 +275,24 @@ class Propagator:
         self.reflections = int(reflections)
         self.combine = combine
         self.parallel = parallel
-        self._a = _SceneArrays(surfaces, tx, self.reflections)
+        self._a = _SceneArrays(surfaces, tx, rx_antenna, self.reflections,
+                               10.0 ** (floor_gain_db / 10.0))
+        self._args = self._a.kernel_args()
         self._rx_ant = rx_antenna.as_array()
+
+    @property
+    def n_images(self) -> int:
+        """Nodes of the plan-view image tree (the transmitter included)."""
+        return int(self._a.parent.shape[0])
 
     def gain(self, points_xyz: ArrayLike, headings_deg: ArrayLike) -> NDArray[np.float64]:
         """Linear path gain: [N, H] for headings [N, H] or [1, H]; [N, 1] for [N] or a scalar."""
         pts = _as_points(points_xyz)
-        head = _as_headings(headings_deg, pts.shape[0])
-        a = self._a
+        head = np.ascontiguousarray(_as_headings(headings_deg, pts.shape[0]))
         kernel = gain_parallel if self.parallel and len(pts) >= _PARALLEL_MIN else gain_serial
-        return kernel(pts, head, a.tx, a.seq, a.order, a.img, a.plane, a.pa, a.pu, a.pn, a.plen,
-                            a.eta, a.thick, a.bounds, a.k0, a.wavelength, a.tx_ant,
-                            a.tx_boresight, self._rx_ant, self.combine == "coherent")
+        order_idx, starts = _groups(pts)
+        return kernel(pts, head, order_idx, starts, self._args, self._rx_ant,
+                      self.combine == "coherent")
 
     def rss_dbm(self, points_xyz: ArrayLike, headings_deg: ArrayLike) -> NDArray[np.float64]:
         """Deterministic received power (dBm), shape as `gain`."""
@@ -275,20 +304,41 @@ class Propagator:
         """Every path that exists at one receiver point, with its geometry and angles."""
         rx = _as_points(point_xyz)[0]
         a = self._a
-        n_seq = a.seq.shape[0]
-        out = np.zeros((n_seq, 8))
-        pts = np.zeros((n_seq, 2, 3))
-        point_paths(rx, a.tx, a.seq, a.order, a.img, a.plane, a.pa, a.pu, a.pn, a.plen, a.eta,
-                    a.thick, a.bounds, a.k0, a.wavelength, a.tx_ant, a.tx_boresight, out, pts)
-        paths = []
-        for s in np.flatnonzero(out[:, 0]):
-            k = int(a.order[s])
-            paths.append(Path(surfaces=a.sequences[s], points_m=pts[s, :k].copy(),
-                              length_m=float(out[s, 3]), power_gain=float(out[s, 1]),
-                              phase_rad=float(out[s, 2]),
-                              aod_az_deg=float(out[s, 4]), aod_zen_deg=float(out[s, 5]),
-                              aoa_az_deg=float(out[s, 6]), aoa_zen_deg=float(out[s, 7])))
-        return paths
+        capacity = a.parent.shape[0] * a.vertical.z_img.shape[0]
+        rec, rec_pts = point_records(rx, self._args, capacity)
+        return [self._path(rx, r, pts) for r, pts in zip(rec, rec_pts, strict=True)]
+
+    def _path(self, rx: NDArray[np.float64], r: NDArray[np.float64],
+              pts2: NDArray[np.float64]) -> Path:
+        """One kernel record as a `Path`: wall and floor/ceiling reflections in path order."""
+        a = self._a
+        node, pattern = int(r[0]), int(r[1])
+        walls = a.panel_sequence(node)
+        k = len(walls)
+        plan = pts2[:k + 2]
+        seg = np.linalg.norm(np.diff(plan, axis=0), axis=1)
+        at = np.concatenate([[0.0], np.cumsum(seg)])  # plan-view distance of every node
+        l2 = float(at[-1])
+        z_img = float(a.vertical.z_img[pattern])
+        planes = a.vertical.planes[pattern]
+        bounces = [d for d, _plane in fold_points(z_img, float(rx[2]), a.height_m, planes, l2)]
+        if len(bounces) != len(planes):  # no plan-view extent: all bounces at the foot
+            bounces = [0.0] * len(planes)
+        events: list[tuple[float, int, NDArray[np.float64]]] = []
+        for j, wall in enumerate(walls):
+            z = z_img + (float(rx[2]) - z_img) * (at[j + 1] / l2 if l2 > 0 else 0.0)
+            events.append((float(at[j + 1]), wall, np.array([*plan[j + 1], fold_z(z, a.height_m)])))
+        for d, b in zip(bounces, planes, strict=True):
+            j = int(np.clip(np.searchsorted(at, d, side="right") - 1, 0, k))
+            frac = (d - at[j]) / seg[j] if j < len(seg) and seg[j] > 0 else 0.0
+            xy = plan[j] + frac * (plan[j + 1] - plan[j]) if j < len(seg) else plan[j]
+            events.append((d, a.n_panels + b, np.array([*xy, 0.0 if b == 0 else a.height_m])))
+        events.sort(key=lambda e: e[0])
+        points = np.asarray([e[2] for e in events], dtype=float).reshape(-1, 3)
+        return Path(surfaces=tuple(e[1] for e in events), points_m=points,
+                    length_m=float(r[4]), power_gain=float(r[2]), phase_rad=float(r[3]),
+                    aod_az_deg=float(r[5]), aod_zen_deg=float(r[6]),
+                    aoa_az_deg=float(r[7]), aoa_zen_deg=float(r[8]))
 
 
 def path_gain(surfaces: Surfaces, tx: Transmitter, rx_antenna: AntennaPattern,
