@@ -57,6 +57,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="give up on a flight after this many wall seconds")
     parser.add_argument("--cache-dir", help="policy cache (default ~/.cache/uav-rf-sar)")
     parser.add_argument("--no-mqtt", action="store_true", help="do not start a broker")
+    parser.add_argument("--world-engine", choices=("fast", "sionna"), default="fast",
+                        help="the propagation engine of rf-world serve's truth (sionna: Sionna "
+                             "RT maps, the optional extra uav-rf-sar[sionna])")
     parser.add_argument("--fly-arg", action="append", default=[], metavar="ARG",
                         help="extra argument for companion fly (repeatable), e.g. "
                              "--fly-arg=--samples=3")
@@ -195,6 +198,7 @@ class Stack:
     backend: str = "mavsdk"
     mqtt: bool = True
     fly_args: list[str] = field(default_factory=list)
+    world_engine: str = "fast"
     zenoh_port: int = field(default_factory=free_port)
     pose_port: int = field(default_factory=free_port)
     mavlink_port: int = field(default_factory=lambda: free_port(socket.SOCK_DGRAM))
@@ -225,7 +229,7 @@ class Stack:
             conf.write_text(f"listener {self.mqtt_port} 127.0.0.1\nallow_anonymous true\n")
             cmds["mosquitto"] = [mosquitto, "-c", str(conf)]
         cmds["rf-world"] = [_bin("rf-world"), "serve", m, "--uav", self.uav,
-                            "--zenoh-listen", z]
+                            "--zenoh-listen", z, "--engine", self.world_engine]
         cmds["autopilot"] = [_bin("fake-autopilot"), m, "--personality", self.personality,
                              "--speed", f"{self.speed:g}", "--uav", self.uav,
                              "--link", f"udpout://127.0.0.1:{self.mavlink_port}",
@@ -383,7 +387,8 @@ def run(args: argparse.Namespace) -> int:
     run_dir.mkdir(parents=True, exist_ok=True)
     stack = Stack(mission_path=Path(args.mission), policy_path=policy, run_dir=run_dir,
                   uav=args.uav, speed=args.speed, personality=args.personality,
-                  backend=args.backend, mqtt=not args.no_mqtt, fly_args=list(args.fly_arg))
+                  backend=args.backend, mqtt=not args.no_mqtt, fly_args=list(args.fly_arg),
+                  world_engine=args.world_engine)
 
     def on_term(signum: int, _frame: FrameType | None) -> None:
         raise KeyboardInterrupt

@@ -10,8 +10,10 @@ import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
-from rf_world.errors import MapError, MissionError
+from rf_world.engines import ENGINES, check_engine
+from rf_world.errors import EngineError, MapError, MissionError
 
 __all__ = ["main"]
 
@@ -29,6 +31,40 @@ def _map_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
     p.add_argument("--cache-dir", type=Path, default=None,
                    help="map cache (default: $SAR_CACHE_DIR or ~/.cache/uav-rf-sar/maps)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_engine_args(p)
+
+
+def add_engine_args(p: argparse.ArgumentParser) -> None:
+    """--engine and the Sionna RT settings (shared by `map` and `serve`)."""
+    p.add_argument("--engine", choices=ENGINES, default="fast",
+                   help="propagation engine: fast (ours, default) or sionna (Sionna RT, the "
+                        "optional extra: pip install 'uav-rf-sar[sionna]' and, on Debian, "
+                        "apt-get install libllvm19)")
+    p.add_argument("--sionna-rays", type=float, default=None, metavar="N",
+                   help="Sionna: rays per map and polarisation (default 4e6)")
+    p.add_argument("--sionna-depth", type=int, default=None, metavar="D",
+                   help="Sionna: interactions per ray (default 6)")
+    p.add_argument("--sionna-diffraction", action="store_true",
+                   help="Sionna: first-order diffraction at wedges and wall edges")
+
+
+def engine_settings(args: argparse.Namespace) -> Any:
+    """The `SionnaSettings` the flags ask for (None for the fast engine). Checks that the
+    engine is usable (`EngineError` with the install hint otherwise)."""
+    check_engine(args.engine)
+    if args.engine == "fast":
+        return None
+    from rf_world.engines.sionna_engine import SionnaSettings
+
+    kw: dict[str, Any] = {"diffraction": bool(args.sionna_diffraction)}
+    if args.sionna_rays is not None:
+        kw["rays"] = int(args.sionna_rays)
+    if args.sionna_depth is not None:
+        kw["max_depth"] = int(args.sionna_depth)
+    try:
+        return SionnaSettings(**kw)
+    except ValueError as exc:
+        raise EngineError(args.engine, str(exc)) from exc
 
 
 def _build_parser() -> argparse.ArgumentParser:
@@ -43,14 +79,15 @@ def _build_parser() -> argparse.ArgumentParser:
 
 
 def run_map(mission_path: Path, out_dir: Path, *, cache_dir: Path | None = None,
-            progress: bool = True) -> list[Path]:
+            progress: bool = True, engine: str = "fast", settings: Any = None) -> list[Path]:
     """Write the mission's map and the heat-map variants into `out_dir`; return the files."""
     from rf_world.maps import map_for, plot_heatmap, save_map
     from rf_world.mission import load_mission
 
     mission = load_mission(mission_path)
     out_dir.mkdir(parents=True, exist_ok=True)
-    written = [save_map(map_for(mission, cache_dir, progress=progress),
+    eng = {"engine": engine, "engine_settings": settings}
+    written = [save_map(map_for(mission, cache_dir, progress=progress, **eng),
                         out_dir / f"{mission.name}.npz")]
     variants = []
     for f in FREQUENCIES_HZ:
@@ -63,7 +100,7 @@ def run_map(mission_path: Path, out_dir: Path, *, cache_dir: Path | None = None,
 
         bar = tqdm(total=len(variants), desc="heat maps", unit="map", file=sys.stderr)
     for f, rx, variant in variants:
-        rss_map = map_for(variant, cache_dir, progress=False)
+        rss_map = map_for(variant, cache_dir, progress=False, **eng)
         stem = f"{mission.name}-{f / 1e9:g}ghz-{rx}"
         written.append(save_map(rss_map, out_dir / f"{stem}.npz"))
         written.append(plot_heatmap(variant, rss_map, out_dir / f"{stem}.png", heading="best"))
@@ -93,15 +130,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = _build_parser().parse_args(args_in)
         if args.command == "map":
             t0 = time.monotonic()
+            settings = engine_settings(args)
             files = run_map(args.mission, args.out, cache_dir=args.cache_dir,
-                            progress=not args.no_progress and sys.stderr.isatty())
+                            progress=not args.no_progress and sys.stderr.isatty(),
+                            engine=args.engine, settings=settings)
             for f in files:
                 print(f)
             print(f"rf-world: {len(files)} files in {time.monotonic() - t0:.1f} s",
                   file=sys.stderr)
             return 0
         return 2  # pragma: no cover - argparse requires a command
-    except (MissionError, MapError) as exc:
+    except (MissionError, MapError, EngineError) as exc:
         print(f"rf-world: {exc}", file=sys.stderr)
         return 2
     except OSError as exc:

@@ -23,3 +23,12 @@ class MissionError(RfWorldError, ValueError):
 
 class MapError(RfWorldError):
     """An RSS map file is missing, damaged or does not match the mission."""
+
+
+class EngineError(RfWorldError):
+    """A propagation engine is unknown or not installed: names it and how to install it."""
+
+    def __init__(self, engine: str, problem: str) -> None:
+        self.engine = engine
+        self.problem = problem
+        super().__init__(f"engine {engine!r}: {problem}")

@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING, Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from rf_world.engines import settings_meta
 from rf_world.errors import MapError
 from rf_world.grid import ACTION_NAMES, HEADINGS_DEG, SearchGrid
 from rf_world.mission import Mission
@@ -65,12 +66,17 @@ class RssMap:
 
 
 def compute_map(mission: Mission, *, progress: bool = False,
-                scene: RadioScene | None = None, parallel: bool = False) -> RssMap:
+                scene: RadioScene | None = None, parallel: bool = False,
+                engine: str = "fast", engine_settings: Any = None,
+                cache_dir: str | os.PathLike[str] | None = None) -> RssMap:
     """The mission's RSS map: every cell centre at `uav.altitude_m`, every heading.
 
     `found` marks free cells whose best-heading RSS reaches the found threshold.
     `progress` shows a tqdm bar (on stderr) over row blocks. `parallel` uses numba threads
     (not in processes that fork workers afterwards; see `rf_world.radio.Propagator`).
+    `engine` fills the deterministic part: "fast" (`rf_world.radio`) or "sionna" (Sionna RT,
+    `engine_settings` a `SionnaSettings`, its raw result cached in `cache_dir`); the
+    shadowing field is ours either way.
     """
     scene = scene or RadioScene(mission, parallel=parallel)
     grid = SearchGrid(mission, scene.geometry)
@@ -87,9 +93,15 @@ def compute_map(mission: Mission, *, progress: bool = False,
         from tqdm import tqdm
 
         blocks = tqdm(blocks, desc=f"map {mission.name}", unit="block", leave=False)
-    for idx in blocks:
-        parts.append(scene.local_mean_dbm(points[idx], head))
-    rss = np.concatenate(parts, axis=0)  # [ny*nx, H]
+    if engine == "fast":
+        for idx in blocks:
+            parts.append(scene.local_mean_dbm(points[idx], head))
+        rss = np.concatenate(parts, axis=0)  # [ny*nx, H]
+    else:
+        from rf_world.engines import engine_mean_dbm
+
+        rss = (engine_mean_dbm(engine, mission, engine_settings, cache_dir)
+               + scene.shadowing_db(points)[:, None])
     rss_map = rss.T.reshape(len(headings), spec.ny, spec.nx).astype(np.float32)
     free = grid.free.copy()
     found = (rss_map.max(axis=0) >= scene.threshold_dbm) & free
@@ -102,6 +114,7 @@ def compute_map(mission: Mission, *, progress: bool = False,
         "headings_deg": headings.tolist(),
         "heading_names": list(ACTION_NAMES) if directional else ["omni"],
         **scene.settings(),
+        **settings_meta(engine, engine_settings),
     }
     return RssMap(rss_dbm=rss_map, x_m=spec.x_m.copy(), y_m=spec.y_m.copy(), free=free,
                   found=found, threshold_dbm=float(scene.threshold_dbm), meta=meta)
@@ -165,28 +178,37 @@ def default_cache_dir() -> Path:
     return Path(env) if env else Path.home() / ".cache" / "uav-rf-sar" / "maps"
 
 
-def cache_path(mission: Mission, cache_dir: str | os.PathLike[str] | None = None) -> Path:
-    """Where `map_for` keeps a mission's map: keyed by mission sha256 and model version."""
+def cache_path(mission: Mission, cache_dir: str | os.PathLike[str] | None = None, *,
+               engine: str = "fast", engine_settings: Any = None) -> Path:
+    """Where `map_for` keeps a mission's map: keyed by mission sha256 and model version, and
+    for another engine than "fast" by the engine and its settings too."""
     base = Path(cache_dir) if cache_dir is not None else default_cache_dir()
-    return base / f"{mission.name}-{mission.sha256[:20]}-{MODEL_VERSION}.npz"
+    extra = "" if engine == "fast" else \
+        f"-{engine}-{settings_meta(engine, engine_settings)['engine_key']}"
+    return base / f"{mission.name}-{mission.sha256[:20]}-{MODEL_VERSION}{extra}.npz"
 
 
 def map_for(mission: Mission, cache_dir: str | os.PathLike[str] | None = None, *,
-            progress: bool = False) -> RssMap:
+            progress: bool = False, engine: str = "fast",
+            engine_settings: Any = None) -> RssMap:
     """The mission's map, from the cache when a matching one is there, else computed and cached.
 
     A damaged or mismatching cache file is recomputed and replaced.
     """
-    path = cache_path(mission, cache_dir)
+    path = cache_path(mission, cache_dir, engine=engine, engine_settings=engine_settings)
+    want = settings_meta(engine, engine_settings)
     if path.exists():
         try:
             cached = load_map(path)
         except MapError:
             cached = None
         if (cached is not None and cached.meta.get("mission_sha256") == mission.sha256
-                and cached.meta.get("model_version") == MODEL_VERSION):
+                and cached.meta.get("model_version") == MODEL_VERSION
+                and cached.meta.get("engine", "fast") == engine
+                and cached.meta.get("engine_key") == want.get("engine_key")):
             return cached
-    m = compute_map(mission, progress=progress)
+    m = compute_map(mission, progress=progress, engine=engine, engine_settings=engine_settings,
+                    cache_dir=path.parent)
     # An unwritable cache only costs the next caller a recomputation.
     with contextlib.suppress(OSError):
         save_map(m, path)

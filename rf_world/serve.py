@@ -25,7 +25,8 @@ from typing import Any
 
 import numpy as np
 
-from rf_world.errors import MissionError
+from rf_world.cli import add_engine_args, engine_settings
+from rf_world.errors import EngineError, MissionError
 from rf_world.mission import Mission, load_mission
 from sar_common.zenoh import (
     DEFAULT_UAV,
@@ -60,13 +61,24 @@ class Receiver:
 
     def __init__(self, mission: Mission, session: Any, *, uav: str = DEFAULT_UAV,
                  rng: np.random.Generator, logger: logging.Logger,
-                 silence_s: float = 3.0) -> None:
+                 silence_s: float = 3.0, engine: str = "fast", engine_settings: Any = None,
+                 cache_dir: Any = None) -> None:
         # Imported here so that `rf-world --help` stays light.
         from rf_world.radio import RadioScene
 
         self.mission = mission
         self.uav = uav
         self.scene = RadioScene(mission)
+        # The truth: our model at the exact pose, or another engine's grid interpolated there
+        # (`rf_world.engines.grid_truth`); shadowing, fading and noise are ours either way.
+        self.engine = engine
+        self.truth: Any = self.scene
+        if engine != "fast":
+            from rf_world.engines.grid_truth import GridTruth
+            from rf_world.maps import default_cache_dir
+
+            self.truth = GridTruth.for_engine(self.scene, engine, engine_settings,
+                                              cache_dir or default_cache_dir())
         self.antenna = mission.uav.receiver.antenna.pattern
         self.frequency_hz = float(mission.victim.frequency_hz)
         self.stats = ReceiverStats()
@@ -88,7 +100,7 @@ class Receiver:
     def warm_up(self) -> None:
         """Evaluate the model once (JIT compilation happens here, not on the first pose)."""
         x0, y0 = self.mission.uav.start
-        self.scene.rss_dbm([[x0, y0, self.mission.uav.altitude_m]], [0.0],
+        self.truth.rss_dbm([[x0, y0, self.mission.uav.altitude_m]], [0.0],
                            rng=np.random.default_rng(0))
 
     def start(self) -> None:
@@ -97,9 +109,9 @@ class Receiver:
         self._sub = self._session.declare_subscriber(pose_key(self.uav), self._on_pose)
         self._thread.start()
         self._token = self._session.liveliness().declare_token(alive_key(self.uav, PROCESS))
-        self._log.info("rf-world serve: mission %s, uav %s: %s -> %s (%s receiver, %.4g Hz, "
-                       "shadowing %.1f dB, fading %s, noise %.1f dB)", self.mission.name,
-                       self.uav, pose_key(self.uav), rss_key(self.uav), self.antenna,
+        self._log.info("rf-world serve: mission %s, uav %s: %s -> %s (engine %s, %s receiver, "
+                       "%.4g Hz, shadowing %.1f dB, fading %s, noise %.1f dB)", self.mission.name,
+                       self.uav, pose_key(self.uav), rss_key(self.uav), self.engine, self.antenna,
                        self.frequency_hz, self.mission.radio.shadowing.sigma_db,
                        self.mission.radio.fading, self.mission.radio.noise_db)
 
@@ -169,7 +181,7 @@ class Receiver:
 
     def _publish(self, pose: Pose) -> None:
         t0 = time.perf_counter()
-        rss = float(self.scene.rss_dbm([[pose.x, pose.y, pose.z]], [pose.heading_deg],
+        rss = float(self.truth.rss_dbm([[pose.x, pose.y, pose.z]], [pose.heading_deg],
                                        rng=self._rng)[0])
         self._seq += 1
         out = RssSample(t=pose.t, seq=self._seq, rss_dbm=rss, frequency_hz=self.frequency_hz,
@@ -189,6 +201,10 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--silence-s", type=float, default=3.0,
                         help="log a warning when no pose arrived for this long (wall s)")
     parser.add_argument("--log-level", default="INFO", help="DEBUG, INFO, WARNING")
+    parser.add_argument("--cache-dir", default=None,
+                        help="map cache of --engine sionna (default: $SAR_CACHE_DIR or "
+                             "~/.cache/uav-rf-sar/maps)")
+    add_engine_args(parser)
     add_zenoh_args(parser)
 
 
@@ -205,6 +221,11 @@ def run(args: argparse.Namespace) -> int:
     if args.silence_s <= 0:
         print("rf-world serve: --silence-s must be > 0", flush=True)
         return 2
+    try:
+        settings = engine_settings(args)
+    except EngineError as exc:
+        print(f"rf-world serve: {exc}", flush=True)
+        return 2
     seed = mission.radio.seed if args.seed is None else args.seed
     stop = threading.Event()
 
@@ -220,7 +241,8 @@ def run(args: argparse.Namespace) -> int:
         return 2
     try:
         with Receiver(mission, session, uav=args.uav, rng=np.random.default_rng(seed),
-                      logger=log, silence_s=args.silence_s) as receiver:
+                      logger=log, silence_s=args.silence_s, engine=args.engine,
+                      engine_settings=settings, cache_dir=args.cache_dir) as receiver:
             log.info("ready (seed %d)", seed)
             while not stop.wait(0.5):
                 pass
