@@ -279,65 +279,83 @@ def _point(rx: NDArray[np.float64], heads: NDArray[np.float64], tx: NDArray[np.f
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _group_gain(g: int, points: NDArray[np.float64], headings: NDArray[np.float64],
-                order_idx: NDArray[np.int64], starts: NDArray[np.int64],
-                scene: tuple, rx_ant: NDArray[np.float64], coherent: bool,
-                result: NDArray[np.float64]) -> None:
-    """Fill `result` for the points of group g (`order_idx[starts[g]:starts[g + 1]]`)."""
-    (tx, parent, panel, order, img, win, cert, pa, pu, pn, plen, plane, mat, t_max, lut,
-     slab_mat, vz, vn, vsign, max_order, k0, wavelength, tx_ant, tx_boresight, gain_max,
-     floor_gain, cand_start, cand, height) = scene
-    lo, hi = starts[g], starts[g + 1]
+def _box(points: NDArray[np.float64], order_idx: NDArray[np.int64], lo: int, hi: int
+         ) -> tuple[float, float, float, float]:
     xlo, ylo, xhi, yhi = math.inf, math.inf, -math.inf, -math.inf
     for j in range(lo, hi):
         p = points[order_idx[j]]
         xlo, xhi = min(xlo, p[0]), max(xhi, p[0])
         ylo, yhi = min(ylo, p[1]), max(yhi, p[1])
-    nodes = np.empty(parent.shape[0], dtype=np.int64)
-    n_list = tile_nodes(xlo, ylo, xhi, yhi, scene, nodes)
-    last_start, last = last_leg_candidates(xlo, ylo, xhi, yhi, scene, nodes, n_list)
+    return xlo, ylo, xhi, yhi
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _block_gain(c: int, points: NDArray[np.float64], headings: NDArray[np.float64],
+                order_idx: NDArray[np.int64], starts: NDArray[np.int64],
+                blocks: NDArray[np.int64], scene: tuple, rx_ant: NDArray[np.float64],
+                coherent: bool, result: NDArray[np.float64]) -> None:
+    """Fill `result` for the points of block c: groups `blocks[c]:blocks[c + 1]`, group g the
+    points `order_idx[starts[g]:starts[g + 1]]`. The block's node list is narrowed once, then
+    again per group."""
+    (tx, parent, panel, order, img, win, cert, pa, pu, pn, plen, plane, mat, t_max, lut,
+     slab_mat, vz, vn, vsign, max_order, k0, wavelength, tx_ant, tx_boresight, gain_max,
+     floor_gain, cand_start, cand, height) = scene
+    g_lo, g_hi = blocks[c], blocks[c + 1]
+    xlo, ylo, xhi, yhi = _box(points, order_idx, starts[g_lo], starts[g_hi])
+    every = np.arange(parent.shape[0])
+    coarse = np.empty(parent.shape[0], dtype=np.int64)
+    n_coarse = tile_nodes(xlo, ylo, xhi, yhi, scene, every, every.shape[0], coarse)
+    nodes = np.empty(n_coarse, dtype=np.int64)
     rec = np.zeros((0, 9))
     rec_pts = np.zeros((0, 1, 2))
     acc = np.zeros((headings.shape[1], 2))
-    for j in range(lo, hi):
-        i = order_idx[j]
-        acc[:] = 0.0
-        _point(points[i], headings[i], tx, parent, panel, order, img, win, cert, pa, pu, pn,
-               plen, plane, mat, t_max, lut, slab_mat, vz, vn, vsign, max_order, k0,
-               wavelength, tx_ant, tx_boresight, rx_ant, gain_max, floor_gain, coherent, acc,
-               nodes, n_list, cand_start, cand, last_start, last, False, rec, rec_pts)
-        for h in range(headings.shape[1]):
-            if coherent:
-                result[i, h] = acc[h, 0] * acc[h, 0] + acc[h, 1] * acc[h, 1]
-            else:
-                result[i, h] = acc[h, 0]
+    for g in range(g_lo, g_hi):
+        lo, hi = starts[g], starts[g + 1]
+        xlo, ylo, xhi, yhi = _box(points, order_idx, lo, hi)
+        n_list = tile_nodes(xlo, ylo, xhi, yhi, scene, coarse, n_coarse, nodes)
+        last_start, last = last_leg_candidates(xlo, ylo, xhi, yhi, scene, nodes, n_list)
+        for j in range(lo, hi):
+            i = order_idx[j]
+            acc[:] = 0.0
+            _point(points[i], headings[i], tx, parent, panel, order, img, win, cert, pa, pu,
+                   pn, plen, plane, mat, t_max, lut, slab_mat, vz, vn, vsign, max_order, k0,
+                   wavelength, tx_ant, tx_boresight, rx_ant, gain_max, floor_gain, coherent,
+                   acc, nodes, n_list, cand_start, cand, last_start, last, False, rec, rec_pts)
+            for h in range(headings.shape[1]):
+                if coherent:
+                    result[i, h] = acc[h, 0] * acc[h, 0] + acc[h, 1] * acc[h, 1]
+                else:
+                    result[i, h] = acc[h, 0]
 
 
 @numba.njit(cache=True, error_model="numpy")
 def gain_serial(points: NDArray[np.float64], headings: NDArray[np.float64],
                 order_idx: NDArray[np.int64], starts: NDArray[np.int64],
-                scene: tuple, rx_ant: NDArray[np.float64],
+                blocks: NDArray[np.int64], scene: tuple, rx_ant: NDArray[np.float64],
                 coherent: bool) -> NDArray[np.float64]:
     """Linear path gain [N, H] (received / transmitted power, antenna gains included).
 
-    Points are evaluated in groups (`order_idx[starts[g]:starts[g + 1]]`, a small patch of the
-    plan each) that share one list of the image-tree nodes that can reach them.
+    Points come in groups (a small patch of the plan each, `order_idx[starts[g]:starts[g+1]]`)
+    and groups in blocks (`blocks`, offsets into the groups); each block and then each group
+    narrows the list of image-tree nodes that can reach its points (`rf_world.radio.tiles`).
     """
     result = np.zeros((points.shape[0], headings.shape[1]))
-    for g in range(starts.shape[0] - 1):
-        _group_gain(g, points, headings, order_idx, starts, scene, rx_ant, coherent, result)
+    for c in range(blocks.shape[0] - 1):
+        _block_gain(c, points, headings, order_idx, starts, blocks, scene, rx_ant, coherent,
+                    result)
     return result
 
 
 @numba.njit(cache=True, parallel=True, error_model="numpy")
 def gain_parallel(points: NDArray[np.float64], headings: NDArray[np.float64],
                   order_idx: NDArray[np.int64], starts: NDArray[np.int64],
-                  scene: tuple, rx_ant: NDArray[np.float64],
+                  blocks: NDArray[np.int64], scene: tuple, rx_ant: NDArray[np.float64],
                   coherent: bool) -> NDArray[np.float64]:
-    """`gain_serial`, parallel over groups (numba threads)."""
+    """`gain_serial`, parallel over blocks (numba threads)."""
     result = np.zeros((points.shape[0], headings.shape[1]))
-    for g in numba.prange(starts.shape[0] - 1):
-        _group_gain(g, points, headings, order_idx, starts, scene, rx_ant, coherent, result)
+    for c in numba.prange(blocks.shape[0] - 1):
+        _block_gain(c, points, headings, order_idx, starts, blocks, scene, rx_ant, coherent,
+                    result)
     return result
 
 

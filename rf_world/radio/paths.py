@@ -214,17 +214,26 @@ class _SceneArrays:
         return out[::-1]
 
 
-def _groups(pts: NDArray[np.float64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-    """Points grouped by `_GROUP_M` square patches: (point order, group start offsets)."""
+def _groups(pts: NDArray[np.float64]
+            ) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]:
+    """Points grouped by `_GROUP_M` square patches, the groups by blocks of 4 x 4 patches:
+    (point order, group start offsets into it, block start offsets into the groups)."""
     if len(pts) == 0:
-        return np.zeros(0, dtype=np.int64), np.zeros(1, dtype=np.int64)
+        return (np.zeros(0, dtype=np.int64), np.zeros(1, dtype=np.int64),
+                np.zeros(1, dtype=np.int64))
     cell = np.floor(pts[:, :2] / _GROUP_M).astype(np.int64)
     cell -= cell.min(axis=0)
-    key = cell[:, 1] * (int(cell[:, 0].max()) + 1) + cell[:, 0]
-    order_idx = np.argsort(key, kind="stable").astype(np.int64)
-    sorted_key = key[order_idx]
-    starts = np.flatnonzero(np.diff(sorted_key)) + 1
-    return order_idx, np.concatenate([[0], starts, [len(pts)]]).astype(np.int64)
+    block = cell // 4
+    width = int(cell[:, 0].max()) + 1
+    bwidth = int(block[:, 0].max()) + 1
+    bkey = block[:, 1] * bwidth + block[:, 0]
+    key = cell[:, 1] * width + cell[:, 0]
+    order_idx = np.lexsort((key, bkey)).astype(np.int64)
+    k_sorted, b_sorted = key[order_idx], bkey[order_idx]
+    starts = np.concatenate([[0], np.flatnonzero(np.diff(k_sorted)) + 1, [len(pts)]])
+    first_b = b_sorted[starts[:-1]]
+    blocks = np.concatenate([[0], np.flatnonzero(np.diff(first_b)) + 1, [len(starts) - 1]])
+    return order_idx, starts.astype(np.int64), blocks.astype(np.int64)
 
 
 def _as_points(points_xyz: ArrayLike) -> NDArray[np.float64]:
@@ -290,8 +299,8 @@ class Propagator:
         pts = _as_points(points_xyz)
         head = np.ascontiguousarray(_as_headings(headings_deg, pts.shape[0]))
         kernel = gain_parallel if self.parallel and len(pts) >= _PARALLEL_MIN else gain_serial
-        order_idx, starts = _groups(pts)
-        return kernel(pts, head, order_idx, starts, self._args, self._rx_ant,
+        order_idx, starts, blocks = _groups(pts)
+        return kernel(pts, head, order_idx, starts, blocks, self._args, self._rx_ant,
                       self.combine == "coherent")
 
     def rss_dbm(self, points_xyz: ArrayLike, headings_deg: ArrayLike) -> NDArray[np.float64]:

@@ -117,9 +117,10 @@ def _seg_dist(px: float, py: float, ax: float, ay: float, bx: float, by: float) 
 
 @numba.njit(cache=True, error_model="numpy")
 def tile_nodes(xlo: float, ylo: float, xhi: float, yhi: float, scene: tuple,
-               out: NDArray[np.int64]) -> int:
-    """The nodes that can matter for the box [xlo, xhi] x [ylo, yhi], node 0 (the direct
-    path) always first. Returns the count written to `out`."""
+               cands: NDArray[np.int64], n_cands: int, out: NDArray[np.int64]) -> int:
+    """Of the nodes `cands[:n_cands]`, those that can matter for the box [xlo, xhi] x
+    [ylo, yhi]; node 0 (the direct path) always first. Returns the count written to `out`
+    (which may be `cands` itself: it is filled in order)."""
     (tx, parent, panel, order, img, win, cert, pa, pu, pn, plen, plane, mat, t_max, lut,
      slab_mat, vz, vn, vsign, max_order, k0, wavelength, tx_ant, tx_boresight, gain_max,
      floor_gain, cand_start, cand, height) = scene
@@ -128,7 +129,10 @@ def tile_nodes(xlo: float, ylo: float, xhi: float, yhi: float, scene: tuple,
     cy = np.array([ylo, ylo, yhi, yhi])
     out[0] = 0
     count = 1
-    for node in range(1, parent.shape[0]):
+    for ci in range(n_cands):
+        node = cands[ci]
+        if node == 0:
+            continue
         ix, iy = img[node, 0], img[node, 1]
         ddx = max(xlo - ix, 0.0, ix - xhi)
         ddy = max(ylo - iy, 0.0, iy - yhi)
