@@ -40,7 +40,8 @@ from rf_world.grid import HEADINGS_DEG, GridSpec
 from rf_world.mission import Antenna, Mission
 from sar_common.fingerprint import source_fingerprint
 
-__all__ = ["SionnaResult", "SionnaSettings", "grid_mean_dbm", "raw_cache_path", "solve"]
+__all__ = ["SionnaResult", "SionnaSettings", "grid_mean_dbm", "radio_map", "raw_cache_path",
+           "result_for", "solve"]
 
 NEAR_M = 1.5  # m: cells this close to the victim hold a refined value (see `solve`)
 _SUB = 5  # fine cells per coarse cell side (odd: one is centred on the coarse centre)
@@ -155,17 +156,16 @@ def _directional(antenna: Antenna) -> Antenna:
     return antenna.model_copy(update={"pattern": "directional"})
 
 
-def _plane_maps(mission: Mission, settings: SionnaSettings, pol: str, centre_xy: Any,
-                n_cells: tuple[int, int], cell_m: float) -> tuple[Any, Any]:
-    """One Sionna radio map: isotropic [ny, nx] and per heading [8, ny, nx] path gains."""
+def radio_map(scene: Any, rx_antenna: Antenna, settings: SionnaSettings,
+              centre_m: tuple[float, float, float], n_cells: tuple[int, int], cell_m: float
+              ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """One Sionna radio map of a scene on a horizontal plane: path gains [ny, nx] for an
+    isotropic receiver and [8, ny, nx] for `rx_antenna` (its directional element) at the 8
+    headings, transmitter antenna included."""
     mi = importlib.import_module("mitsuba")
-    from rf_world.engines.sionna_scene import build_scene
-
-    scene = build_scene(mission, polarization=pol)
-    solver = _heading_maps_class()(_directional(mission.uav.receiver.antenna))
+    solver = _heading_maps_class()(_directional(rx_antenna))
     nx, ny = n_cells
-    rm = solver(scene, center=mi.Point3f(float(centre_xy[0]), float(centre_xy[1]),
-                                         float(mission.uav.altitude_m)),
+    rm = solver(scene, center=mi.Point3f(*(float(c) for c in centre_m)),
                 orientation=mi.Point3f(0.0, 0.0, 0.0), size=mi.Point2f(nx * cell_m, ny * cell_m),
                 cell_size=mi.Point2f(cell_m, cell_m), samples_per_tx=int(settings.rays),
                 max_depth=int(settings.max_depth), los=True, specular_reflection=True,
@@ -177,6 +177,15 @@ def _plane_maps(mission: Mission, settings: SionnaSettings, pol: str, centre_xy:
     if iso.shape != (ny, nx):
         raise RuntimeError(f"Sionna map shape {iso.shape} is not the requested {(ny, nx)}")
     return iso, heads
+
+
+def _plane_maps(mission: Mission, settings: SionnaSettings, pol: str, centre_xy: Any,
+                n_cells: tuple[int, int], cell_m: float) -> tuple[Any, Any]:
+    from rf_world.engines.sionna_scene import build_scene
+
+    centre = (float(centre_xy[0]), float(centre_xy[1]), float(mission.uav.altitude_m))
+    return radio_map(build_scene(mission, polarization=pol), mission.uav.receiver.antenna,
+                     settings, centre, n_cells, cell_m)
 
 
 def solve(mission: Mission, settings: SionnaSettings) -> SionnaResult:

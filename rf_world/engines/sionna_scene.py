@@ -24,7 +24,7 @@ from rf_world.geometry import MATERIALS, FloorPlanGeometry
 from rf_world.mission import Antenna, Mission
 from rf_world.radio.paths import FLOOR_MATERIAL, FLOOR_THICKNESS_M
 
-__all__ = ["SlabGroup", "build_scene", "slab_groups", "sionna_pattern"]
+__all__ = ["SlabGroup", "build_scene", "scene_of", "sionna_pattern", "slab_groups"]
 
 
 @dataclass(frozen=True)
@@ -111,29 +111,40 @@ def yaw_rad(boresight_deg: float) -> float:
     return math.radians(90.0 - boresight_deg)
 
 
-def build_scene(mission: Mission, *, polarization: str) -> Any:
-    """The Sionna scene of a mission with its transmitter at the victim, polarised "V"
-    (vertical) or "H" (horizontal)."""
+def scene_of(groups: list[SlabGroup], *, tx_position_m: tuple[float, float, float],
+             frequency_hz: float, tx_antenna: Antenna, tx_boresight_deg: float,
+             tx_power_dbm: float, polarization: str) -> Any:
+    """A Sionna scene of explicit slab groups with one transmitter, polarised "V" or "H"."""
     import sionna.rt as rt
 
     _dr, mi = _dr_mi()
     objects = []
-    for g in slab_groups(mission):
+    for g in groups:
         material = rt.ITURadioMaterial(name=f"{g.name}-mat", itu_type=g.material,
                                        thickness=g.thickness_m)
         objects.append(rt.SceneObject(mi_mesh=_mesh(g.name, g.quads), name=g.name,
                                       radio_material=material))
     scene = rt.load_scene()
-    scene.edit(add=objects)
-    scene.frequency = float(mission.victim.frequency_hz)
-    v = mission.victim
-    scene.tx_array = rt.AntennaArray(antenna_pattern=sionna_pattern(v.antenna, polarization),
+    if objects:
+        scene.edit(add=objects)
+    scene.frequency = float(frequency_hz)
+    scene.tx_array = rt.AntennaArray(antenna_pattern=sionna_pattern(tx_antenna, polarization),
                                      normalized_positions=mi.Point3f(0.0, 0.0, 0.0))
     # The receiver array is not used by radio maps (we weight arrivals ourselves).
     scene.rx_array = rt.PlanarArray(num_rows=1, num_cols=1, pattern="iso", polarization="V")
-    yaw = yaw_rad(v.antenna.boresight_deg or 0.0)
-    scene.add(rt.Transmitter("victim", position=mi.Point3f(v.position[0], v.position[1],
-                                                           v.height_m),
-                             orientation=mi.Point3f(yaw, 0.0, 0.0),
-                             power_dbm=float(v.tx_power_dbm)))
+    x, y, z = (float(c) for c in tx_position_m)
+    scene.add(rt.Transmitter("victim", position=mi.Point3f(x, y, z),
+                             orientation=mi.Point3f(yaw_rad(tx_boresight_deg), 0.0, 0.0),
+                             power_dbm=float(tx_power_dbm)))
     return scene
+
+
+def build_scene(mission: Mission, *, polarization: str) -> Any:
+    """The Sionna scene of a mission with its transmitter at the victim, polarised "V"
+    (vertical) or "H" (horizontal)."""
+    v = mission.victim
+    return scene_of(slab_groups(mission), tx_position_m=(v.position[0], v.position[1],
+                                                         v.height_m),
+                    frequency_hz=v.frequency_hz, tx_antenna=v.antenna,
+                    tx_boresight_deg=v.antenna.boresight_deg or 0.0,
+                    tx_power_dbm=v.tx_power_dbm, polarization=polarization)
