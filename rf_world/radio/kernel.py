@@ -79,7 +79,6 @@ def _point(rx: NDArray[np.float64], heads: NDArray[np.float64], tx: NDArray[np.f
     cross_t = np.empty(_MAX_CROSS)
     cross_m = np.empty(_MAX_CROSS, dtype=np.int64)
     cross_c = np.empty(_MAX_CROSS)
-    leg_cross = np.empty(_MAX_CROSS, dtype=np.int64)
     refl_c = np.empty(max_order + 1)
     chain = np.empty(max_order + 1, dtype=np.int64)
     n_rec = 0
@@ -186,7 +185,6 @@ def _point(rx: NDArray[np.float64], heads: NDArray[np.float64], tx: NDArray[np.f
                     cross_t[n_cross] = t
                     cross_m[n_cross] = mat[w]
                     cross_c[n_cross] = ct
-                    leg_cross[n_cross] = leg
                     n_cross += 1
                     bound *= t_max[w]
                     if bound < floor:
