@@ -68,8 +68,8 @@ class CopterMode(IntEnum):
     SMART_RTL = 21
 
 
-_POSITION_CONTROL = {MavAutopilot.PX4: int(Px4Mode.OFFBOARD),
-                     MavAutopilot.ARDUPILOTMEGA: int(CopterMode.GUIDED)}
+_POSITION_CONTROL: dict[int, int] = {MavAutopilot.PX4: int(Px4Mode.OFFBOARD),
+                                     MavAutopilot.ARDUPILOTMEGA: int(CopterMode.GUIDED)}
 
 
 def position_control_mode(autopilot: int | None) -> int | None:
