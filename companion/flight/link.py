@@ -1,170 +1,21 @@
-"""The autopilot link: one small interface, two backends (`mavsdk`, `pymavlink`).
+"""The autopilot link: choose a backend by name (`mavsdk`, `pymavlink`).
 
-A backend flies the vehicle the way its library would fly the real autopilot: wait for the
-vehicle and its health, arm, take off to the mission altitude, hand position control to the
-companion (PX4: OFFBOARD with setpoints streamed faster than 2 Hz before and during it;
-ArduPilot: GUIDED, position targets that persist), move the position setpoint, land or return.
-The vehicle's state (heartbeat, position, landed state, STATUSTEXT) is read from the shared
-`Wire` by both, so the flight loop sees the same thing whichever backend it runs.
+`Link` (the interface) and `LinkError` live in `link_base`, which is all the backends import;
+they are re-exported here for the flight loop. Each backend is imported only when chosen, so a
+pymavlink flight never loads the MAVSDK binding.
 """
 
 from __future__ import annotations
 
-import abc
 import logging
-import math
 from pathlib import Path
-from typing import Literal
 
-from companion.flight.mavwire import LinkUrl, Position, SetpointSent, VehicleState, Wire
+from companion.flight.link_base import Backend, Link, LinkError
+from companion.flight.mavwire import LinkUrl
 
-__all__ = ["BACKENDS", "Link", "LinkError", "open_link"]
+__all__ = ["BACKENDS", "Backend", "Link", "LinkError", "open_link"]
 
-Backend = Literal["mavsdk", "pymavlink"]
 BACKENDS: tuple[Backend, ...] = ("mavsdk", "pymavlink")
-
-
-class LinkError(RuntimeError):
-    """The autopilot refused, did not answer, or the link is gone. `step` says what failed."""
-
-    def __init__(self, step: str, problem: str) -> None:
-        self.step = step
-        self.problem = problem
-        super().__init__(f"{step}: {problem}")
-
-
-class Link(abc.ABC):
-    """One MAVLink vehicle as the flight loop sees it. Local NED metres, yaw in degrees."""
-
-    name: Backend
-
-    def __init__(self, url: LinkUrl, *, logger: logging.Logger, tlog: Path | None) -> None:
-        self.url = url
-        self.log = logger
-        self.wire = Wire(url, logger=logger, tlog=tlog)
-        self.last_setpoint: SetpointSent | None = None
-        self.setpoints_on_wire = 0
-        self._pending_target: tuple[float, float] | None = None
-        self._first_wire: float | None = None
-        self.wire.on_setpoint = self._setpoint_sent
-
-    # -- shared ------------------------------------------------------------------------------
-
-    @property
-    def state(self) -> VehicleState:
-        return self.wire.state
-
-    @property
-    def position(self) -> Position | None:
-        return self.wire.state.position
-
-    def heartbeat_age_s(self) -> float:
-        return self.wire.state.heartbeat_age_s()
-
-    async def open(self) -> None:
-        """Open the socket (and the library); does not wait for the vehicle."""
-        self.wire.open()
-
-    async def wait_vehicle(self, timeout_s: float) -> None:
-        """Wait for the autopilot's heartbeat (sysid 1, compid 1)."""
-        try:
-            await self.wire.wait_for(lambda: self.heartbeat_age_s() < 3.0, timeout_s,
-                                     f"an autopilot heartbeat on {self.url}")
-        except TimeoutError as exc:
-            raise LinkError("connect", f"{exc} (is the autopilot sending to this port?)"
-                            ) from None
-
-    async def next_position(self, after_mono: float, timeout_s: float) -> Position:
-        """The first LOCAL_POSITION_NED that arrived after `after_mono`."""
-        def fresh() -> bool:
-            p = self.wire.state.position
-            return p is not None and p.mono > after_mono
-        await self.wire.wait_for(fresh, timeout_s, "a position update")
-        p = self.wire.state.position
-        if p is None:
-            raise LinkError("telemetry", "position vanished")
-        return p
-
-    async def wait_altitude(self, altitude_m: float, timeout_s: float,
-                            tolerance_m: float = 0.1) -> None:
-        def up() -> bool:
-            p = self.wire.state.position
-            return p is not None and -p.down_m >= altitude_m - tolerance_m
-        try:
-            await self.wire.wait_for(up, timeout_s, f"the climb to {altitude_m:g} m")
-        except TimeoutError as exc:
-            raise LinkError("takeoff", str(exc)) from None
-
-    async def wait_landed(self, timeout_s: float) -> None:
-        def down() -> bool:
-            st = self.wire.state
-            p = st.position
-            near_floor = p is not None and -p.down_m < 0.15 and p.speed_mps < 0.2
-            return (not st.armed) or (st.landed_state == 1 and near_floor)
-        try:
-            await self.wire.wait_for(down, timeout_s, "the landing")
-        except TimeoutError as exc:
-            raise LinkError("land", str(exc)) from None
-
-    def _setpoint_sent(self, sp: SetpointSent) -> None:
-        self.last_setpoint = sp
-        self.setpoints_on_wire += 1
-        if self._first_wire is None and self._pending_target is not None:
-            n, e = self._pending_target
-            if math.isclose(sp.north_m, n, abs_tol=1e-3) and math.isclose(sp.east_m, e,
-                                                                           abs_tol=1e-3):
-                self._first_wire = sp.mono
-
-    async def move_to(self, north_m: float, east_m: float, down_m: float, yaw_deg: float
-                      ) -> None:
-        """Send a new position setpoint; `wire_mono` then says when it first left the socket."""
-        self._pending_target = (north_m, east_m)
-        self._first_wire = None
-        await self.set_position(north_m, east_m, down_m, yaw_deg)
-
-    @property
-    def wire_mono(self) -> float | None:
-        """When the last `move_to` target first went out on the wire (monotonic s)."""
-        return self._first_wire
-
-    async def close(self) -> None:
-        self.wire.close()
-
-    # -- per backend -------------------------------------------------------------------------
-
-    @abc.abstractmethod
-    async def wait_healthy(self, timeout_s: float) -> None:
-        """Wait until the vehicle reports what arming needs (local position, pre-arm checks)."""
-
-    @abc.abstractmethod
-    async def arm_and_takeoff(self, altitude_m: float, timeout_s: float) -> None:
-        """Arm and climb to `altitude_m` above the take-off point."""
-
-    @abc.abstractmethod
-    async def start_position_control(self, north_m: float, east_m: float, down_m: float,
-                                     yaw_deg: float, timeout_s: float) -> None:
-        """Enter OFFBOARD (PX4) or GUIDED (ArduPilot) holding the given setpoint."""
-
-    @abc.abstractmethod
-    async def set_position(self, north_m: float, east_m: float, down_m: float,
-                           yaw_deg: float) -> None:
-        """Move the position setpoint (local NED, metres; yaw degrees clockwise from north)."""
-
-    @abc.abstractmethod
-    def position_control_active(self) -> bool:
-        """Does the last heartbeat show OFFBOARD / GUIDED?"""
-
-    @abc.abstractmethod
-    async def land(self) -> None:
-        """Command a landing where the vehicle is."""
-
-    @abc.abstractmethod
-    async def return_to_launch(self) -> None:
-        """Command a return to the take-off point (and landing there)."""
-
-    def pause_setpoints(self, paused: bool) -> None:
-        """Stop (or resume) putting position setpoints on the wire, e.g. while the link is lost."""
-        self.wire.hold_setpoints = paused
 
 
 def open_link(backend: str, url: str, *, logger: logging.Logger,

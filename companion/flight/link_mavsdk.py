@@ -30,12 +30,10 @@ from mavsdk.asyncio.plugins.mavlink_direct import (
 from mavsdk.asyncio.plugins.offboard import OffboardAsync, OffboardError, PositionNedYaw
 from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
 
-from companion.flight.link import Link, LinkError
+from companion.flight.link_base import Link, LinkError
+from sar_common.mav.ids import MavCmd, MsgId
 
 __all__ = ["MavsdkLink"]
-
-PX4_OFFBOARD = 6 << 16
-COPTER_GUIDED = 4
 
 
 class MavsdkLink(Link):
@@ -114,7 +112,7 @@ class MavsdkLink(Link):
                 self.log.debug("MAVSDK set rate: %s", exc)
         # Health and "armable" come from SYS_STATUS, which Telemetry has no rate setter for and
         # which ArduPilot does not stream on a new link until asked: ask through MavlinkDirect.
-        await self._message_interval(1, 500_000)
+        await self._message_interval(MsgId.SYS_STATUS, 500_000)
 
         async def healthy() -> None:
             async for health in telemetry.subscribe_health():
@@ -131,8 +129,9 @@ class MavsdkLink(Link):
     async def _message_interval(self, msg_id: int, interval_us: int) -> None:
         if self._direct is None:
             return
-        fields = {"target_system": 1, "target_component": 1, "command": 511,
-                  "confirmation": 0, "param1": msg_id, "param2": interval_us, "param3": 0,
+        fields = {"target_system": 1, "target_component": 1,
+                  "command": int(MavCmd.SET_MESSAGE_INTERVAL),
+                  "confirmation": 0, "param1": int(msg_id), "param2": interval_us, "param3": 0,
                   "param4": 0, "param5": 0, "param6": 0, "param7": 0}
         try:
             await asyncio.wait_for(self._direct.send_command(MavlinkMessage(
@@ -172,10 +171,6 @@ class MavsdkLink(Link):
         # MAVSDK now streams the setpoint at 20 Hz; PX4 wants about a second of it first.
         await asyncio.sleep(1.2)
         await self._retry("offboard", offboard.start, timeout_s)
-
-    def position_control_active(self) -> bool:
-        want = PX4_OFFBOARD if self.state.personality == "px4" else COPTER_GUIDED
-        return self.state.custom_mode == want
 
     async def set_position(self, north_m: float, east_m: float, down_m: float,
                            yaw_deg: float) -> None:

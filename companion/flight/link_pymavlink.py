@@ -20,20 +20,18 @@ import math
 import time
 from typing import Any
 
-from companion.flight.link import Link, LinkError
+from companion.flight.link_base import Link, LinkError
 from companion.flight.mavwire import mavlink
+from sar_common.mav.ids import MASK_POSITION_YAW, Frame, MsgId
+from sar_common.mav.modes import CopterMode, Px4Mode, px4_main_sub
 
 __all__ = ["PymavlinkLink"]
 
-PX4_OFFBOARD = 6 << 16
-PX4_HOLD = (4 << 16) | (3 << 24)
-COPTER_GUIDED = 4
-POSITION_YAW_MASK = 2552  # position + yaw, ignore velocity, acceleration and yaw rate
 _STREAMS_US = {
-    mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 20_000,
-    mavlink.MAVLINK_MSG_ID_ATTITUDE: 50_000,
-    mavlink.MAVLINK_MSG_ID_SYS_STATUS: 500_000,
-    mavlink.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 200_000,
+    MsgId.LOCAL_POSITION_NED: 20_000,
+    MsgId.ATTITUDE: 50_000,
+    MsgId.SYS_STATUS: 500_000,
+    MsgId.EXTENDED_SYS_STATE: 200_000,
 }
 _HEALTH_BITS = (mavlink.MAV_SYS_STATUS_SENSOR_3D_GYRO | mavlink.MAV_SYS_STATUS_SENSOR_3D_ACCEL)
 _PREARM = mavlink.MAV_SYS_STATUS_PREARM_CHECK
@@ -104,7 +102,7 @@ class PymavlinkLink(Link):
         yaw = math.radians(((yaw_deg + 180.0) % 360.0) - 180.0)
         boot_ms = int(time.monotonic() * 1000) & 0xFFFFFFFF
         self.wire.send_msg(self.wire.mav.set_position_target_local_ned_encode(
-            boot_ms, 1, 1, mavlink.MAV_FRAME_LOCAL_NED, POSITION_YAW_MASK, n, e, d,
+            boot_ms, 1, 1, Frame.LOCAL_NED, MASK_POSITION_YAW, n, e, d,
             0, 0, 0, 0, 0, 0, yaw, 0))
 
     async def _command(self, step: str, command: int, *params: float,
@@ -186,7 +184,7 @@ class PymavlinkLink(Link):
         if self._px4():
             await self._set_param("MIS_TAKEOFF_ALT", altitude_m)
         else:
-            await self._set_mode("guided", COPTER_GUIDED, timeout_s)
+            await self._set_mode("guided", CopterMode.GUIDED, timeout_s)
         await self._command_ok("arm", mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1, until_s=timeout_s)
         # Take off at once on the ACK: both autopilots disarm again after a few seconds on the
         # ground (ArduCopter DISARM_DELAY, PX4 COM_DISARM_PRFLT), a fraction of a second of
@@ -196,10 +194,9 @@ class PymavlinkLink(Link):
                                math.nan, math.nan, alt, until_s=5.0)
         await self.wait_altitude(altitude_m, timeout_s)
 
-    async def _set_mode(self, step: str, mode: int, timeout_s: float, sub: int = 0) -> None:
+    async def _set_mode(self, step: str, mode: int, timeout_s: float) -> None:
         if self._px4():
-            main = (mode >> 16) & 0xFF
-            sub = (mode >> 24) & 0xFF
+            main, sub = px4_main_sub(mode)
             await self._command_ok(step, mavlink.MAV_CMD_DO_SET_MODE,
                                    mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, main, sub,
                                    until_s=timeout_s)
@@ -221,15 +218,11 @@ class PymavlinkLink(Link):
             self._stream_hz = 10.0
             self._send_target()
             await asyncio.sleep(1.2)
-            await self._set_mode("offboard", PX4_OFFBOARD, timeout_s)
+            await self._set_mode("offboard", Px4Mode.OFFBOARD, timeout_s)
         else:
-            if self.state.custom_mode != COPTER_GUIDED:
-                await self._set_mode("guided", COPTER_GUIDED, timeout_s)
+            if self.state.custom_mode != CopterMode.GUIDED:
+                await self._set_mode("guided", CopterMode.GUIDED, timeout_s)
             self._send_target()
-
-    def position_control_active(self) -> bool:
-        want = PX4_OFFBOARD if self._px4() else COPTER_GUIDED
-        return self.state.custom_mode == want
 
     async def set_position(self, north_m: float, east_m: float, down_m: float,
                            yaw_deg: float) -> None:

@@ -7,9 +7,9 @@ read the vehicle from here: the pymavlink backend also sends through `Wire.send_
 MAVSDK backend runs MAVSDK on a `raw://` connection whose bytes go through `Wire.send_raw`
 (called on MAVSDK's own thread) and whose input is fed from this socket.
 
-Everything sent and received is written to a MAVLink telemetry log (`.tlog`: for each message
-an 8-byte big-endian microsecond UNIX timestamp followed by the raw frame, as MAVProxy and
-QGroundControl write it), readable with `mavlogdump.py`.
+Everything sent and received is written to a MAVLink telemetry log (`sar_common.mav.tlog`, as
+MAVProxy and QGroundControl write it), readable with `mavlogdump.py`. Link URLs are
+`sar_common.mav.links.LinkUrl`, the same forms the autopilot reads.
 """
 
 from __future__ import annotations
@@ -19,16 +19,20 @@ import contextlib
 import logging
 import math
 import socket
-import struct
 import threading
 import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, BinaryIO, Literal
+from typing import Any, Literal
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from sar_common.mav.ids import MavAutopilot, MsgId
+from sar_common.mav.links import LinkUrl
+from sar_common.mav.tlog import TlogWriter
+from sar_common.mav.wire import frame_msg_id
 
 __all__ = [
     "AUTOPILOT_ARDUPILOT",
@@ -42,45 +46,11 @@ __all__ = [
     "mavlink",
 ]
 
-AUTOPILOT_PX4 = mavlink.MAV_AUTOPILOT_PX4  # 12
-AUTOPILOT_ARDUPILOT = mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA  # 3
+AUTOPILOT_PX4 = MavAutopilot.PX4
+AUTOPILOT_ARDUPILOT = MavAutopilot.ARDUPILOTMEGA
 _IGNORED_TYPES = {mavlink.MAV_TYPE_GCS, mavlink.MAV_TYPE_ONBOARD_CONTROLLER,
                   mavlink.MAV_TYPE_GIMBAL, mavlink.MAV_TYPE_ADSB}
-_SETPOINT_ID = mavlink.MAVLINK_MSG_ID_SET_POSITION_TARGET_LOCAL_NED
-
-
-@dataclass(frozen=True)
-class LinkUrl:
-    """`udpin://HOST:PORT` (bind and answer whoever sends; the default, as MAVSDK's) or
-    `udpout://HOST:PORT` (send there). `udp://` and mavutil's `udpin:HOST:PORT` also read."""
-
-    mode: Literal["in", "out"]
-    host: str
-    port: int
-
-    @classmethod
-    def parse(cls, url: str) -> LinkUrl:
-        text = url.strip()
-        scheme, sep, rest = text.partition("://")
-        if not sep:
-            scheme, sep, rest = text.partition(":")
-        modes = {"udpin": "in", "udp": "in", "udpout": "out"}
-        if not sep or scheme.lower() not in modes:
-            raise ValueError(f"--link: expected udpin://HOST:PORT or udpout://HOST:PORT, "
-                             f"got {url!r}")
-        host, _, port_text = rest.rpartition(":")
-        try:
-            port = int(port_text)
-        except ValueError:
-            raise ValueError(f"--link: port {port_text!r} in {url!r} is not a number") from None
-        mode = modes[scheme.lower()]
-        if not 0 < port < 65536:
-            raise ValueError(f"--link: port {port} out of range in {url!r}")
-        host = host or ("0.0.0.0" if mode == "in" else "127.0.0.1")
-        return cls(mode, host, port)  # type: ignore[arg-type]
-
-    def __str__(self) -> str:
-        return f"udp{self.mode}://{self.host}:{self.port}"
+_SETPOINT_ID = MsgId.SET_POSITION_TARGET_LOCAL_NED
 
 
 @dataclass(frozen=True)
@@ -150,30 +120,6 @@ class VehicleState:
         return (time.monotonic() if now is None else now) - self.heartbeat_mono
 
 
-class _Tlog:
-    """Timestamped raw frames, thread-safe (MAVSDK sends from its own thread)."""
-
-    def __init__(self, path: Path) -> None:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        self.path = path
-        self._fh: BinaryIO | None = open(path, "wb")  # noqa: SIM115 - closed in close()
-        self._lock = threading.Lock()
-        self.frames = 0
-
-    def write(self, frame: bytes) -> None:
-        usec = int(time.time() * 1e6)
-        with self._lock:
-            if self._fh is not None:
-                self._fh.write(struct.pack(">Q", usec) + frame)
-                self.frames += 1
-
-    def close(self) -> None:
-        with self._lock:
-            if self._fh is not None:
-                self._fh.close()
-                self._fh = None
-
-
 class Wire:
     """The UDP link to the autopilot, on the running event loop.
 
@@ -192,7 +138,7 @@ class Wire:
         self.on_raw: Callable[[bytes], None] | None = None
         self.on_setpoint: Callable[[SetpointSent], None] | None = None
         self._log = logger
-        self._tlog = _Tlog(tlog) if tlog is not None else None
+        self._tlog = TlogWriter(tlog) if tlog is not None else None
         self._loop: asyncio.AbstractEventLoop | None = None
         self._loop_thread: int | None = None
         self._sock: socket.socket | None = None
@@ -345,14 +291,12 @@ class Wire:
         """Send one MAVLink frame (MAVSDK calls this from its thread)."""
         sock, peer = self._sock, self._peer
         setpoint = None
-        if len(frame) > 10 and frame[0] == 0xFD:
-            msgid = frame[7] | frame[8] << 8 | frame[9] << 16
-            if msgid == _SETPOINT_ID:
-                if self.hold_setpoints:
-                    self.dropped_setpoints += 1
-                    return
-                with self._out_lock, contextlib.suppress(mavlink.MAVError):
-                    setpoint = self._out_parser.decode(bytearray(frame))
+        if frame_msg_id(frame) == _SETPOINT_ID:
+            if self.hold_setpoints:
+                self.dropped_setpoints += 1
+                return
+            with self._out_lock, contextlib.suppress(mavlink.MAVError):
+                setpoint = self._out_parser.decode(bytearray(frame))
         if sock is None or peer is None:
             return
         try:
