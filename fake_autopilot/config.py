@@ -2,15 +2,16 @@
 
 from __future__ import annotations
 
-import ipaddress
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
 from fake_autopilot.errors import ConfigError, LinkUrlError
+from sar_common.mav import links
+from sar_common.mav.links import LinkUrl
 
-__all__ = ["AutopilotConfig", "LinkSpec", "parse_link_url", "DEFAULT_LINKS"]
+__all__ = ["DEFAULT_LINKS", "AutopilotConfig", "LinkUrl", "parse_link_url"]
 
 Personality = Literal["px4", "ardupilot"]
 LossAction = Literal["land", "rtl", "hold", "off"]
@@ -18,78 +19,14 @@ LossAction = Literal["land", "rtl", "hold", "off"]
 # PX4 SITL: from 14580 to 14540 (offboard API) and from 18570 to 14550 (ground station).
 DEFAULT_LINKS: tuple[str, ...] = ("udpout://127.0.0.1:14540", "udpout://127.0.0.1:14550")
 
-_SERVER_SCHEMES = {"udpin", "udp", "udp-server", "udpserver"}
-_CLIENT_SCHEMES = {"udpout", "udp-client", "udpclient"}
 
-
-@dataclass(frozen=True)
-class LinkSpec:
-    """One MAVLink link.
-
-    `mode` "out": we send to `host:port` (and answer whoever replies to our socket), like PX4
-    SITL toward MAVSDK's `udpin://`. `mode` "in": we bind `host:port` (port 0 = any free port)
-    and answer every peer that has sent us a datagram, like a UDP server. `bind_port`: local
-    source port for an "out" link (0 = ephemeral).
-    """
-
-    mode: Literal["in", "out"]
-    host: str
-    port: int
-    bind_port: int = 0
-    url: str = ""
-
-
-def parse_link_url(url: str) -> LinkSpec:
-    """Parse `udpout://HOST:PORT[?bind=PORT]` or `udpin://HOST:PORT` (also `udpin:HOST:PORT`,
-    `udp://` and `udp-server://` for a server, `udp-client://` for a client)."""
-    text = url.strip()
-    if "://" in text:
-        scheme, rest = text.split("://", 1)
-    elif ":" in text:
-        scheme, rest = text.split(":", 1)
-    else:
-        raise LinkUrlError(url, "expected SCHEME://HOST:PORT, e.g. udpout://127.0.0.1:14540")
-    scheme = scheme.lower()
-    if scheme in _SERVER_SCHEMES:
-        mode: Literal["in", "out"] = "in"
-    elif scheme in _CLIENT_SCHEMES:
-        mode = "out"
-    else:
-        raise LinkUrlError(url, f"unknown scheme {scheme!r} (use udpin or udpout)")
-    query = ""
-    if "?" in rest:
-        rest, query = rest.split("?", 1)
-    if rest.startswith("["):  # [ipv6]:port
-        host, _, port_text = rest[1:].partition("]:")
-    else:
-        host, _, port_text = rest.rpartition(":")
-    if not host:
-        host = "0.0.0.0" if mode == "in" else ""
-    if not host:
-        raise LinkUrlError(url, "a udpout link needs a host")
+def parse_link_url(url: str) -> LinkUrl:
+    """A `--link` URL (`sar_common.mav.links` forms); the host must be an IP address or
+    localhost, since the autopilot binds and sends without name lookups."""
     try:
-        port = int(port_text)
-    except ValueError as exc:
-        raise LinkUrlError(url, f"port {port_text!r} is not a number") from exc
-    if not 0 <= port <= 65535 or (mode == "out" and port == 0):
-        raise LinkUrlError(url, f"port {port} out of range")
-    if host != "localhost":
-        try:
-            ipaddress.ip_address(host)
-        except ValueError as exc:
-            raise LinkUrlError(url, f"host {host!r} is not an IP address or localhost") from exc
-    bind_port = 0
-    for item in filter(None, query.split("&")):
-        key, _, value = item.partition("=")
-        if key != "bind" or mode != "out":
-            raise LinkUrlError(url, f"unknown option {item!r} (only bind=PORT on udpout)")
-        try:
-            bind_port = int(value)
-        except ValueError as exc:
-            raise LinkUrlError(url, f"bind port {value!r} is not a number") from exc
-        if not 0 <= bind_port <= 65535:
-            raise LinkUrlError(url, f"bind port {bind_port} out of range")
-    return LinkSpec(mode=mode, host=host, port=port, bind_port=bind_port, url=text)
+        return LinkUrl.parse(url, numeric_host=True)
+    except links.LinkUrlError as exc:
+        raise LinkUrlError(exc.url, exc.problem) from exc
 
 
 @dataclass(frozen=True)
@@ -100,7 +37,7 @@ class AutopilotConfig:
     """Which real autopilot to behave like toward clients."""
     speed: float = 1.0
     """Simulated time runs this many times faster than wall-clock time."""
-    links: tuple[LinkSpec, ...] = field(
+    links: tuple[LinkUrl, ...] = field(
         default_factory=lambda: tuple(parse_link_url(u) for u in DEFAULT_LINKS))
     """MAVLink links served at once."""
     uav: str = "uav1"
@@ -124,10 +61,9 @@ class AutopilotConfig:
     SET_MESSAGE_INTERVAL)."""
     offboard_warmup_s: float = 1.0
     """PX4: setpoints must have streamed at > 2 Hz this long (wall s) before OFFBOARD is taken."""
-    offboard_loss_s: float = 1.0
-    """PX4 COM_OF_LOSS_T: offboard setpoint silence (wall s) that triggers the hold failsafe."""
     offboard_loss_land_s: float = 5.0
-    """PX4: wall seconds in the offboard-loss hold before the vehicle lands."""
+    """PX4: wall seconds in the offboard-loss hold before the vehicle lands (the hold itself
+    starts after COM_OF_LOSS_T, a parameter, without setpoints)."""
     companion_timeout_s: float = 3.0
     """Wall seconds without a companion heartbeat (sysid 1, compid != 1) before the failsafe."""
     companion_loss_action: LossAction = "land"
@@ -151,8 +87,7 @@ class AutopilotConfig:
             raise ConfigError("--battery-start", self.battery_start_pct, "must be in (0, 100]")
         if not self.battery_endurance_s > 0:
             raise ConfigError("--battery-endurance", self.battery_endurance_s, "must be > 0")
-        for name in ("offboard_warmup_s", "offboard_loss_s", "offboard_loss_land_s",
-                     "companion_timeout_s"):
+        for name in ("offboard_warmup_s", "offboard_loss_land_s", "companion_timeout_s"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise ConfigError("--" + name.replace("_", "-"), value, "must be >= 0")

@@ -2,18 +2,15 @@
 
 from __future__ import annotations
 
+from sar_common.mav import links
+
 
 class FakeAutopilotError(Exception):
     """Base of every error fake_autopilot raises on purpose."""
 
 
-class LinkUrlError(FakeAutopilotError, ValueError):
+class LinkUrlError(FakeAutopilotError, links.LinkUrlError):
     """A `--link` URL that cannot be parsed: names the URL and what is wrong with it."""
-
-    def __init__(self, url: str, problem: str) -> None:
-        self.url = url
-        self.problem = problem
-        super().__init__(f"--link {url!r}: {problem}")
 
 
 class ConfigError(FakeAutopilotError, ValueError):

@@ -1,4 +1,4 @@
-"""The one module that touches pymavlink: datagrams to typed values, `Msg` to frames, tlogs.
+"""The one module that touches pymavlink: datagrams to typed values, `Msg` to frames.
 
 Each UDP datagram is framed on its own (a truncated frame never swallows the next datagram).
 MAVLink 1 frames, bad CRCs, truncated frames, stray bytes and undecodable payloads are counted
@@ -9,10 +9,8 @@ environment switches, no module globals changed.
 from __future__ import annotations
 
 import struct
-import time
 from collections import Counter
-from pathlib import Path
-from typing import Any, BinaryIO
+from typing import Any
 
 from pymavlink.dialects.v20 import ardupilotmega as dialect
 
@@ -34,10 +32,18 @@ from fake_autopilot.protocol import (
     RequestDataStream,
     SetMode,
 )
+from sar_common.mav.wire import (
+    HEADER_LEN,
+    INCOMPAT_SIGNED,
+    MAVLINK1_HEADER_LEN,
+    MAVLINK1_STX,
+    MAVLINK2_STX,
+    frame_len,
+    mavlink1_frame_len,
+)
 
-__all__ = ["Codec", "Encoder", "TlogWriter", "split_frames"]
+__all__ = ["Codec", "Encoder", "split_frames"]
 
-_V2, _V1 = 0xFD, 0xFE
 _ACCEPTED_ONLY = frozenset({"ODOMETRY", "VISION_POSITION_ESTIMATE", "TIMESYNC",
                             "SYSTEM_TIME", "GPS_INPUT", "ATT_POS_MOCAP"})
 _CLASSES: dict[str, Any] = {}
@@ -61,26 +67,26 @@ def split_frames(data: bytes, counters: Counter[str]) -> list[bytes]:
     i, n = 0, len(data)
     while i < n:
         b = data[i]
-        if b == _V2:
-            if i + 10 > n:
+        if b == MAVLINK2_STX:
+            if i + HEADER_LEN > n:
                 counters["truncated"] += 1
                 break
             plen, incompat = data[i + 1], data[i + 2]
-            if incompat & ~0x01:
+            if incompat & ~INCOMPAT_SIGNED:
                 counters["bad_header"] += 1
                 i += 1
                 continue
-            flen = 12 + plen + (13 if incompat & 0x01 else 0)
+            flen = frame_len(plen, incompat)
             if i + flen > n:
                 counters["truncated"] += 1
                 i += 1
                 continue
             frames.append(data[i:i + flen])
             i += flen
-        elif b == _V1:
-            if i + 8 <= n and i + 8 + data[i + 1] <= n:
+        elif b == MAVLINK1_STX:
+            if i + MAVLINK1_HEADER_LEN + 2 <= n and i + mavlink1_frame_len(data[i + 1]) <= n:
                 counters["mavlink1"] += 1
-                i += 8 + data[i + 1]
+                i += mavlink1_frame_len(data[i + 1])
             else:
                 counters["truncated"] += 1
                 i += 1
@@ -192,23 +198,3 @@ class Encoder:
         kwargs = {k: (v.encode("ascii", "replace") if isinstance(v, str) else v)
                   for k, v in msg.fields.items() if k in names}
         return bytes(cls(**kwargs).pack(self._mav))
-
-
-class TlogWriter:
-    """A .tlog: each frame prefixed by its wall time, 8-byte big-endian microseconds."""
-
-    def __init__(self, path: Path) -> None:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        self.path = path
-        self._f: BinaryIO = path.open("wb", buffering=1 << 16)
-
-    def write(self, frame: bytes, t_wall: float | None = None) -> None:
-        t = time.time() if t_wall is None else t_wall
-        self._f.write(struct.pack(">Q", int(t * 1e6)) + frame)
-
-    def flush(self) -> None:
-        self._f.flush()
-
-    def close(self) -> None:
-        if not self._f.closed:
-            self._f.close()

@@ -1,19 +1,27 @@
-"""The two personalities as data: mode numbers, heartbeat fields, versions, parameters.
+"""The two personalities as data: modes, heartbeat fields, versions, parameters, and the rules
+in which PX4 and ArduCopter differ toward their clients.
 
-PX4 (MAV_AUTOPILOT_PX4): custom_mode = main << 16 | sub << 24. ArduCopter
-(MAV_AUTOPILOT_ARDUPILOTMEGA): custom_mode is the Copter mode number. The core works on
-`Behaviour`, which each personality maps its own modes to and from.
+The core never asks which autopilot it is: each difference is a field here, named for what it
+does (`offboard`, `takeoff_is_a_mode`, `frames`...), with the recorded behaviour it follows.
+The mode numbers are `sar_common.mav.modes`; the core works on `Behaviour`, which each
+personality maps its own modes to and from.
 """
 
 from __future__ import annotations
 
-import struct
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from enum import Enum
 
-from fake_autopilot.protocol import SENSOR, State
+from fake_autopilot.params import Param, ParamStore, copter_params, px4_params
+from fake_autopilot.physics import Battery
+from fake_autopilot.protocol import Sensor
+from fake_autopilot.setpoints import FrameRule
+from sar_common.mav.ids import Frame, MavAutopilot, MavResult, MavState, ModeFlag, MsgId
+from sar_common.mav.modes import CopterMode, Px4Mode
 
-__all__ = ["Behaviour", "Param", "ParamType", "Personality", "PX4", "ARDUPILOT", "get"]
+__all__ = ["BatteryRule", "Behaviour", "DisarmRule", "Personality", "SensorBits", "SlowStart",
+           "build"]
 
 
 class Behaviour(Enum):
@@ -29,78 +37,82 @@ class Behaviour(Enum):
     MISSION = "mission"
 
 
-class ParamType:
-    """MAV_PARAM_TYPE."""
-
-    UINT8 = 1
-    INT8 = 2
-    UINT16 = 3
-    INT16 = 4
-    UINT32 = 5
-    INT32 = 6
-    REAL32 = 9
-
-
-_INT_FMT = {ParamType.UINT8: "<B", ParamType.INT8: "<b", ParamType.UINT16: "<H",
-            ParamType.INT16: "<h", ParamType.UINT32: "<I", ParamType.INT32: "<i"}
+POSITION_CONTROLLED = frozenset({Behaviour.POSITION, Behaviour.RTL, Behaviour.HOLD,
+                                 Behaviour.LAND})
+"""Behaviours that need (and show in SYS_STATUS) the position controller."""
 
 
 @dataclass(frozen=True)
-class Param:
-    """A parameter's name, default value and MAVLink type; `read_only` ones ignore PARAM_SET."""
+class SlowStart:
+    """ArduCopter's recorded slow start (sim seconds since boot), replayed with --slow-ekf."""
 
-    name: str
-    default: float
-    type: int = ParamType.REAL32
-    read_only: bool = False
-
-
-def _px4(main: int, sub: int = 0) -> int:
-    return (main << 16) | (sub << 24)
+    boot_s: float = 2.0             # heartbeat BOOT, "Arm: System not initialised"
+    origin_s: float = 20.0          # home and GPS_GLOBAL_ORIGIN exist
+    armable_manual_s: float = 23.6  # arming in a stick mode possible
+    gps_s: float = 41.6             # position estimate: LOCAL_POSITION_NED, arming in GUIDED
 
 
-# PX4 main modes and AUTO sub modes.
-PX4_MODES: dict[int, tuple[str, Behaviour]] = {
-    _px4(1): ("MANUAL", Behaviour.MANUAL),
-    _px4(2): ("ALTCTL", Behaviour.MANUAL),
-    _px4(3): ("POSCTL", Behaviour.MANUAL),
-    _px4(4, 1): ("AUTO_READY", Behaviour.READY),
-    _px4(4, 2): ("AUTO_TAKEOFF", Behaviour.TAKEOFF),
-    _px4(4, 3): ("AUTO_LOITER", Behaviour.HOLD),
-    _px4(4, 4): ("AUTO_MISSION", Behaviour.MISSION),
-    _px4(4, 5): ("AUTO_RTL", Behaviour.RTL),
-    _px4(4, 6): ("AUTO_LAND", Behaviour.LAND),
-    _px4(5): ("ACRO", Behaviour.MANUAL),
-    _px4(6): ("OFFBOARD", Behaviour.POSITION),
-    _px4(7): ("STABILIZED", Behaviour.MANUAL),
-}
+@dataclass(frozen=True)
+class BatteryRule:
+    """Where the battery failsafe returns and lands: two parameters, as fractions or volts."""
 
-# ArduCopter mode numbers (the subset a multicopter without RC can sensibly be put into).
-COPTER_MODES: dict[int, tuple[str, Behaviour]] = {
-    0: ("STABILIZE", Behaviour.MANUAL),
-    1: ("ACRO", Behaviour.MANUAL),
-    2: ("ALT_HOLD", Behaviour.MANUAL),
-    3: ("AUTO", Behaviour.MISSION),
-    4: ("GUIDED", Behaviour.POSITION),
-    5: ("LOITER", Behaviour.HOLD),
-    6: ("RTL", Behaviour.RTL),
-    7: ("CIRCLE", Behaviour.HOLD),
-    9: ("LAND", Behaviour.LAND),
-    11: ("DRIFT", Behaviour.MANUAL),
-    13: ("SPORT", Behaviour.MANUAL),
-    16: ("POSHOLD", Behaviour.MANUAL),
-    17: ("BRAKE", Behaviour.HOLD),
-    21: ("SMART_RTL", Behaviour.RTL),
-}
-# Copter modes whose heartbeat carries MAV_MODE_FLAG_GUIDED_ENABLED (observed: GUIDED, LAND,
-# BRAKE; by the same rule the other autopilot modes).
-_COPTER_AUTOPILOT_MODES = frozenset({3, 4, 6, 7, 9, 17, 21})
+    rtl_param: str
+    land_param: str
+    in_volts: bool = False
+    rtl_floor: float = float("-inf")   # ArduPilot never lets the levels go below these
+    land_floor: float = float("-inf")
 
-_COMMON_FAKE_PARAMS = (
-    Param("FAKE_WALL_HITS", 0, ParamType.INT32, read_only=True),
-    Param("FAKE_SP_REFUSED", 0, ParamType.INT32, read_only=True),
-    Param("FAKE_BAD_FRAMES", 0, ParamType.INT32, read_only=True),
-)
+    def thresholds(self, params: ParamStore, battery: Battery) -> tuple[float, float]:
+        """(fraction that triggers RTL, fraction that triggers LAND)."""
+        rtl, land = params[self.rtl_param], params[self.land_param]
+        if self.in_volts:
+            span = battery.FULL_V - battery.EMPTY_V
+            rtl, land = (rtl - battery.EMPTY_V) / span, (land - battery.EMPTY_V) / span
+        return max(rtl, self.rtl_floor), max(land, self.land_floor)
+
+
+@dataclass(frozen=True)
+class DisarmRule:
+    """Automatic disarm: after touchdown, and when armed but never taken off (sim seconds)."""
+
+    preflight_param: str
+    after_land_param: str | None = None   # None: the fixed `after_land_s`
+    after_land_s: float = 0.0
+
+    def after_land(self, params: ParamStore) -> float:
+        return params[self.after_land_param] if self.after_land_param else self.after_land_s
+
+
+@dataclass(frozen=True)
+class SensorBits:
+    """SYS_STATUS present/enabled/health bitmasks and what changes them."""
+
+    present: int
+    enabled: int
+    healthy: int
+    control: int = 0          # enabled and healthy only while position-controlled
+    position: int = 0         # unhealthy without a position estimate
+    armed_healthy: int = 0    # healthy only while armed
+
+    def __post_init__(self) -> None:
+        # Plain ints: `~` of an IntFlag keeps only the named bits, which would drop the rest.
+        for name in ("present", "enabled", "healthy", "control", "position", "armed_healthy"):
+            object.__setattr__(self, name, int(getattr(self, name)))
+
+    def report(self, *, position_ok: bool, position_control: bool, armable: bool,
+               armed: bool) -> tuple[int, int, int]:
+        """(present, enabled, health)."""
+        enabled, health = self.enabled, self.healthy
+        if position_control:
+            enabled |= self.control
+            health |= self.control
+        if not position_ok:
+            health &= ~self.position
+        if armed:
+            health |= self.armed_healthy
+        if armable:
+            health |= int(Sensor.PREARM_CHECK)
+        return self.present, enabled, health
 
 
 @dataclass(frozen=True)
@@ -108,220 +120,209 @@ class Personality:
     """One autopilot's outward behaviour, as data."""
 
     name: str
-    autopilot: int                      # MAV_AUTOPILOT
-    modes: dict[int, tuple[str, Behaviour]]
-    mode_of: dict[Behaviour, int]       # the mode the core switches to for a behaviour
+    autopilot: MavAutopilot
+    modes: Mapping[int, Behaviour]      # custom_mode -> what it makes the vehicle do
+    mode_of: Mapping[Behaviour, int]    # the mode the core switches to for a behaviour
     boot_mode: int
+    # heartbeat and SYS_STATUS
+    base_flags: ModeFlag                # base_mode bits besides SAFETY_ARMED
+    guided_flag_modes: frozenset[int]   # modes whose heartbeat has GUIDED_ENABLED
+    guided_flag_quirks: bool            # ... also while booting and once after leaving one
+    active_only_in_flight: bool         # system_status ACTIVE only while flying (else armed)
+    extra_heartbeat_on_arm: bool
+    sensors: SensorBits
+    vtol_state: int
+    # AUTOPILOT_VERSION
     capabilities: int
     flight_sw_version: int
     flight_custom_version: bytes
     uid2: bytes
+    # parameters and telemetry
     params: tuple[Param, ...]
     param_bytewise: bool                # PX4 packs integers into the float's bytes
-    default_streams_hz: dict[int, float]  # msg id -> Hz streamed on a new link unprompted
-    extra_heartbeat_on_arm: bool
     echo_index_on_named_read: bool      # ArduPilot answers a read by name with index 65535
-    position_frames: frozenset[int]     # SET_POSITION_TARGET_LOCAL_NED frames accepted
+    stream_rates_hz: Mapping[int, float]  # msg id -> Hz once streaming unprompted
+    streams_unprompted: bool            # PX4 streams on a new link; ArduPilot waits to be asked
+    # the vehicle
     home_lat_deg: float
     home_lon_deg: float
     home_alt_m: float
     land_speed_mps: float
     takeoff_speed_mps: float
-    disarm_after_land_s: float          # sim seconds on the ground after touchdown
-    vtol_state: int
+    disarm: DisarmRule
+    battery: BatteryRule
+    slow_start: SlowStart | None        # the recorded slow start --slow-ekf replays
+    # answers to commands
+    refused: MavResult                  # a refused command (PX4 DENIED, ArduPilot FAILED)
+    unknown_mode_result: MavResult
+    unknown_mode_text: str              # STATUSTEXT, formatted with `mode`
+    arm_text: str
+    origin_on_arm: bool                 # GPS_GLOBAL_ORIGIN re-sent at arming
+    disarm_notice_param: str | None     # PARAM_VALUE sent at every disarm, as recorded
+    # position control
+    frames: Mapping[int, FrameRule]     # SET_POSITION_TARGET_LOCAL_NED frames accepted
+    offboard: bool
+    """PX4 OFFBOARD: entering it and arming in it need a live setpoint stream, losing the stream
+    is a failsafe, and setpoints above the floor fly an armed vehicle off the ground. Otherwise
+    (ArduPilot GUIDED) targets persist without streaming and take-off is a command."""
+    position_mode_clears_target: bool   # GUIDED starts with no target: hold where it is
+    faces_travel_without_yaw: bool      # WP_YAW_BEHAVIOR: no yaw given, face the way it goes
+    hold_faces_travel: bool             # PX4 Hold / goto turns toward a far target
+    takeoff_is_a_mode: bool
+    """PX4: take-off is AUTO_TAKEOFF (altitude MIS_TAKEOFF_ALT or an AMSL param7, accepted in
+    the air as a hold, ends in Hold). Otherwise (ArduPilot) take-off happens inside GUIDED
+    (param7 relative or PILOT_TKOFF_ALT, refused in the air, targets received during the climb
+    applied at its end)."""
+    reposition_behaviour: Behaviour     # DO_REPOSITION: PX4 Hold at the point, ArduPilot GUIDED
     versions_text: tuple[str, ...] = field(default=())
 
-    def mode_name(self, custom_mode: int) -> str:
-        entry = self.modes.get(custom_mode)
-        return entry[0] if entry else f"MODE({custom_mode})"
-
     def behaviour(self, custom_mode: int) -> Behaviour | None:
-        entry = self.modes.get(custom_mode)
-        return entry[1] if entry else None
+        return self.modes.get(custom_mode)
 
     def base_mode(self, custom_mode: int, armed: bool) -> int:
         """Heartbeat base_mode (MAV_MODE_FLAG bits)."""
-        flags = 1  # CUSTOM_MODE_ENABLED
-        if self.autopilot == 3:
-            flags |= 16 | 64  # STABILIZE_ENABLED | MANUAL_INPUT_ENABLED, as ArduCopter sends
-            if custom_mode in _COPTER_AUTOPILOT_MODES:
-                flags |= 8  # GUIDED_ENABLED
+        flags = self.base_flags
+        if custom_mode in self.guided_flag_modes:
+            flags |= ModeFlag.GUIDED_ENABLED
         if armed:
-            flags |= 128
-        return flags
+            flags |= ModeFlag.SAFETY_ARMED
+        return int(flags)
 
-    def system_status(self, *, booting: bool, armed: bool, flying: bool) -> int:
+    def system_status(self, *, booting: bool, armed: bool, flying: bool) -> MavState:
         """PX4: ACTIVE when armed. ArduCopter: ACTIVE only while flying (STANDBY armed on the
         ground, as recorded)."""
         if booting:
-            return State.BOOT
-        if self.autopilot == 3:
-            return State.ACTIVE if armed and flying else State.STANDBY
-        return State.ACTIVE if armed else State.STANDBY
-
-    def sensors(self, *, position_ok: bool, position_control: bool, armable: bool,
-                armed: bool) -> tuple[int, int, int]:
-        """SYS_STATUS (present, enabled, health) bitmasks."""
-        if self.autopilot == 3:
-            present = 0x5371FC2F
-            enabled = 0x5361FC2F & ~(SENSOR.XY_POSITION_CONTROL | SENSOR.Z_ALTITUDE_CONTROL)
-            health = 0x4751FC2F & ~(SENSOR.XY_POSITION_CONTROL | SENSOR.Z_ALTITUDE_CONTROL)
-            if position_control:
-                enabled |= SENSOR.XY_POSITION_CONTROL | SENSOR.Z_ALTITUDE_CONTROL
-                health |= SENSOR.XY_POSITION_CONTROL | SENSOR.Z_ALTITUDE_CONTROL
-            if not position_ok:
-                health &= ~SENSOR.GPS
-            if armed:
-                health |= 0x200000
-        else:
-            sensors = (SENSOR.GYRO | SENSOR.ACCEL | SENSOR.MAG | SENSOR.ABS_PRESSURE
-                       | SENSOR.GPS | SENSOR.VISION_POSITION | SENSOR.Z_ALTITUDE_CONTROL
-                       | SENSOR.XY_POSITION_CONTROL | SENSOR.MOTOR_OUTPUTS | SENSOR.AHRS
-                       | SENSOR.BATTERY)
-            present = sensors | SENSOR.PREARM_CHECK
-            enabled = present
-            health = sensors
-            if not position_ok:
-                health &= ~(SENSOR.GPS | SENSOR.VISION_POSITION)
-        if armable:
-            health |= SENSOR.PREARM_CHECK
-        return present, enabled, health
-
-    def encode_param(self, value: float, ptype: int) -> float:
-        """The float that goes into PARAM_VALUE.param_value."""
-        if ptype == ParamType.REAL32 or not self.param_bytewise:
-            return float(value)
-        fmt = _INT_FMT.get(ptype, "<i")
-        raw = struct.pack(fmt, int(value)).ljust(4, b"\0")
-        return float(struct.unpack("<f", raw)[0])
-
-    def decode_param(self, raw: bytes, ptype: int) -> float:
-        """The value a PARAM_SET carries, from the wire float's 4 bytes."""
-        as_float = float(struct.unpack("<f", raw)[0])
-        if ptype == ParamType.REAL32 or not self.param_bytewise:
-            return as_float
-        fmt = _INT_FMT.get(ptype, "<i")
-        size = struct.calcsize(fmt)
-        return float(struct.unpack(fmt, raw[:size])[0])
+            return MavState.BOOT
+        active = armed and (flying or not self.active_only_in_flight)
+        return MavState.ACTIVE if active else MavState.STANDBY
 
 
-def _px4_params(takeoff_alt_m: float, speed_mps: float) -> tuple[Param, ...]:
-    i32 = ParamType.INT32
-    return (
-        Param("MAV_SYS_ID", 1, i32, read_only=True),
-        Param("MAV_COMP_ID", 1, i32, read_only=True),
-        Param("SYS_AUTOSTART", 10015, i32),
-        Param("MAV_TYPE", 2, i32, read_only=True),
-        Param("MIS_TAKEOFF_ALT", takeoff_alt_m),
-        Param("MPC_XY_CRUISE", speed_mps),
-        Param("MPC_XY_VEL_MAX", speed_mps),
-        Param("MPC_ACC_HOR", 2.0),
-        Param("MPC_Z_VEL_MAX_UP", 1.5),
-        Param("MPC_TKO_SPEED", 1.2),
-        Param("MPC_LAND_SPEED", 0.7),
-        Param("MPC_YAWRAUTO_MAX", 90.0),
-        Param("COM_DISARM_LAND", 2.0),
-        Param("COM_DISARM_PRFLT", 10.0),
-        Param("COM_OF_LOSS_T", 1.0),
-        Param("COM_OBL_RC_ACT", 4, i32),
-        Param("COM_DL_LOSS_T", 10, i32),
-        Param("NAV_DLL_ACT", 3, i32),
-        Param("BAT_LOW_THR", 0.15),
-        Param("BAT_CRIT_THR", 0.07),
-        Param("BAT_EMERGEN_THR", 0.05),
-        Param("COM_LOW_BAT_ACT", 3, i32),
-        Param("RTL_RETURN_ALT", takeoff_alt_m),
-        *_COMMON_FAKE_PARAMS,
-    )
-
-
-def _copter_params(takeoff_alt_m: float, speed_mps: float) -> tuple[Param, ...]:
-    i8, i16, i32 = ParamType.INT8, ParamType.INT16, ParamType.INT32
-    return (
-        Param("FORMAT_VERSION", 120, i16, read_only=True),
-        Param("MAV_SYSID", 1, i16),
-        Param("MAV_GCS_SYSID", 255, i16),
-        Param("FRAME_CLASS", 1, i8),
-        Param("FRAME_TYPE", 0, i8),
-        Param("ARMING_CHECK", 1, i32),
-        Param("DISARM_DELAY", 10, i8),
-        Param("LAND_SPEED", 50, i16),
-        Param("PILOT_TKOFF_ALT", 0),
-        Param("WP_YAW_BEHAVIOR", 2, i8),
-        Param("WPNAV_SPEED", speed_mps * 100),
-        Param("WPNAV_SPEED_UP", 250),
-        Param("WPNAV_ACCEL", 200),
-        Param("GUID_TIMEOUT", 3),
-        Param("GUID_OPTIONS", 0, i32),
-        Param("RTL_ALT", takeoff_alt_m * 100, i32),
-        Param("FS_GCS_ENABLE", 0, i8),
-        Param("FS_GCS_TIMEOUT", 5),
-        Param("BATT_CAPACITY", 3300, i32),
-        Param("BATT_LOW_VOLT", 10.5),
-        Param("BATT_CRT_VOLT", 0),
-        Param("BATT_FS_LOW_ACT", 2, i8),
-        Param("BATT_FS_CRT_ACT", 1, i8),
-        Param("EK3_SRC1_POSXY", 3, i8),
-        Param("MIS_TOTAL", 0, i16, read_only=True),
-        Param("MOT_THST_HOVER", 0.35),
-        Param("STAT_RUNTIME", 0, i32, read_only=True),
-        *_COMMON_FAKE_PARAMS,
-    )
-
-
-PX4_DEFAULT_STREAMS: dict[int, float] = {
-    1: 2.0, 24: 2.0, 30: 20.0, 31: 20.0, 32: 20.0, 33: 10.0, 74: 4.0, 147: 1.0, 242: 0.5,
-    245: 2.0,
+STREAM_RATES_HZ: dict[int, float] = {
+    MsgId.SYS_STATUS: 2.0, MsgId.GPS_RAW_INT: 2.0, MsgId.ATTITUDE: 20.0,
+    MsgId.ATTITUDE_QUATERNION: 20.0, MsgId.LOCAL_POSITION_NED: 20.0,
+    MsgId.GLOBAL_POSITION_INT: 10.0, MsgId.VFR_HUD: 4.0, MsgId.BATTERY_STATUS: 1.0,
+    MsgId.HOME_POSITION: 0.5, MsgId.EXTENDED_SYS_STATE: 2.0,
 }
+"""PX4 SITL's unprompted streams (Hz, sim); ArduPilot with --ardupilot-streams too."""
+
+PX4_MODES: dict[int, Behaviour] = {
+    Px4Mode.MANUAL: Behaviour.MANUAL, Px4Mode.ALTCTL: Behaviour.MANUAL,
+    Px4Mode.POSCTL: Behaviour.MANUAL, Px4Mode.AUTO_READY: Behaviour.READY,
+    Px4Mode.AUTO_TAKEOFF: Behaviour.TAKEOFF, Px4Mode.AUTO_LOITER: Behaviour.HOLD,
+    Px4Mode.AUTO_MISSION: Behaviour.MISSION, Px4Mode.AUTO_RTL: Behaviour.RTL,
+    Px4Mode.AUTO_LAND: Behaviour.LAND, Px4Mode.ACRO: Behaviour.MANUAL,
+    Px4Mode.OFFBOARD: Behaviour.POSITION, Px4Mode.STABILIZED: Behaviour.MANUAL,
+}
+
+COPTER_MODES: dict[int, Behaviour] = {
+    CopterMode.STABILIZE: Behaviour.MANUAL, CopterMode.ACRO: Behaviour.MANUAL,
+    CopterMode.ALT_HOLD: Behaviour.MANUAL, CopterMode.AUTO: Behaviour.MISSION,
+    CopterMode.GUIDED: Behaviour.POSITION, CopterMode.LOITER: Behaviour.HOLD,
+    CopterMode.RTL: Behaviour.RTL, CopterMode.CIRCLE: Behaviour.HOLD,
+    CopterMode.LAND: Behaviour.LAND, CopterMode.DRIFT: Behaviour.MANUAL,
+    CopterMode.SPORT: Behaviour.MANUAL, CopterMode.POSHOLD: Behaviour.MANUAL,
+    CopterMode.BRAKE: Behaviour.HOLD, CopterMode.SMART_RTL: Behaviour.RTL,
+}
+# Copter modes whose heartbeat carries MAV_MODE_FLAG_GUIDED_ENABLED (observed: GUIDED, LAND,
+# BRAKE; by the same rule the other autopilot modes).
+_COPTER_GUIDED_FLAG_MODES = frozenset({
+    CopterMode.AUTO, CopterMode.GUIDED, CopterMode.RTL, CopterMode.CIRCLE, CopterMode.LAND,
+    CopterMode.BRAKE, CopterMode.SMART_RTL})
+
+_PX4_SENSORS = (Sensor.GYRO | Sensor.ACCEL | Sensor.MAG | Sensor.ABS_PRESSURE | Sensor.GPS
+                | Sensor.VISION_POSITION | Sensor.Z_ALTITUDE_CONTROL
+                | Sensor.XY_POSITION_CONTROL | Sensor.MOTOR_OUTPUTS | Sensor.AHRS
+                | Sensor.BATTERY)
+_CONTROL = int(Sensor.XY_POSITION_CONTROL | Sensor.Z_ALTITUDE_CONTROL)
+# As recorded from ArduCopter SITL (present, enabled, health), the controllers apart.
+_COPTER_SENSORS = SensorBits(present=0x5371FC2F, enabled=0x5361FC2F & ~_CONTROL,
+                             healthy=0x4751FC2F & ~_CONTROL, control=_CONTROL,
+                             position=Sensor.GPS, armed_healthy=Sensor.AHRS)
+
+
+def _px4(takeoff_alt_m: float, speed_mps: float) -> Personality:
+    return Personality(
+        name="px4", autopilot=MavAutopilot.PX4, modes=PX4_MODES,
+        mode_of={Behaviour.HOLD: Px4Mode.AUTO_LOITER, Behaviour.LAND: Px4Mode.AUTO_LAND,
+                 Behaviour.RTL: Px4Mode.AUTO_RTL, Behaviour.TAKEOFF: Px4Mode.AUTO_TAKEOFF,
+                 Behaviour.POSITION: Px4Mode.OFFBOARD},
+        boot_mode=Px4Mode.AUTO_LOITER,
+        base_flags=ModeFlag.CUSTOM_MODE_ENABLED, guided_flag_modes=frozenset(),
+        guided_flag_quirks=False, active_only_in_flight=False, extra_heartbeat_on_arm=True,
+        sensors=SensorBits(present=_PX4_SENSORS | Sensor.PREARM_CHECK,
+                           enabled=_PX4_SENSORS | Sensor.PREARM_CHECK, healthy=_PX4_SENSORS,
+                           position=Sensor.GPS | Sensor.VISION_POSITION),
+        vtol_state=0,
+        # MISSION_FLOAT|PARAM_FLOAT|MISSION_INT|COMMAND_INT|PARAM_ENCODE_BYTEWISE|
+        # SET_POSITION_TARGET_LOCAL_NED|SET_POSITION_TARGET_GLOBAL_INT|MAVLINK2
+        capabilities=0x1 | 0x2 | 0x4 | 0x8 | 0x10 | 0x80 | 0x100 | 0x2000,
+        flight_sw_version=(1 << 24) | (15 << 16) | (0 << 8) | 255,
+        flight_custom_version=b"fakepx4\0", uid2=b"",
+        params=px4_params(takeoff_alt_m, speed_mps), param_bytewise=True,
+        echo_index_on_named_read=False,
+        stream_rates_hz=STREAM_RATES_HZ, streams_unprompted=True,
+        home_lat_deg=47.397742, home_lon_deg=8.545594, home_alt_m=488.0,
+        land_speed_mps=0.7, takeoff_speed_mps=1.2,
+        disarm=DisarmRule(preflight_param="COM_DISARM_PRFLT",
+                          after_land_param="COM_DISARM_LAND"),
+        battery=BatteryRule("BAT_CRIT_THR", "BAT_EMERGEN_THR"),
+        slow_start=None,
+        refused=MavResult.DENIED, unknown_mode_result=MavResult.DENIED,
+        unknown_mode_text="Unknown mode 0x{mode:08x}",
+        arm_text="Armed by external command", origin_on_arm=False, disarm_notice_param=None,
+        frames={Frame.LOCAL_NED: FrameRule(),
+                Frame.BODY_NED: FrameRule(offset=True, body_position=True, body_velocity=True)},
+        offboard=True, position_mode_clears_target=False, faces_travel_without_yaw=False,
+        hold_faces_travel=True, takeoff_is_a_mode=True, reposition_behaviour=Behaviour.HOLD,
+    )
+
+
+def _copter(takeoff_alt_m: float, speed_mps: float) -> Personality:
+    return Personality(
+        name="ardupilot", autopilot=MavAutopilot.ARDUPILOTMEGA, modes=COPTER_MODES,
+        mode_of={Behaviour.HOLD: CopterMode.BRAKE, Behaviour.LAND: CopterMode.LAND,
+                 Behaviour.RTL: CopterMode.RTL, Behaviour.TAKEOFF: CopterMode.GUIDED,
+                 Behaviour.POSITION: CopterMode.GUIDED},
+        boot_mode=CopterMode.STABILIZE,
+        base_flags=(ModeFlag.CUSTOM_MODE_ENABLED | ModeFlag.STABILIZE_ENABLED
+                    | ModeFlag.MANUAL_INPUT_ENABLED),
+        guided_flag_modes=_COPTER_GUIDED_FLAG_MODES, guided_flag_quirks=True,
+        active_only_in_flight=True, extra_heartbeat_on_arm=False, sensors=_COPTER_SENSORS,
+        vtol_state=3,
+        # As recorded (0xFBEF) without FTP (0x20): no MAVLink FTP server here.
+        capabilities=0xFBEF & ~0x20,
+        flight_sw_version=0x04070000,
+        flight_custom_version=b"f6e2bfd1", uid2=b"3d1219c7c4c5404aa\0",
+        params=copter_params(takeoff_alt_m, speed_mps), param_bytewise=False,
+        echo_index_on_named_read=True,
+        stream_rates_hz=STREAM_RATES_HZ, streams_unprompted=False,
+        home_lat_deg=-35.363261, home_lon_deg=149.165230, home_alt_m=584.09,
+        land_speed_mps=0.5, takeoff_speed_mps=1.2,
+        disarm=DisarmRule(preflight_param="DISARM_DELAY", after_land_s=0.5),
+        battery=BatteryRule("BATT_LOW_VOLT", "BATT_CRT_VOLT", in_volts=True, rtl_floor=0.10,
+                            land_floor=0.05),
+        slow_start=SlowStart(),
+        refused=MavResult.FAILED, unknown_mode_result=MavResult.FAILED,
+        unknown_mode_text="No such mode {mode}",
+        arm_text="Arming motors", origin_on_arm=True, disarm_notice_param="MOT_THST_HOVER",
+        frames={Frame.LOCAL_NED: FrameRule(), Frame.LOCAL_OFFSET_NED: FrameRule(offset=True),
+                Frame.BODY_NED: FrameRule(offset=True, body_velocity=True),
+                Frame.BODY_OFFSET_NED: FrameRule(offset=True, body_position=True,
+                                                 body_velocity=True)},
+        offboard=False, position_mode_clears_target=True, faces_travel_without_yaw=True,
+        hold_faces_travel=False, takeoff_is_a_mode=False,
+        reposition_behaviour=Behaviour.POSITION,
+        versions_text=("ArduCopter V4.7.0-dev (f6e2bfd1)",
+                       "3d1219c7c4c5404aaa1f6d2a48adfda4", "Frame: QUAD/PLUS"),
+    )
+
+
+_BUILDERS = {"px4": _px4, "ardupilot": _copter}
 
 
 def build(name: str, takeoff_alt_m: float, speed_mps: float) -> Personality:
     """The personality called `name` (px4 or ardupilot) with mission-derived defaults."""
-    if name == "px4":
-        return Personality(
-            name="px4", autopilot=12, modes=PX4_MODES,
-            mode_of={Behaviour.HOLD: _px4(4, 3), Behaviour.LAND: _px4(4, 6),
-                     Behaviour.RTL: _px4(4, 5), Behaviour.TAKEOFF: _px4(4, 2),
-                     Behaviour.POSITION: _px4(6)},
-            boot_mode=_px4(4, 3),
-            # MISSION_FLOAT|PARAM_FLOAT|MISSION_INT|COMMAND_INT|PARAM_ENCODE_BYTEWISE|
-            # SET_POSITION_TARGET_LOCAL_NED|SET_POSITION_TARGET_GLOBAL_INT|MAVLINK2
-            capabilities=0x1 | 0x2 | 0x4 | 0x8 | 0x10 | 0x80 | 0x100 | 0x2000,
-            flight_sw_version=(1 << 24) | (15 << 16) | (0 << 8) | 255,
-            flight_custom_version=b"fakepx4\0", uid2=b"",
-            params=_px4_params(takeoff_alt_m, speed_mps), param_bytewise=True,
-            default_streams_hz=PX4_DEFAULT_STREAMS, extra_heartbeat_on_arm=True,
-            echo_index_on_named_read=False, position_frames=frozenset({1, 8}),
-            home_lat_deg=47.397742, home_lon_deg=8.545594, home_alt_m=488.0,
-            land_speed_mps=0.7, takeoff_speed_mps=1.2, disarm_after_land_s=2.0,
-            vtol_state=0,
-        )
-    if name == "ardupilot":
-        return Personality(
-            name="ardupilot", autopilot=3, modes=COPTER_MODES,
-            mode_of={Behaviour.HOLD: 17, Behaviour.LAND: 9, Behaviour.RTL: 6,
-                     Behaviour.TAKEOFF: 4, Behaviour.POSITION: 4},
-            boot_mode=0,
-            # As recorded (0xFBEF) without FTP (0x20): no MAVLink FTP server here.
-            capabilities=0xFBEF & ~0x20,
-            flight_sw_version=0x04070000,
-            flight_custom_version=b"f6e2bfd1", uid2=b"3d1219c7c4c5404aa\0",
-            params=_copter_params(takeoff_alt_m, speed_mps), param_bytewise=False,
-            default_streams_hz={}, extra_heartbeat_on_arm=False,
-            echo_index_on_named_read=True, position_frames=frozenset({1, 7, 8, 9}),
-            home_lat_deg=-35.363261, home_lon_deg=149.165230, home_alt_m=584.09,
-            land_speed_mps=0.5, takeoff_speed_mps=1.2, disarm_after_land_s=0.5,
-            vtol_state=3,
-            versions_text=("ArduCopter V4.7.0-dev (f6e2bfd1)",
-                           "3d1219c7c4c5404aaa1f6d2a48adfda4", "Frame: QUAD/PLUS"),
-        )
-    raise ValueError(f"unknown personality {name!r} (px4 or ardupilot)")
-
-
-PX4 = "px4"
-ARDUPILOT = "ardupilot"
-
-
-def get(name: str, takeoff_alt_m: float = 1.5, speed_mps: float = 1.0) -> Personality:
-    """Alias of `build`."""
-    return build(name, takeoff_alt_m, speed_mps)
+    make = _BUILDERS.get(name)
+    if make is None:
+        raise ValueError(f"unknown personality {name!r} (px4 or ardupilot)")
+    return make(takeoff_alt_m, speed_mps)

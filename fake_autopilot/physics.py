@@ -10,10 +10,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from enum import StrEnum
 
 from rf_world.geometry import FloorPlanGeometry
 
-__all__ = ["Limits", "Guidance", "Kinematics", "Battery", "wrap_pi"]
+__all__ = ["Battery", "Guidance", "GuidanceKind", "Kinematics", "Limits", "wrap_pi"]
 
 G = 9.80665
 STOP_MARGIN_M = 1e-3  # FloorPlanGeometry.stop_point's default margin
@@ -38,16 +39,22 @@ class Limits:
     gain_yaw: float = 3.0       # 1/s
 
 
+class GuidanceKind(StrEnum):
+    IDLE = "idle"
+    POSITION = "position"
+    VELOCITY = "velocity"
+
+
 @dataclass(frozen=True)
 class Guidance:
     """What the position controller should do this step.
 
-    `kind` "position": go to (n, e, d) m NED; "velocity": hold (vn, ve, vd) m/s; "idle": stay
-    on the ground, motors off or idling. `yaw_rad` a heading to turn to (None: keep it, unless
+    `kind` POSITION: go to (n, e, d) m NED; VELOCITY: hold (vn, ve, vd) m/s; IDLE: stay on
+    the ground, motors off or idling. `yaw_rad` a heading to turn to (None: keep it, unless
     `face_travel`, then face the target). `speed_h_mps`/`speed_down_mps` override the limits.
     """
 
-    kind: str = "idle"
+    kind: GuidanceKind = GuidanceKind.IDLE
     n: float = 0.0
     e: float = 0.0
     d: float = 0.0
@@ -173,7 +180,7 @@ class Kinematics:
         """Advance `dt` simulated seconds under guidance `g`."""
         lim = self.limits
         result = StepResult()
-        if g.kind == "idle":
+        if g.kind == GuidanceKind.IDLE:
             self.vn = self.ve = self.vd = 0.0
             self.yaw_rate = 0.0
             self.roll = self.pitch = 0.0
@@ -181,7 +188,7 @@ class Kinematics:
         vmax_h = g.speed_h_mps if g.speed_h_mps is not None else lim.speed_h_mps
         vmax_up = g.speed_up_mps if g.speed_up_mps is not None else lim.speed_up_mps
         vmax_dn = g.speed_down_mps if g.speed_down_mps is not None else lim.speed_down_mps
-        if g.kind == "position":
+        if g.kind == GuidanceKind.POSITION:
             en, ee, ed = g.n - self.n, g.e - self.e, g.d - self.d
             dist_h = math.hypot(en, ee)
             if dist_h > 1e-9:

@@ -1,72 +1,27 @@
-"""MAVLink numbers the core needs, and the typed values that cross the adapter boundary.
+"""The typed values that cross the adapter boundary, and the autopilot's own MAVLink numbers.
 
 Inbound messages arrive as the frozen dataclasses below (built by `mavlink_adapter`);
-outbound messages leave as `Msg(name, fields)` with MAVLink field names. Nothing here imports
-pymavlink.
+outbound messages leave as `Msg(name, fields)` with MAVLink field names. The numbers both ends
+share (message ids, commands, results, frames, masks, modes) are `sar_common.mav`; here are
+only those the autopilot alone sends (STATUSTEXT severities, SYS_STATUS sensor bits). Nothing
+here imports pymavlink.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from enum import IntEnum
+from enum import IntEnum, IntFlag
 from typing import Any
 
+from sar_common.mav.ids import MsgId
+
 __all__ = [
-    "Cmd", "Result", "State", "Landed", "Severity", "Msg", "Inbound", "Heartbeat", "Command",
-    "SetMode", "PositionTarget", "ParamRequestRead", "ParamRequestList", "ParamSet",
-    "MissionRequestList", "MissionCount", "MissionClearAll", "GpsGlobalOrigin", "Accepted",
-    "RequestDataStream",
-    "Other", "STREAM_IDS", "SENSOR", "TYPE_MASK",
+    "STREAM_IDS", "Accepted", "Command", "GpsGlobalOrigin", "Heartbeat", "Inbound",
+    "MissionClearAll", "MissionCount", "MissionRequestList", "Msg", "Other", "ParamRequestList",
+    "ParamRequestRead", "ParamSet", "PositionTarget", "RequestDataStream", "Sensor", "SetMode",
+    "Severity",
 ]
-
-
-class Cmd(IntEnum):
-    """MAV_CMD ids handled by the fake autopilot."""
-
-    NAV_LOITER_UNLIM = 17
-    NAV_RETURN_TO_LAUNCH = 20
-    NAV_LAND = 21
-    NAV_TAKEOFF = 22
-    CONDITION_YAW = 115
-    DO_SET_MODE = 176
-    DO_CHANGE_SPEED = 178
-    DO_SET_HOME = 179
-    DO_REPOSITION = 192
-    PREFLIGHT_REBOOT_SHUTDOWN = 246
-    MISSION_START = 300
-    COMPONENT_ARM_DISARM = 400
-    GET_MESSAGE_INTERVAL = 510
-    SET_MESSAGE_INTERVAL = 511
-    REQUEST_MESSAGE = 512
-    REQUEST_AUTOPILOT_CAPABILITIES = 520
-
-
-class Result(IntEnum):
-    """MAV_RESULT."""
-
-    ACCEPTED = 0
-    TEMPORARILY_REJECTED = 1
-    DENIED = 2
-    UNSUPPORTED = 3
-    FAILED = 4
-
-
-class State(IntEnum):
-    """MAV_STATE (heartbeat system_status)."""
-
-    BOOT = 1
-    STANDBY = 3
-    ACTIVE = 4
-
-
-class Landed(IntEnum):
-    """MAV_LANDED_STATE."""
-
-    ON_GROUND = 1
-    IN_AIR = 2
-    TAKEOFF = 3
-    LANDING = 4
 
 
 class Severity(IntEnum):
@@ -79,8 +34,8 @@ class Severity(IntEnum):
     INFO = 6
 
 
-class SENSOR:
-    """MAV_SYS_STATUS_SENSOR bits."""
+class Sensor(IntFlag):
+    """MAV_SYS_STATUS_SENSOR bits (SYS_STATUS present/enabled/health)."""
 
     GYRO = 0x1
     ACCEL = 0x2
@@ -97,35 +52,15 @@ class SENSOR:
     PREARM_CHECK = 0x10000000
 
 
-class TYPE_MASK:
-    """POSITION_TARGET_TYPEMASK bits (set = ignore)."""
-
-    POS = 0x7
-    VEL = 0x38
-    ACC = 0x1C0
-    FORCE = 0x200
-    YAW = 0x400
-    YAW_RATE = 0x800
-
-
-# Message ids the telemetry scheduler can stream, by MAVLink name.
-STREAM_IDS: dict[int, str] = {
-    0: "HEARTBEAT",
-    1: "SYS_STATUS",
-    24: "GPS_RAW_INT",
-    30: "ATTITUDE",
-    31: "ATTITUDE_QUATERNION",
-    32: "LOCAL_POSITION_NED",
-    33: "GLOBAL_POSITION_INT",
-    49: "GPS_GLOBAL_ORIGIN",
-    74: "VFR_HUD",
-    85: "POSITION_TARGET_LOCAL_NED",
-    147: "BATTERY_STATUS",
-    148: "AUTOPILOT_VERSION",
-    193: "EKF_STATUS_REPORT",
-    242: "HOME_POSITION",
-    245: "EXTENDED_SYS_STATE",
-}
+STREAM_IDS: frozenset[MsgId] = frozenset({
+    MsgId.HEARTBEAT, MsgId.SYS_STATUS, MsgId.GPS_RAW_INT, MsgId.ATTITUDE,
+    MsgId.ATTITUDE_QUATERNION, MsgId.LOCAL_POSITION_NED, MsgId.GLOBAL_POSITION_INT,
+    MsgId.GPS_GLOBAL_ORIGIN, MsgId.VFR_HUD, MsgId.POSITION_TARGET_LOCAL_NED,
+    MsgId.BATTERY_STATUS, MsgId.AUTOPILOT_VERSION, MsgId.EKF_STATUS_REPORT,
+    MsgId.HOME_POSITION, MsgId.EXTENDED_SYS_STATE,
+})
+"""Message ids a client may set an interval for or request (SET_MESSAGE_INTERVAL,
+REQUEST_MESSAGE); `messages.BUILDERS` builds all but HEARTBEAT and AUTOPILOT_VERSION."""
 
 
 @dataclass(frozen=True, slots=True)

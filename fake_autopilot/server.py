@@ -17,12 +17,14 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
-from fake_autopilot.config import AutopilotConfig, LinkSpec
+from fake_autopilot.config import AutopilotConfig
 from fake_autopilot.core import Autopilot
-from fake_autopilot.mavlink_adapter import Codec, Encoder, TlogWriter
+from fake_autopilot.mavlink_adapter import Codec, Encoder
 from fake_autopilot.protocol import Msg
 from fake_autopilot.zenoh_pose import PosePublisher
 from rf_world.mission import Mission
+from sar_common.mav.links import LinkUrl
+from sar_common.mav.tlog import TlogWriter
 
 __all__ = ["AutopilotServer", "run"]
 
@@ -47,7 +49,11 @@ class _Proto(asyncio.DatagramProtocol):
 
 @dataclass
 class _Link:
-    spec: LinkSpec
+    """One MAVLink link. "out": we send to `host:port` (and answer whoever replies to our
+    socket), like PX4 SITL toward MAVSDK's `udpin://`. "in": we bind `host:port` (port 0 = any
+    free port) and answer every peer that has sent us a datagram, like a UDP server."""
+
+    spec: LinkUrl
     encoder: Encoder
     transport: asyncio.DatagramTransport | None = None
     peers: dict[Any, float] = field(default_factory=dict)

@@ -1,32 +1,53 @@
-"""Telemetry: per-link stream intervals and the builders of each streamed message.
+"""Telemetry scheduling: which message each link streams and when, and the geodesy of the
+fixed origin (flat earth) that the global-position messages use.
 
-`Streams` is the scheduler (pure: it is handed the wall time). Intervals are in simulated
-seconds, so at `--speed K` a 10 Hz stream goes out at 10 K Hz wall time, capped at
-`MAX_WALL_HZ` per stream. The heartbeat is not a stream: it goes out at 1 Hz wall time on
-every link, plus at once on mode changes.
+`Streams` is the scheduler (pure: it is handed the wall time); the messages themselves are
+built by `messages`. Intervals are in simulated seconds, so at `--speed K` a 10 Hz stream goes
+out at 10 K Hz wall time, capped at `MAX_WALL_HZ` per stream. The heartbeat is not a stream:
+the shell sends it at 1 Hz simulated time (never slower than 1 Hz wall) on every link, plus at
+once on mode changes.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
+from enum import IntEnum
 
 from fake_autopilot.protocol import STREAM_IDS
+from sar_common.mav.ids import MsgId
 
-__all__ = ["Streams", "MAX_WALL_HZ", "DATA_STREAM_GROUPS", "euler_to_quaternion",
-           "ned_to_global"]
+__all__ = ["DATA_STREAM_GROUPS", "MAX_WALL_HZ", "DataStream", "Streams", "euler_to_quaternion",
+           "global_to_ned", "ned_to_global"]
 
 MAX_WALL_HZ = 250.0
 EARTH_RADIUS_M = 6378137.0
 
-# REQUEST_DATA_STREAM groups (MAV_DATA_STREAM) as ArduPilot maps them, restricted to ours.
-DATA_STREAM_GROUPS: dict[int, tuple[int, ...]] = {
-    1: (1, 24, 242),           # RAW_SENSORS (+ home, cheap)
-    2: (1, 24, 147, 245),      # EXTENDED_STATUS
-    6: (32, 33),               # POSITION
-    10: (30,),                 # EXTRA1
-    11: (74,),                 # EXTRA2
-    12: (193,),                # EXTRA3
+
+
+class DataStream(IntEnum):
+    """MAV_DATA_STREAM (REQUEST_DATA_STREAM `req_stream_id`; 0 = all)."""
+
+    ALL = 0
+    RAW_SENSORS = 1
+    EXTENDED_STATUS = 2
+    POSITION = 6
+    EXTRA1 = 10
+    EXTRA2 = 11
+    EXTRA3 = 12
+
+
+# REQUEST_DATA_STREAM groups as ArduPilot maps them, restricted to ours.
+DATA_STREAM_GROUPS: dict[int, tuple[MsgId, ...]] = {
+    DataStream.RAW_SENSORS: (MsgId.SYS_STATUS, MsgId.GPS_RAW_INT,
+                             MsgId.HOME_POSITION),   # (+ home, cheap)
+    DataStream.EXTENDED_STATUS: (MsgId.SYS_STATUS, MsgId.GPS_RAW_INT, MsgId.BATTERY_STATUS,
+                                 MsgId.EXTENDED_SYS_STATE),
+    DataStream.POSITION: (MsgId.LOCAL_POSITION_NED, MsgId.GLOBAL_POSITION_INT),
+    DataStream.EXTRA1: (MsgId.ATTITUDE,),
+    DataStream.EXTRA2: (MsgId.VFR_HUD,),
+    DataStream.EXTRA3: (MsgId.EKF_STATUS_REPORT,),
 }
 
 
@@ -64,7 +85,7 @@ class _LinkStreams:
 class Streams:
     """Which message each link streams, how often, and when each is next due."""
 
-    def __init__(self, default_hz: dict[int, float]) -> None:
+    def __init__(self, default_hz: Mapping[int, float]) -> None:
         self._default_hz = dict(default_hz)
         self._links: dict[int, _LinkStreams] = {}
 
@@ -77,7 +98,7 @@ class Streams:
     def set_interval_us(self, link: int, msg_id: int, interval_us: float) -> None:
         """SET_MESSAGE_INTERVAL semantics: -1 disables, 0 restores the default, > 0 sets."""
         ls = self._links.get(link)
-        if ls is None or msg_id not in STREAM_IDS or msg_id == 0:
+        if ls is None or msg_id not in STREAM_IDS or msg_id == MsgId.HEARTBEAT:
             return
         if interval_us < 0:
             ls.interval_s.pop(msg_id, None)
@@ -96,7 +117,7 @@ class Streams:
 
     def interval_us(self, link: int, msg_id: int) -> int:
         """GET_MESSAGE_INTERVAL: -1 if not streamed, 0 if not a message we can stream."""
-        if msg_id == 0:
+        if msg_id == MsgId.HEARTBEAT:
             return 1_000_000
         if msg_id not in STREAM_IDS:
             return 0

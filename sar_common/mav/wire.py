@@ -11,9 +11,11 @@ __all__ = [
     "HEADER_LEN",
     "INCOMPAT_SIGNED",
     "MAVLINK1_STX",
+    "MAVLINK1_HEADER_LEN",
     "MAVLINK2_STX",
     "frame_len",
     "frame_msg_id",
+    "mavlink1_frame_len",
 ]
 
 MAVLINK2_STX = 0xFD
@@ -29,6 +31,11 @@ def frame_len(payload_len: int, incompat_flags: int) -> int:
     """Bytes of a whole MAVLink 2 frame with this payload length and incompat flags."""
     signed = SIGNATURE_LEN if incompat_flags & INCOMPAT_SIGNED else 0
     return HEADER_LEN + payload_len + CHECKSUM_LEN + signed
+
+
+def mavlink1_frame_len(payload_len: int) -> int:
+    """Bytes of a whole MAVLink 1 frame (header, payload, checksum)."""
+    return MAVLINK1_HEADER_LEN + payload_len + CHECKSUM_LEN
 
 
 def frame_msg_id(frame: bytes) -> int | None:

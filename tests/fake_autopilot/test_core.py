@@ -12,13 +12,17 @@ from hypothesis import strategies as st
 
 from fake_autopilot import personality as pers
 from fake_autopilot.config import AutopilotConfig, parse_link_url
-from fake_autopilot.core import Autopilot, Setpoint
+from fake_autopilot.core import Autopilot
 from fake_autopilot.errors import LinkUrlError
-from fake_autopilot.personality import Behaviour, ParamType
+from fake_autopilot.params import ParamStore
+from fake_autopilot.personality import Behaviour
 from fake_autopilot.physics import Guidance, Kinematics, Limits
-from fake_autopilot.protocol import Command, Heartbeat, PositionTarget, Result
+from fake_autopilot.protocol import Command, Heartbeat, PositionTarget
+from fake_autopilot.setpoints import Setpoint
 from rf_world.geometry import FloorPlanGeometry
 from rf_world.mission import load_mission
+from sar_common.mav.ids import MavResult as Result
+from sar_common.mav.ids import ParamType
 
 MISSION_OBJS = [load_mission(p) for p in MISSIONS]
 GEOMS = [FloorPlanGeometry(m.floorplan) for m in MISSION_OBJS]
@@ -122,13 +126,16 @@ def test_copter_modes_and_base_mode() -> None:
                                          (ParamType.REAL32, 2.5), (ParamType.UINT16, 65535)])
 def test_param_encodings_round_trip(ptype: int, value: float) -> None:
     import struct
-    for name in ("px4", "ardupilot"):
+    def store(name: str) -> ParamStore:
         p = pers.build(name, 1.5, 1.0)
-        wire = p.encode_param(value, ptype)
-        assert p.decode_param(struct.pack("<f", wire), ptype) == pytest.approx(value)
-    px4 = pers.build("px4", 1.5, 1.0)
+        return ParamStore(p.params, bytewise=p.param_bytewise,
+                          index_on_named_read=p.echo_index_on_named_read)
+    for name in ("px4", "ardupilot"):
+        params = store(name)
+        wire = params.encode(value, ptype)
+        assert params.decode(struct.pack("<f", wire), ptype) == pytest.approx(value)
     if ptype == ParamType.INT32:   # bytewise: the int's bytes, not its value
-        assert px4.encode_param(value, ptype) != value
+        assert store("px4").encode(value, ptype) != value
 
 
 # ---- state machine ---------------------------------------------------------------------
@@ -152,7 +159,8 @@ def test_px4_offboard_needs_a_warm_stream_then_fails_safe_hold_then_land() -> No
     ap.handle(cmd(400, 1), 0, 0.0)
     ap.handle(cmd(22, 0, 0, 0, math.nan, math.nan, math.nan, math.nan), 0, 0.0)
     run(ap, 5)
-    assert ap.behaviour == Behaviour.HOLD and ap.kin.altitude_m == pytest.approx(1.5, abs=0.05)
+    v = ap.vehicle
+    assert v.behaviour == Behaviour.HOLD and v.kin.altitude_m == pytest.approx(1.5, abs=0.05)
     acks(ap)
     t = 10.0
     ap.handle(sp(0, 0, -1.5), 0, t)
@@ -162,15 +170,15 @@ def test_px4_offboard_needs_a_warm_stream_then_fails_safe_hold_then_land() -> No
         t += 0.05
         ap.handle(sp(2, 0, -1.5), 0, t)
     ap.handle(cmd(176, 129, 6), 0, t)
-    assert acks(ap) == [Result.ACCEPTED] and ap.behaviour == Behaviour.POSITION
+    assert acks(ap) == [Result.ACCEPTED] and ap.vehicle.behaviour == Behaviour.POSITION
     run(ap, 0.5, wall=t + 0.5)    # within COM_OF_LOSS_T: still offboard
-    assert ap.behaviour == Behaviour.POSITION
+    assert ap.vehicle.behaviour == Behaviour.POSITION
     run(ap, 0.1, wall=t + 1.2)    # setpoints lost: hold
-    assert ap.behaviour == Behaviour.HOLD and ap.flying
+    assert ap.vehicle.behaviour == Behaviour.HOLD and ap.vehicle.flying
     run(ap, 0.1, wall=t + 7.0)    # still lost after the hold: land
-    assert ap.behaviour == Behaviour.LAND
+    assert ap.vehicle.behaviour == Behaviour.LAND
     run(ap, 10, wall=t + 8.0)
-    assert not ap.flying and not ap.armed     # landed and disarmed (COM_DISARM_LAND)
+    assert not v.flying and not v.armed     # landed and disarmed (COM_DISARM_LAND)
 
 
 def test_companion_heartbeat_loss_lands() -> None:
@@ -180,9 +188,9 @@ def test_companion_heartbeat_loss_lands() -> None:
     ap.handle(cmd(400, 1), 0, 0.0)
     ap.handle(cmd(22, 0, 0, 0, 0, 0, 0, 1.5), 0, 0.0)
     run(ap, 5, wall=2.0)
-    assert ap.flying and ap.behaviour == Behaviour.POSITION
+    assert ap.vehicle.flying and ap.vehicle.behaviour == Behaviour.POSITION
     run(ap, 0.1, wall=3.5)
-    assert ap.behaviour == Behaviour.LAND
+    assert ap.vehicle.behaviour == Behaviour.LAND
 
 
 def test_guided_target_persists_and_waits_for_takeoff() -> None:
@@ -191,22 +199,23 @@ def test_guided_target_persists_and_waits_for_takeoff() -> None:
     ap.handle(cmd(400, 1), 0, 0.0)
     ap.handle(sp(0, 0, -1.5), 0, 0.0)
     run(ap, 3)
-    assert ap.kin.altitude_m == 0.0        # armed on the ground: setpoints do not lift it
+    assert ap.vehicle.kin.altitude_m == 0.0        # armed on the ground: setpoints do not lift it
     ap.handle(cmd(22, 0, 0, 0, 0, 0, 0, 1.5), 0, 3.0)
     run(ap, 6, wall=3.0)
     ap.handle(sp(3, 0, -2.0), 0, 9.0)      # one single target, then silence
     run(ap, 20, wall=100.0)
-    assert (ap.kin.n, ap.kin.d) == (pytest.approx(3.0, abs=0.05), pytest.approx(-2.0, abs=0.05))
-    assert ap.behaviour == Behaviour.POSITION
+    k = ap.vehicle.kin
+    assert (k.n, k.d) == (pytest.approx(3.0, abs=0.05), pytest.approx(-2.0, abs=0.05))
+    assert ap.vehicle.behaviour == Behaviour.POSITION
 
 
 def test_ardupilot_auto_disarm_after_disarm_delay() -> None:
     ap = make("ardupilot")
     ap.handle(cmd(400, 1), 0, 0.0)
     run(ap, 9.9)
-    assert ap.armed
+    assert ap.vehicle.armed
     run(ap, 0.2)
-    assert not ap.armed
+    assert not ap.vehicle.armed
 
 
 def test_low_battery_returns_then_lands() -> None:
@@ -214,11 +223,11 @@ def test_low_battery_returns_then_lands() -> None:
     ap.handle(cmd(400, 1), 0, 0.0)
     ap.handle(cmd(22, 0, 0, 0, math.nan, math.nan, math.nan, math.nan), 0, 0.0)
     run(ap, 4)
-    ap.target = Setpoint("position", 3, 0, -1.5)
+    ap.vehicle.target = Setpoint("position", 3, 0, -1.5)
     run(ap, 12)
-    assert ap.behaviour in (Behaviour.RTL, Behaviour.LAND)
+    assert ap.vehicle.behaviour in (Behaviour.RTL, Behaviour.LAND)
     run(ap, 30)
-    assert not ap.flying
+    assert not ap.vehicle.flying
 
 
 def test_unknown_command_is_unsupported_and_other_systems_ignored() -> None:
@@ -226,7 +235,7 @@ def test_unknown_command_is_unsupported_and_other_systems_ignored() -> None:
     ap.handle(cmd(31000), 0, 0.0)
     assert acks(ap) == [Result.UNSUPPORTED]
     ap.handle(Command(1, 191, 400, (1, 0, 0, 0, 0, 0, 0), 7, 1), 0, 0.0)
-    assert acks(ap) == [] and not ap.armed and ap.counters["other_system"] == 1
+    assert acks(ap) == [] and not ap.vehicle.armed and ap.counters["other_system"] == 1
 
 
 @pytest.mark.parametrize("url,mode,port", [("udpout://127.0.0.1:14540", "out", 14540),
@@ -251,20 +260,20 @@ def test_reposition_rtl_and_hold() -> None:
     ap.handle(cmd(22, 0, 0, 0, math.nan, math.nan, math.nan, math.nan), 0, 0.0)
     run(ap, 4)
     acks(ap)
-    lat0, lon0, alt0 = ap.origin
+    lat0, lon0, alt0 = ap.vehicle.origin
     lat = lat0 + math.degrees(3.0 / 6378137.0)          # 3 m north
     c = Command(1, 191, 192, (-1, 1, 0, math.nan, lat * 1e7, lon0 * 1e7, alt0 + 2.0), 1, 1,
                 is_int=True, frame=0)
     ap.handle(c, 0, 1.0)
-    assert acks(ap) == [Result.ACCEPTED] and ap.behaviour == Behaviour.HOLD
+    assert acks(ap) == [Result.ACCEPTED] and ap.vehicle.behaviour == Behaviour.HOLD
     run(ap, 8)
-    assert (ap.kin.n, ap.kin.e, ap.kin.d) == (pytest.approx(3.0, abs=0.05),
+    assert (ap.vehicle.kin.n, ap.vehicle.kin.e, ap.vehicle.kin.d) == (pytest.approx(3.0, abs=0.05),
                                               pytest.approx(0.0, abs=0.05),
                                               pytest.approx(-2.0, abs=0.05))
     ap.handle(cmd(20), 0, 2.0)                            # RTL: straight home, then land
-    assert acks(ap) == [Result.ACCEPTED] and ap.behaviour == Behaviour.RTL
+    assert acks(ap) == [Result.ACCEPTED] and ap.vehicle.behaviour == Behaviour.RTL
     run(ap, 20)
-    assert not ap.flying and math.hypot(ap.kin.n, ap.kin.e) < 0.3
+    assert not ap.vehicle.flying and math.hypot(ap.vehicle.kin.n, ap.vehicle.kin.e) < 0.3
     # a reposition outside the building is refused, with a STATUSTEXT
     ap2 = make("px4")
     ap2.handle(cmd(400, 1), 0, 0.0)
@@ -290,4 +299,4 @@ def test_gps_origin_and_external_estimates_accepted() -> None:
         ap.handle(Accepted(1, 191, name), 0, 0.0)
     assert ap.counters["rx_Accepted"] == 2
     ap.handle(GpsGlobalOrigin(1, 191, 1, 2_000_000_000, 0, 0), 0, 0.0)   # 200 deg: refused
-    assert ap.origin[0] == pytest.approx(47.397742)
+    assert ap.vehicle.origin[0] == pytest.approx(47.397742)
