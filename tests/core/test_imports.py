@@ -91,7 +91,8 @@ def cycles(graph: dict[str, set[str]]) -> list[frozenset[str]]:
 
 
 def reachable(graph: dict[str, set[str]], start: str) -> set[str]:
-    seen, todo = set(), [start]
+    seen: set[str] = set()
+    todo = [start]
     while todo:
         for w in graph[todo.pop()] - seen:
             seen.add(w)

@@ -7,7 +7,7 @@ from typing import Any, Literal
 
 import pytest
 from fa_support import MISSIONS
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from fake_autopilot import personality as pers
@@ -16,9 +16,9 @@ from fake_autopilot.core import Autopilot
 from fake_autopilot.errors import LinkUrlError
 from fake_autopilot.params import ParamStore
 from fake_autopilot.personality import Behaviour
-from fake_autopilot.physics import Guidance, Kinematics, Limits
+from fake_autopilot.physics import Guidance, GuidanceKind, Kinematics, Limits
 from fake_autopilot.protocol import Command, Heartbeat, PositionTarget
-from fake_autopilot.setpoints import Setpoint
+from fake_autopilot.setpoints import Setpoint, SetpointKind
 from rf_world.geometry import FloorPlanGeometry
 from rf_world.mission import load_mission
 from sar_common.mav.ids import MavResult as Result
@@ -47,13 +47,12 @@ def test_no_controller_output_enters_a_wall(k: int, fx: float, fy: float,
     w, h = mission.floorplan.size_m
     r = mission.uav.radius_m
     start = (fx * w, fy * h)
-    if geo.clearance(start) <= r + 0.01:
-        return
+    assume(geo.clearance(start) > r + 0.01)    # a start the vehicle may occupy
     kin = Kinematics(geo, start, r, 3.0, Limits(speed_h_mps=6.0, accel_h_mps2=8.0))
     kin.d = -1.5
     for vn, ve in cmds:
         for _ in range(40):
-            kin.step(0.05, Guidance("velocity", vn=vn, ve=ve))
+            kin.step(0.05, Guidance(GuidanceKind.VELOCITY, vn=vn, ve=ve))
             assert geo.clearance(kin.plan_xy()) >= r, (start, kin.plan_xy())
 
 
@@ -69,8 +68,9 @@ def test_position_control_stops_where_the_wall_rule_says(k: int) -> None:
         expect, blocked = geo.stop_point((sx, sy), target, r)
         kin = Kinematics(geo, (sx, sy), r, 3.0, Limits(speed_h_mps=3.0))
         kin.d = -1.5
+        go = Guidance(GuidanceKind.POSITION, target[1] - sy, target[0] - sx, -1.5)
         for _ in range(3000):
-            res = kin.step(0.01, Guidance("position", target[1] - sy, target[0] - sx, -1.5))
+            res = kin.step(0.01, go)
             hits += res.blocked
         got = kin.plan_xy()
         if blocked:
@@ -85,7 +85,7 @@ def test_speed_and_acceleration_limits() -> None:
     kin.d = -1.5
     prev = 0.0
     for _ in range(500):
-        kin.step(0.01, Guidance("position", 20.0, 0.0, -1.5))
+        kin.step(0.01, Guidance(GuidanceKind.POSITION, 20.0, 0.0, -1.5))
         v = math.hypot(kin.vn, kin.ve)
         assert v <= 1.0 + 1e-9
         assert abs(v - prev) <= 2.0 * 0.01 + 1e-9
@@ -96,10 +96,10 @@ def test_yaw_turns_at_limited_rate_toward_the_setpoint() -> None:
     kin = Kinematics(GEOMS[0], (25, 5), 0.3, 3.0, Limits())
     kin.d = -1.5
     for _ in range(50):
-        kin.step(0.01, Guidance("position", 0, 0, -1.5, yaw_rad=math.pi / 2))
+        kin.step(0.01, Guidance(GuidanceKind.POSITION, 0, 0, -1.5, yaw_rad=math.pi / 2))
     assert 0 < kin.yaw <= math.radians(90) * 0.5 + 1e-9
     for _ in range(300):
-        kin.step(0.01, Guidance("position", 0, 0, -1.5, yaw_rad=math.pi / 2))
+        kin.step(0.01, Guidance(GuidanceKind.POSITION, 0, 0, -1.5, yaw_rad=math.pi / 2))
     assert kin.yaw == pytest.approx(math.pi / 2, abs=1e-3)
 
 
@@ -223,7 +223,7 @@ def test_low_battery_returns_then_lands() -> None:
     ap.handle(cmd(400, 1), 0, 0.0)
     ap.handle(cmd(22, 0, 0, 0, math.nan, math.nan, math.nan, math.nan), 0, 0.0)
     run(ap, 4)
-    ap.vehicle.target = Setpoint("position", 3, 0, -1.5)
+    ap.vehicle.target = Setpoint(SetpointKind.POSITION, 3, 0, -1.5)
     run(ap, 12)
     assert ap.vehicle.behaviour in (Behaviour.RTL, Behaviour.LAND)
     run(ap, 30)
@@ -300,3 +300,23 @@ def test_gps_origin_and_external_estimates_accepted() -> None:
     assert ap.counters["rx_Accepted"] == 2
     ap.handle(GpsGlobalOrigin(1, 191, 1, 2_000_000_000, 0, 0), 0, 0.0)   # 200 deg: refused
     assert ap.vehicle.origin[0] == pytest.approx(47.397742)
+
+
+def test_every_streamable_message_has_a_builder() -> None:
+    from fake_autopilot.messages import BUILDERS
+    from fake_autopilot.protocol import STREAM_IDS
+    from sar_common.mav.ids import MsgId
+    assert set(BUILDERS) | {MsgId.HEARTBEAT, MsgId.AUTOPILOT_VERSION} == set(STREAM_IDS)
+    ap = make("px4")
+    assert all(ap.build(mid) is not None for mid in BUILDERS
+               if mid != MsgId.POSITION_TARGET_LOCAL_NED)       # that one only in OFFBOARD
+
+
+@pytest.mark.parametrize("flag,streams", [(False, False), (True, True)])
+def test_ardupilot_streams_unprompted_only_when_asked_to(flag: bool, streams: bool) -> None:
+    from sar_common.mav.ids import MsgId
+    ap = make("ardupilot", ardupilot_streams=flag)
+    ap.streams.add_link(0)
+    due = {mid for _, mid in ap.streams.due(0.0, 1.0)}
+    assert (MsgId.LOCAL_POSITION_NED in due) == streams
+    assert bool(due) == streams

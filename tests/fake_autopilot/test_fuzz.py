@@ -17,11 +17,11 @@ import time
 from typing import Any
 
 import pytest
-from fa_mavclient import Client
-from fa_support import MISSION1, free_udp_port
+from fa_support import MISSION1, Client
 from pymavlink.dialects.v10 import ardupilotmega as mav1
 from pymavlink.dialects.v20 import ardupilotmega as mav2
 from pymavlink.generator.mavcrc import x25crc
+from testkit import free_port
 
 pytestmark = pytest.mark.timeout(120)
 N_PACKETS = 6000
@@ -129,7 +129,7 @@ def drain(s: socket.socket, port: int, timeout: float = 10.0) -> None:
 
 @pytest.mark.parametrize("personality", ["ardupilot", "px4"])
 def test_fuzz_then_fly(personality: str, autopilot: Any) -> None:
-    port = free_udp_port()
+    port = free_port(socket.SOCK_DGRAM)
     c = Client(port)
     ap = autopilot(MISSION1, "--personality", personality, "--speed", "5", "--no-zenoh",
                    "--link", f"udpout://127.0.0.1:{port}", "--link", "udpin://127.0.0.1:0",

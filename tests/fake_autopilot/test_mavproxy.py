@@ -5,19 +5,27 @@ from __future__ import annotations
 
 import os
 import selectors
-import shutil
+import socket
 import subprocess
-import sys
 import time
 from pathlib import Path
 from typing import Any
 
 import pytest
-from fa_mavclient import Client
-from fa_support import MISSION1, free_udp_port
+from fa_support import MISSION1, Client
+from testkit import PY, console_script, free_port
 
 pytestmark = pytest.mark.timeout(60)
-MAVPROXY = shutil.which("mavproxy.py", path=str(Path(sys.executable).parent))
+
+
+def _mavproxy() -> str | None:
+    try:
+        return console_script("mavproxy.py")
+    except FileNotFoundError:
+        return None
+
+
+MAVPROXY = _mavproxy()
 
 
 class Output:
@@ -45,11 +53,11 @@ class Output:
 
 @pytest.mark.skipif(MAVPROXY is None, reason="MAVProxy not installed")
 def test_mavproxy_reads_mode_and_parameters(autopilot: Any, tmp_path: Path) -> None:
-    port, port2 = free_udp_port(), free_udp_port()
+    port, port2 = free_port(socket.SOCK_DGRAM), free_port(socket.SOCK_DGRAM)
     autopilot(MISSION1, "--personality", "ardupilot", "--no-zenoh",
               "--link", f"udpout://127.0.0.1:{port}", "--link", f"udpout://127.0.0.1:{port2}")
     mp = subprocess.Popen(
-        [sys.executable, str(MAVPROXY), f"--master=udpin:127.0.0.1:{port}", "--non-interactive",
+        [PY, str(MAVPROXY), f"--master=udpin:127.0.0.1:{port}", "--non-interactive",
          "--no-state", "--mav20", "--default-modules=param,mode,cmdlong"],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
         cwd=tmp_path, env=dict(os.environ, PYTHONUNBUFFERED="1"), start_new_session=True)

@@ -5,15 +5,16 @@ from __future__ import annotations
 
 import asyncio
 import math
+import socket
 from typing import Any
 
 import pytest
-from fa_support import MISSION1, free_udp_port
+from fa_support import MISSION1, first
 from mavsdk.asyncio import Configuration, Mavsdk
 from mavsdk.asyncio.plugins.action import ActionAsync
 from mavsdk.asyncio.plugins.offboard import OffboardAsync, PositionNedYaw
 from mavsdk.asyncio.plugins.telemetry import FlightMode, TelemetryAsync
-from test_mavsdk_px4 import first
+from testkit import free_port
 
 pytestmark = pytest.mark.timeout(60)
 
@@ -53,7 +54,7 @@ async def fly(port: int) -> dict[str, Any]:
 
 
 def test_mavsdk_flies_ardupilot_guided(autopilot: Any) -> None:
-    port = free_udp_port()
+    port = free_port(socket.SOCK_DGRAM)
     autopilot(MISSION1, "--personality", "ardupilot", "--link", f"udpout://127.0.0.1:{port}",
               "--speed", "4", "--no-zenoh")
     seen = asyncio.run(fly(port))

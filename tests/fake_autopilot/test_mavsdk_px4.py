@@ -4,41 +4,19 @@ from __future__ import annotations
 
 import asyncio
 import math
-import time
-from collections.abc import AsyncIterator, Awaitable, Callable
-from typing import Any, TypeVar
+import socket
+from typing import Any
 
 import pytest
-from fa_support import MISSION1, free_udp_port
+from fa_support import MISSION1, first, retry
 from mavsdk.asyncio import Configuration, Mavsdk
 from mavsdk.asyncio.plugins.action import ActionAsync
 from mavsdk.asyncio.plugins.offboard import OffboardAsync, OffboardError, PositionNedYaw
 from mavsdk.asyncio.plugins.param import ParamAsync
 from mavsdk.asyncio.plugins.telemetry import FlightMode, TelemetryAsync
+from testkit import free_port
 
-T = TypeVar("T")
 pytestmark = pytest.mark.timeout(90)
-
-
-async def first(agen: AsyncIterator[T], cond: Callable[[T], bool], timeout: float) -> T:
-    """The first item of a MAVSDK subscription that satisfies `cond` (monotonic timeout)."""
-    async with asyncio.timeout(timeout):
-        async for item in agen:
-            if cond(item):
-                return item
-    raise AssertionError("subscription ended")
-
-
-async def retry(call: Callable[[], Awaitable[Any]], timeout: float) -> Any:
-    """Repeat a command that the autopilot may refuse until a condition holds."""
-    deadline = time.monotonic() + timeout
-    while True:
-        try:
-            return await call()
-        except OffboardError:
-            if time.monotonic() > deadline:
-                raise
-            await asyncio.sleep(0.05)
 
 
 async def fly(port: int) -> dict[str, Any]:
@@ -93,7 +71,7 @@ async def fly(port: int) -> dict[str, Any]:
 
 
 def test_mavsdk_flies_px4_offboard(autopilot: Any) -> None:
-    port = free_udp_port()
+    port = free_port(socket.SOCK_DGRAM)
     autopilot(MISSION1, "--link", f"udpout://127.0.0.1:{port}", "--speed", "4", "--no-zenoh")
     seen = asyncio.run(fly(port))
     assert seen["health"].is_global_position_ok

@@ -3,21 +3,24 @@
 from __future__ import annotations
 
 import math
+import socket
 from collections.abc import Iterator
 from typing import Any
 
 import pytest
-from fa_mavclient import Client
-from fa_support import MISSION1, free_udp_port
+from fa_support import MISSION1, Client
+from testkit import free_port
+
+from sar_common.mav.modes import CopterMode
 
 pytestmark = pytest.mark.timeout(90)
 
-GUIDED, LAND, STABILIZE = 4, 9, 0
+GUIDED, LAND, STABILIZE = CopterMode.GUIDED, CopterMode.LAND, CopterMode.STABILIZE
 
 
 @pytest.fixture
 def ardupilot(autopilot: Any) -> Iterator[Client]:
-    port = free_udp_port()
+    port = free_port(socket.SOCK_DGRAM)
     client = Client(port)
     autopilot(MISSION1, "--personality", "ardupilot", "--link", f"udpout://127.0.0.1:{port}",
               "--speed", "5", "--no-zenoh")
@@ -60,9 +63,9 @@ def test_guided_takeoff_targets_land(ardupilot: Client) -> None:
     assert c.command(21).result == 0
     c.wait("HEARTBEAT", lambda m: m.custom_mode == LAND)
     c.wait("EXTENDED_SYS_STATE", lambda m: m.landed_state == 1, timeout=20)
-    c.wait("STATUSTEXT", lambda m: m.text == "Disarming motors", timeout=10, already=True)
-    hb = c.wait("HEARTBEAT", lambda m: not m.base_mode & 128)
+    hb = c.wait("HEARTBEAT", lambda m: not m.base_mode & 128, timeout=10)
     assert (hb.custom_mode, hb.base_mode, hb.system_status) == (LAND, 89, 3)
+    assert c.received("STATUSTEXT", lambda m: m.text == "Disarming motors")   # as recorded
     pos = c.wait("LOCAL_POSITION_NED")
     assert pos.z > -0.05 and math.hypot(pos.x - 3, pos.y - 2) < 0.1
 

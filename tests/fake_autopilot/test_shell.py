@@ -6,32 +6,25 @@ import math
 import queue
 import socket
 import subprocess
-import sys
 import time
 from pathlib import Path
 from typing import Any
 
 import pytest
 import zenoh
-from fa_mavclient import Client
-from fa_support import MISSION1, REPO, free_udp_port
+from fa_support import MISSION1, Client
 from pymavlink import mavutil
+from testkit import PY, REPO, console_script, free_port
 
 from sar_common.zenoh import Pose, alive_key, pose_key, zenoh_config
 
 pytestmark = pytest.mark.timeout(60)
 
 
-def free_tcp_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
 def test_zenoh_pose_and_liveliness(autopilot: Any) -> None:
-    zport = free_tcp_port()
+    zport = free_port()
     uav = f"t{zport}"
-    port = free_udp_port()
+    port = free_port(socket.SOCK_DGRAM)
     c = Client(port)
     autopilot(MISSION1, "--personality", "ardupilot", "--speed", "4", "--uav", uav,
               "--zenoh-listen", f"tcp/127.0.0.1:{zport}", "--link", f"udpout://127.0.0.1:{port}")
@@ -81,7 +74,7 @@ def test_zenoh_pose_and_liveliness(autopilot: Any) -> None:
 
 
 def test_tlog_is_readable_by_mavlogdump(autopilot: Any) -> None:
-    port = free_udp_port()
+    port = free_port(socket.SOCK_DGRAM)
     c = Client(port)
     run = autopilot(MISSION1, "--personality", "px4", "--no-zenoh", "--speed", "5",
                     "--link", f"udpout://127.0.0.1:{port}")
@@ -97,8 +90,8 @@ def test_tlog_is_readable_by_mavlogdump(autopilot: Any) -> None:
         kinds.add((m.get_type(), m.get_srcComponent()))
     assert {("HEARTBEAT", 1), ("COMMAND_ACK", 1), ("AUTOPILOT_VERSION", 1),
             ("COMMAND_LONG", 191), ("HEARTBEAT", 191)} <= kinds
-    dump = Path(sys.executable).parent / "mavlogdump.py"
-    out = subprocess.run([sys.executable, str(dump), "--types", "COMMAND_ACK", str(run.tlog)],
+    dump = console_script("mavlogdump.py")
+    out = subprocess.run([PY, dump, "--types", "COMMAND_ACK", str(run.tlog)],
                          capture_output=True, text=True, timeout=30, check=True)
     assert "COMMAND_ACK" in out.stdout and "command : 512" in out.stdout
 
@@ -121,12 +114,12 @@ def test_bad_input_exits_2(args: list[str], needle: str, tmp_path: Path) -> None
     bad.write_text("name: x\nfloorplan: {size_m: [10, 10]}\nvictim: {position: [5, 5]}\n"
                    "uav: {start: [1, 1], radius_m: -1}\n")
     for argv in (args, [str(bad)]):
-        p = subprocess.run([sys.executable, "-m", "fake_autopilot.cli", *argv, "--tlog", "none"],
+        p = subprocess.run([PY, "-m", "fake_autopilot.cli", *argv, "--tlog", "none"],
                            capture_output=True, text=True, timeout=30, cwd=REPO)
         assert p.returncode == 2, p.stderr
-    p = subprocess.run([sys.executable, "-m", "fake_autopilot.cli", *args], capture_output=True,
+    p = subprocess.run([PY, "-m", "fake_autopilot.cli", *args], capture_output=True,
                        text=True, timeout=30, cwd=REPO)
     assert needle in p.stderr
-    p = subprocess.run([sys.executable, "-m", "fake_autopilot.cli", str(bad)],
+    p = subprocess.run([PY, "-m", "fake_autopilot.cli", str(bad)],
                        capture_output=True, text=True, timeout=30, cwd=REPO)
     assert "radius_m" in p.stderr

@@ -23,9 +23,10 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from fa_support import MISSION1, free_udp_port
+from fa_support import MISSION1
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import ardupilotmega as mav2
+from testkit import free_port
 
 TRACES = Path("/work/shared/traces")
 RECORDINGS = sorted(TRACES.glob("*.tlog")) if TRACES.exists() else []
@@ -187,7 +188,7 @@ def texts(events: list[Event]) -> set[str]:
 @pytest.mark.parametrize("path", RECORDINGS, ids=[p.stem for p in RECORDINGS])
 def test_replay_matches_recording(path: Path, autopilot: Any) -> None:
     rec = load(path)
-    port_a, port_b = free_udp_port(), free_udp_port()
+    port_a, port_b = free_port(socket.SOCK_DGRAM), free_port(socket.SOCK_DGRAM)
     autopilot(MISSION1, "--personality", "ardupilot", "--slow-ekf", "--speed", str(SPEED),
               "--link", f"udpout://127.0.0.1:{port_a}", "--link",
               f"udpout://127.0.0.1:{port_b}", "--no-zenoh", "--home-lat", "-35.363261",

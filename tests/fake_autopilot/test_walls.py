@@ -4,12 +4,13 @@ with both personalities, flown by pymavlink. Refused setpoints cause no motion."
 from __future__ import annotations
 
 import math
+import socket
 from pathlib import Path
 from typing import Any
 
 import pytest
-from fa_mavclient import Client
-from fa_support import MISSIONS, free_udp_port
+from fa_support import MISSIONS, Client
+from testkit import free_port
 
 from rf_world.geometry import FloorPlanGeometry
 from rf_world.mission import Mission, load_mission
@@ -88,7 +89,7 @@ def test_setpoint_behind_wall_stops_at_wall(mission_path: Path, personality: str
     (tx, ty), (ex, ey) = blocked_target(mission)
     x0, y0 = mission.uav.start
     alt = mission.uav.altitude_m
-    port = free_udp_port()
+    port = free_port(socket.SOCK_DGRAM)
     c = Client(port)
     autopilot(mission_path, "--personality", personality, "--link",
               f"udpout://127.0.0.1:{port}", "--speed", "10", "--no-zenoh", "--max-speed", "2")
@@ -97,7 +98,9 @@ def test_setpoint_behind_wall_stops_at_wall(mission_path: Path, personality: str
         if personality == "px4":
             start_offboard(c, 0.0, 0.0, -alt)
         goto(c, personality, ty - y0, tx - x0, -alt)
-        c.wait("STATUSTEXT", lambda m: m.text.startswith("Wall: stopped"), timeout=30)
+        nv = c.wait("NAMED_VALUE_INT", lambda m: m.name == "WALLHITS", timeout=30)
+        assert nv.value == 1
+        assert c.received("STATUSTEXT", lambda m: m.text.startswith("Wall: stopped at x="))
         pos = settle(c, (0.0, 0.0))
         x, y = x0 + pos.y, y0 + pos.x
         assert math.hypot(x - ex, y - ey) < 0.05, ((x, y), (ex, ey))
@@ -105,8 +108,6 @@ def test_setpoint_behind_wall_stops_at_wall(mission_path: Path, personality: str
         assert mission.uav.radius_m - 1e-5 <= clearance < mission.uav.radius_m + 0.02  # float32
         assert not geo.inside_wall([(x, y)])[0]
         assert c.param_value("FAKE_WALL_HITS", bytewise=personality == "px4") == 1
-        nv = c.wait("NAMED_VALUE_INT", lambda m: m.name == "WALLHITS", already=True)
-        assert nv.value == 1
         # it stays there: the next samples do not creep through
         for _ in range(10):
             m = c.wait("LOCAL_POSITION_NED")
@@ -124,15 +125,16 @@ def test_setpoint_behind_wall_stops_at_wall(mission_path: Path, personality: str
 def test_refused_setpoints_do_not_move(bad: tuple[str, tuple[float, float, float]],
                                        autopilot: Any) -> None:
     why, (n, e, d) = bad
-    port = free_udp_port()
+    port = free_port(socket.SOCK_DGRAM)
     c = Client(port)
     autopilot(MISSIONS[0], "--personality", "ardupilot", "--link",
               f"udpout://127.0.0.1:{port}", "--speed", "10", "--no-zenoh")
     try:
         take_off(c, "ardupilot", 1.5)
         c.position_target(n, e, d)
-        c.wait("STATUSTEXT", lambda m: m.text == f"Setpoint refused: {why}", timeout=5)
+        c.wait_param("FAKE_SP_REFUSED", lambda v: v >= 1, bytewise=False)
         assert c.param("FAKE_SP_REFUSED").param_value == 1
+        assert c.received("STATUSTEXT", lambda m: m.text == f"Setpoint refused: {why}")
         for _ in range(10):
             m = c.wait("LOCAL_POSITION_NED")
             assert math.hypot(m.x, m.y) < 0.02 and abs(m.z + 1.5) < 0.05
