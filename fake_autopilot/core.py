@@ -91,12 +91,9 @@ class Autopilot:
     # ==== what the shell reads ============================================================
     @property
     def outbox(self) -> list[tuple[int | None, Msg]]:
-        """Messages waiting to be sent: (link or None for every link, Msg)."""
+        """Messages waiting to be sent: (link or None for every link, Msg); `out.drain()`
+        takes them."""
         return self.out.items
-
-    @outbox.setter
-    def outbox(self, items: list[tuple[int | None, Msg]]) -> None:
-        self.out.items = items
 
     @property
     def heartbeat_now(self) -> bool:

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 import struct
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from fake_autopilot.protocol import Msg, ParamRequestRead, ParamSet
@@ -121,41 +121,24 @@ def copter_params(takeoff_alt_m: float, speed_mps: float) -> tuple[Param, ...]:
     )
 
 
-class ParamStore:
+class ParamStore(dict[str, float]):
     """The values of one table, by name, and the messages that answer the PARAM_* requests.
 
-    `store[name]` reads and writes a value directly (the autopilot's own counters);
-    `on_change(name, value)` is called when a PARAM_SET changed a value.
+    As a dict it is the values themselves (the autopilot reads them on every physics step and
+    keeps its own counters in them); `on_change(name, value)` is called when a PARAM_SET
+    changed a value.
     """
 
     def __init__(self, table: tuple[Param, ...], *, bytewise: bool,
                  index_on_named_read: bool,
                  on_change: Callable[[str, float], None] | None = None) -> None:
-        self._values: dict[str, float] = {q.name: float(q.default) for q in table}
+        super().__init__((q.name, float(q.default)) for q in table)
         self._types = {q.name: q.type for q in table}
         self._read_only = {q.name for q in table if q.read_only}
         self._index = {q.name: i for i, q in enumerate(table)}
         self._bytewise = bytewise
         self._index_on_named_read = index_on_named_read
         self.on_change = on_change
-
-    def __getitem__(self, name: str) -> float:
-        return self._values[name]
-
-    def __setitem__(self, name: str, value: float) -> None:
-        self._values[name] = float(value)
-
-    def __contains__(self, name: object) -> bool:
-        return name in self._values
-
-    def __iter__(self) -> Iterator[str]:
-        return iter(self._values)
-
-    def __len__(self) -> int:
-        return len(self._values)
-
-    def get(self, name: str, default: float) -> float:
-        return self._values.get(name, default)
 
     # ---- wire encodings ----------------------------------------------------------------
     def encode(self, value: float, ptype: int) -> float:
@@ -178,8 +161,8 @@ class ParamStore:
         """PARAM_VALUE of `name` (`index` None: its place in the table)."""
         ptype = self._types[name]
         return Msg("PARAM_VALUE", {
-            "param_id": name, "param_value": self.encode(self._values[name], ptype),
-            "param_type": int(ptype), "param_count": len(self._values),
+            "param_id": name, "param_value": self.encode(self[name], ptype),
+            "param_type": int(ptype), "param_count": len(self),
             "param_index": self._index[name] if index is None else index})
 
     def _named_index(self, name: str) -> int:
@@ -188,22 +171,22 @@ class ParamStore:
     def read(self, m: ParamRequestRead) -> Msg | None:
         """The answer to PARAM_REQUEST_READ (None: no such parameter, and no answer)."""
         if m.param_index >= 0:
-            names = list(self._values)
+            names = list(self)
             if m.param_index < len(names):
                 return self.value_msg(names[m.param_index], m.param_index)
             return None
-        if m.param_id not in self._values:
+        if m.param_id not in self:
             return None
         return self.value_msg(m.param_id, self._named_index(m.param_id))
 
     def listing(self) -> list[Msg]:
         """PARAM_REQUEST_LIST: every value, with consistent count and index."""
-        return [self.value_msg(name, i) for i, name in enumerate(self._values)]
+        return [self.value_msg(name, i) for i, name in enumerate(self)]
 
     def set(self, m: ParamSet) -> Msg | None:
         """Apply PARAM_SET; the PARAM_VALUE that answers it (None: no such parameter)."""
         name = m.param_id
-        if name not in self._values:
+        if name not in self:
             return None
         ptype = self._types[name]
         value = self.decode(m.raw, m.param_type if m.param_type else ptype)
@@ -211,7 +194,7 @@ class ParamStore:
             if ptype != ParamType.REAL32:
                 lo, hi = _INT_RANGE.get(ptype, _INT32_RANGE)
                 value = float(max(lo, min(hi, int(value))))
-            self._values[name] = value
+            self[name] = value
             if self.on_change is not None:
                 self.on_change(name, value)
         return self.value_msg(name, self._named_index(name))

@@ -32,6 +32,9 @@ POSE_PERIOD_S = 0.05        # sim seconds between Zenoh pose samples (20 Hz sim)
 HEARTBEAT_PERIOD_S = 1.0    # sim seconds (as SITL with speed-up), but never slower than 1 Hz wall
 MAX_PEERS = 8
 PEER_TIMEOUT_S = 30.0
+TICK_BUDGET_S = 0.05        # wall seconds of physics per tick before the clock gives up
+BEHIND_LIMIT_S = 0.25       # wall seconds behind before the simulated clock is reset
+TLOG_FLUSH_STEPS = 200
 
 
 class _Proto(asyncio.DatagramProtocol):
@@ -222,8 +225,7 @@ class AutopilotServer:
 
     def flush(self) -> None:
         core = self.core
-        box, core.outbox = core.outbox, []
-        for link_id, msg in box:
+        for link_id, msg in core.out.drain():
             self.send(link_id, msg)
         if core.heartbeat_now:
             core.heartbeat_now = False
@@ -239,7 +241,7 @@ class AutopilotServer:
         core = self.core
         target = self._sim0 + (now - self._wall0) * self.config.speed
         dt = self._dt
-        deadline = time.perf_counter() + 0.05
+        deadline = time.perf_counter() + TICK_BUDGET_S
         while core.sim_t + dt <= target + 1e-9:
             core.step(dt, now)
             self.steps += 1
@@ -249,7 +251,7 @@ class AutopilotServer:
                 self.flush()
             if time.perf_counter() > deadline:
                 behind = target - core.sim_t
-                if behind > 0.25 * self.config.speed:
+                if behind > BEHIND_LIMIT_S * self.config.speed:
                     self.overrun_sim_s += behind
                     self._sim0 = core.sim_t
                     self._wall0 = now
@@ -269,7 +271,7 @@ class AutopilotServer:
             if msg is not None:
                 self.send(link_id, msg)
         self.flush()
-        if self.tlog is not None and self.steps % 200 == 0:
+        if self.tlog is not None and self.steps % TLOG_FLUSH_STEPS == 0:
             self.tlog.flush()
 
     def _publish_pose(self) -> None:

@@ -112,8 +112,19 @@ class Vehicle:
 
     # ==== derived state ===================================================================
     @property
+    def mode(self) -> int:
+        """The personality's `custom_mode`."""
+        return self._mode
+
+    @mode.setter
+    def mode(self, custom: int) -> None:
+        self._mode = custom
+        self._behaviour = self.p.behaviour(custom) or Behaviour.HOLD
+
+    @property
     def behaviour(self) -> Behaviour:
-        return self.p.behaviour(self.mode) or Behaviour.HOLD
+        """What the mode makes the vehicle do (an unknown mode holds)."""
+        return self._behaviour
 
     @property
     def flying(self) -> bool:
