@@ -11,13 +11,17 @@ and 43; averaged in power), per polarisation (V and H, averaged: unpolarised), d
 `--depth`, no diffraction; ours at each
 reflection order of `--orders` ("mission" is the plan's own `radio.reflections`).
 
-Statistics over the free cells where either engine reaches the receiver's sensitivity (-95
-dBm by default), both floored there: bias (ours - Sionna), RMSE, Pearson r and the 90th
-percentile of |ours - Sionna|, in dB; the RMSE between the two Sionna runs says how much of
-that is Sionna's own sampling noise (their mean carries about half of it). Wall times:
-Sionna's two solves (as recorded in its cache when re-run) and the median of `--repeats` fast
-maps after a warm-up. Writes `fidelity.json`, `README.md` (the table) and a difference heat
-map PNG per plan and order into `--out`, and prints the table.
+Sionna's map holds the mean power over each cell; ours holds the value at each cell's centre,
+which behind a door gap or a wall's end can sit on either side of a sharp shadow edge. The
+comparison therefore averages ours over `--cell-points` x `--cell-points` points per cell
+(in mW) too; the point map's figures are given beside. Statistics over the free cells where
+either engine reaches the receiver's sensitivity (-95 dBm by default), both floored there:
+bias (ours - Sionna), RMSE, Pearson r and the 90th percentile of |ours - Sionna|, in dB; the
+RMSE between the two Sionna runs says how much of that is Sionna's own sampling noise (their
+mean carries about half of it). Wall times: Sionna's two solves (as recorded in its cache
+when re-run) and the median of `--repeats` fast maps (point maps) after a warm-up. Writes
+`fidelity.json`, `README.md` (the table) and a difference heat map PNG per plan and order
+into `--out`, and prints the table.
 """
 
 from __future__ import annotations
@@ -67,6 +71,27 @@ def agreement(ours: NDArray[np.float64], ref: NDArray[np.float64], free: NDArray
             "p90_db": float(np.percentile(np.abs(d), 90))}
 
 
+def cell_average_dbm(mission: Mission, n: int) -> NDArray[np.float64]:
+    """Our deterministic map [ny, nx] averaged (in mW) over n x n points per cell: the same
+    quantity as Sionna's radio map, the mean power over each cell."""
+    from rf_world.grid import SearchGrid
+    from rf_world.radio import RadioScene
+
+    grid = SearchGrid(mission)
+    s = grid.spec.spacing_m
+    centres = grid.spec.centers().reshape(-1, 2)
+    scene = RadioScene(mission)
+    offsets = (np.arange(n) - (n - 1) / 2) * s / n
+    acc = np.zeros(len(centres))
+    for dx in offsets:
+        for dy in offsets:
+            p = np.column_stack([centres + [dx, dy], np.full(len(centres),
+                                                              mission.uav.altitude_m)])
+            acc += 10.0 ** (scene.mean_rss_dbm(p, 0.0)[:, 0] / 10.0)
+    with np.errstate(divide="ignore"):
+        return np.asarray(10.0 * np.log10(acc / n ** 2)).reshape(grid.spec.shape)
+
+
 def difference_png(mission: Mission, ours: RssMap, ref: NDArray[np.float64], floor_dbm: float,
                    title: str, path: Path) -> None:
     """Ours, Sionna's, and their difference (both floored at the sensitivity) side by side."""
@@ -76,7 +101,7 @@ def difference_png(mission: Mission, ours: RssMap, ref: NDArray[np.float64], flo
     import matplotlib.pyplot as plt
 
     w, h = mission.floorplan.size_m
-    fig, axes = plt.subplots(1, 3, figsize=(16, 0.9 + 4.4 * h / w), dpi=100,
+    fig, axes = plt.subplots(1, 3, figsize=(16, 0.6 + 4.0 * h / w), dpi=100,
                              layout="constrained")
     s = float(ours.x_m[1] - ours.x_m[0])
     extent = (ours.x_m[0] - s / 2, ours.x_m[-1] + s / 2, ours.y_m[0] - s / 2, ours.y_m[-1] + s / 2)
@@ -135,15 +160,20 @@ def bench_plan(path: Path, args: argparse.Namespace, settings: Any) -> list[dict
         m = iso.with_changes(radio={"reflections": order})
         ours = compute_map(m)
         t_fast = _median_s(lambda m=m: compute_map(m), args.repeats)
-        stats = agreement(ours.rss_dbm[0].astype(float), ref, ours.free, floor)
+        point = agreement(ours.rss_dbm[0].astype(float), ref, ours.free, floor)
+        avg = cell_average_dbm(m, args.cell_points)
+        stats = agreement(avg, ref, ours.free, floor)
+        ours = dataclasses.replace(ours, rss_dbm=avg[None].astype(np.float32))
         row = {"plan": base.name, "source": str(path.relative_to(REPO)) if path.is_relative_to(
-            REPO) else str(path), "order": order, **stats, "fast_s": t_fast,
+            REPO) else str(path), "order": order, **stats,
+            **{f"point_{k}": v for k, v in point.items()}, "fast_s": t_fast,
             "sionna_s": sionna_s, "sionna_run_rmse_db": noise["rmse_db"],
             "cells": int(ours.free.sum()),
             "frequency_hz": base.victim.frequency_hz, "sensitivity_dbm": floor}
         png = args.out / f"{base.name}-order{order}.png"
         difference_png(m, ours, ref, floor,
-                       f"{base.name}, isotropic antennas: ours (order {order}) vs Sionna RT "
+                       f"{base.name}, isotropic antennas: ours (order {order}, cell means) vs "
+                       "Sionna RT "
                        f"(2 x {settings.rays:.0e} rays x V/H, depth {settings.max_depth}); RMSE "
                        f"{stats['rmse_db']:.1f} dB, bias {stats['bias_db']:+.1f} dB", png)
         row["png"] = png.name
@@ -154,12 +184,14 @@ def bench_plan(path: Path, args: argparse.Namespace, settings: Any) -> list[dict
 
 def _line(r: dict[str, Any]) -> str:
     return (f"| {r['plan']} | {r['order']} | {r['rmse_db']:.2f} | {r['bias_db']:+.2f} | "
-            f"{r['r']:.3f} | {r['p90_db']:.2f} | {r['n']} | {r['fast_s']:.2f} | "
-            f"{r['sionna_s']:.1f} | {r['sionna_run_rmse_db']:.2f} |")
+            f"{r['r']:.3f} | {r['p90_db']:.2f} | {r['point_rmse_db']:.2f} | "
+            f"{r['point_bias_db']:+.2f} | {r['n']} | {r['fast_s']:.2f} | "
+            f"{r['sionna_s']:.0f} | {r['sionna_run_rmse_db']:.2f} |")
 
 
-HEADER = ("| plan | order | RMSE dB | bias dB | r | p90 dB | cells | ours s | Sionna s "
-          "| Sionna run-to-run RMSE dB |\n|---|---|---|---|---|---|---|---|---|---|")
+HEADER = ("| plan | order | RMSE dB | bias dB | r | p90 dB | point RMSE dB | point bias dB "
+          "| cells | ours s | Sionna s | Sionna run-to-run RMSE dB |\n"
+          "|---|---|---|---|---|---|---|---|---|---|---|---|")
 
 
 def main() -> int:
@@ -170,6 +202,8 @@ def main() -> int:
     parser.add_argument("--orders", nargs="+", default=["mission"],
                         help="our reflection orders to compare ('mission' = the plan's)")
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--cell-points", type=int, default=3,
+                        help="our cell means average N x N points per cell")
     parser.add_argument("--out", type=Path, default=REPO / "docs" / "fidelity")
     parser.add_argument("--cache-dir", type=Path, default=None,
                         help="Sionna results cache (default: the map cache)")

@@ -12,7 +12,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from rf_world.engines import ENGINES, check_engine
+from rf_world.engines import add_engine_args, engine_settings
 from rf_world.errors import EngineError, MapError, MissionError
 
 __all__ = ["main"]
@@ -32,39 +32,6 @@ def _map_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
                    help="map cache (default: $SAR_CACHE_DIR or ~/.cache/uav-rf-sar/maps)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_engine_args(p)
-
-
-def add_engine_args(p: argparse.ArgumentParser) -> None:
-    """--engine and the Sionna RT settings (shared by `map` and `serve`)."""
-    p.add_argument("--engine", choices=ENGINES, default="fast",
-                   help="propagation engine: fast (ours, default) or sionna (Sionna RT, the "
-                        "optional extra: pip install 'uav-rf-sar[sionna]' and, on Debian, "
-                        "apt-get install libllvm19)")
-    p.add_argument("--sionna-rays", type=float, default=None, metavar="N",
-                   help="Sionna: rays per map and polarisation (default 4e6)")
-    p.add_argument("--sionna-depth", type=int, default=None, metavar="D",
-                   help="Sionna: interactions per ray (default 6)")
-    p.add_argument("--sionna-diffraction", action="store_true",
-                   help="Sionna: first-order diffraction at wedges and wall edges")
-
-
-def engine_settings(args: argparse.Namespace) -> Any:
-    """The `SionnaSettings` the flags ask for (None for the fast engine). Checks that the
-    engine is usable (`EngineError` with the install hint otherwise)."""
-    check_engine(args.engine)
-    if args.engine == "fast":
-        return None
-    from rf_world.engines.sionna_engine import SionnaSettings
-
-    kw: dict[str, Any] = {"diffraction": bool(args.sionna_diffraction)}
-    if args.sionna_rays is not None:
-        kw["rays"] = int(args.sionna_rays)
-    if args.sionna_depth is not None:
-        kw["max_depth"] = int(args.sionna_depth)
-    try:
-        return SionnaSettings(**kw)
-    except ValueError as exc:
-        raise EngineError(args.engine, str(exc)) from exc
 
 
 def _build_parser() -> argparse.ArgumentParser:

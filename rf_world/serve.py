@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from rf_world.cli import add_engine_args, engine_settings
+from rf_world.engines import add_engine_args, engine_settings
 from rf_world.errors import EngineError, MissionError
 from rf_world.mission import Mission, load_mission
 from sar_common.zenoh import (

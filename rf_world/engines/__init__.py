@@ -7,13 +7,14 @@ local mean without shadowing, dBm [n_points, n_headings], at the map's cell cent
 
 from __future__ import annotations
 
+import argparse
 import importlib.util
 from typing import Any
 
 from rf_world.errors import EngineError
 
-__all__ = ["ENGINES", "SIONNA_INSTALL", "check_engine", "engine_mean_dbm", "settings_meta",
-           "sionna_available"]
+__all__ = ["ENGINES", "SIONNA_INSTALL", "add_engine_args", "check_engine", "engine_mean_dbm",
+           "engine_settings", "settings_meta", "sionna_available"]
 
 ENGINES = ("fast", "sionna")
 SIONNA_INSTALL = ("pip install 'uav-rf-sar[sionna]' (Sionna RT on the CPU also needs LLVM: "
@@ -65,3 +66,36 @@ def engine_mean_dbm(engine: str, mission: Any, settings: Any = None,
     from rf_world.engines.sionna_engine import grid_mean_dbm
 
     return grid_mean_dbm(mission, settings, cache_dir=Path(cache_dir) if cache_dir else None)
+
+
+def add_engine_args(p: argparse.ArgumentParser) -> None:
+    """--engine and the Sionna RT settings (shared by `map` and `serve`)."""
+    p.add_argument("--engine", choices=ENGINES, default="fast",
+                   help="propagation engine: fast (ours, default) or sionna (Sionna RT, the "
+                        "optional extra: pip install 'uav-rf-sar[sionna]' and, on Debian, "
+                        "apt-get install libllvm19)")
+    p.add_argument("--sionna-rays", type=float, default=None, metavar="N",
+                   help="Sionna: rays per map and polarisation (default 4e6)")
+    p.add_argument("--sionna-depth", type=int, default=None, metavar="D",
+                   help="Sionna: interactions per ray (default 6)")
+    p.add_argument("--sionna-diffraction", action="store_true",
+                   help="Sionna: first-order diffraction at wedges and wall edges")
+
+
+def engine_settings(args: argparse.Namespace) -> Any:
+    """The `SionnaSettings` the flags ask for (None for the fast engine). Checks that the
+    engine is usable (`EngineError` with the install hint otherwise)."""
+    check_engine(args.engine)
+    if args.engine == "fast":
+        return None
+    from rf_world.engines.sionna_engine import SionnaSettings
+
+    kw: dict[str, Any] = {"diffraction": bool(args.sionna_diffraction)}
+    if args.sionna_rays is not None:
+        kw["rays"] = int(args.sionna_rays)
+    if args.sionna_depth is not None:
+        kw["max_depth"] = int(args.sionna_depth)
+    try:
+        return SionnaSettings(**kw)
+    except ValueError as exc:
+        raise EngineError(args.engine, str(exc)) from exc

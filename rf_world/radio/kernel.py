@@ -124,7 +124,9 @@ def _point(rx: NDArray[np.float64], heads: NDArray[np.float64], tx: NDArray[np.f
             cx, cy = pts[d + 1, 0], pts[d + 1, 1]
             fp = (cx - pa[q, 0]) * pn[q, 0] + (cy - pa[q, 1]) * pn[q, 1]
             fq = (img[j, 0] - pa[q, 0]) * pn[q, 0] + (img[j, 1] - pa[q, 1]) * pn[q, 1]
-            if fp == fq:
+            # Strictly on the far side, as the receiver: a reflection point on the plane of
+            # the reflector before it (a corner) is no path, whichever end the trace starts.
+            if not ((fp > _EPS and fq < -_EPS) or (fp < -_EPS and fq > _EPS)):
                 ok = False
                 break
             t = fp / (fp - fq)
