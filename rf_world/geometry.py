@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rf_world.mission import Floorplan, Opening
+from rf_world.floorplan import Floorplan, Opening
 
 __all__ = ["FloorPlanGeometry", "MATERIALS", "Panels", "find_host_wall"]
 

@@ -1,16 +1,16 @@
 """The search grid: cells, the eight actions, allowed moves and shortest collision-free paths.
 
-Cell centres are aligned with the take-off point `uav.start` (so the start is a cell centre and
-every setpoint is a whole number of steps from the MAVLink local origin) and lie strictly
-inside the plan. A cell is free when the drone's disk (radius `uav.radius_m`) fits there. A move
-is allowed when the wall rule lets the whole straight segment be flown; a diagonal move also
-needs both orthogonal neighbours free and reachable (no corner cutting).
+Cell centres are aligned with the take-off point `uav.start` (`sar_common.grid`: the start is a
+cell centre and every setpoint a whole number of steps from the MAVLink local origin) and lie
+strictly inside the plan. A cell is free when the drone's disk (radius `uav.radius_m`) fits
+there. A move is allowed when the wall rule lets the whole straight segment be flown; a diagonal
+move also needs both orthogonal neighbours free and reachable (no corner cutting). The action
+table is `sar_common.actions`.
 """
 
 from __future__ import annotations
 
 import heapq
-import math
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -19,14 +19,15 @@ from numpy.typing import NDArray
 
 from rf_world.geometry import FloorPlanGeometry
 from rf_world.mission import Mission
+from sar_common import actions
+from sar_common.grid import align_grid
 
 __all__ = ["ACTIONS", "ACTION_NAMES", "HEADINGS_DEG", "GridSpec", "SearchGrid"]
 
-# Index 0..7: N, NE, E, SE, S, SW, W, NW as (dx, dy) grid steps (DESIGN section 2).
-ACTIONS: NDArray[np.int64] = np.array(
-    [(0, 1), (1, 1), (1, 0), (1, -1), (0, -1), (-1, -1), (-1, 0), (-1, 1)], dtype=np.int64)
-ACTION_NAMES: tuple[str, ...] = ("N", "NE", "E", "SE", "S", "SW", "W", "NW")
-HEADINGS_DEG: NDArray[np.float64] = np.arange(8, dtype=float) * 45.0
+# The action table of DESIGN section 2 (`sar_common.actions`), as arrays for vectorised use.
+ACTIONS: NDArray[np.int64] = np.array(actions.ACTION_DXDY, dtype=np.int64)
+ACTION_NAMES: tuple[str, ...] = actions.ACTION_NAMES
+HEADINGS_DEG: NDArray[np.float64] = np.array(actions.HEADINGS_DEG, dtype=np.float64)
 
 
 @dataclass(frozen=True)
@@ -41,15 +42,10 @@ class GridSpec:
 
     @classmethod
     def for_mission(cls, mission: Mission) -> GridSpec:
-        w, h = mission.floorplan.size_m
-        s = mission.grid.spacing_m
-        x0, y0 = mission.uav.start
-        ix_lo = math.floor(-x0 / s) + 1
-        iy_lo = math.floor(-y0 / s) + 1
-        ix_hi = math.ceil((w - x0) / s) - 1
-        iy_hi = math.ceil((h - y0) / s) - 1
-        return cls(origin_x=x0 + ix_lo * s, origin_y=y0 + iy_lo * s, spacing_m=s,
-                   nx=ix_hi - ix_lo + 1, ny=iy_hi - iy_lo + 1)
+        """The mission's grid, aligned with its take-off point (`sar_common.grid`)."""
+        a = align_grid(mission.floorplan.size_m, mission.grid.spacing_m, mission.uav.start)
+        return cls(origin_x=a.origin_x, origin_y=a.origin_y, spacing_m=a.spacing_m, nx=a.nx,
+                   ny=a.ny)
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -144,7 +140,7 @@ class SearchGrid:
         return out
 
     def step_length_m(self, action: int) -> float:
-        return self.spec.spacing_m * (math.sqrt(2.0) if action % 2 else 1.0)
+        return actions.step_length_m(action, self.spec.spacing_m)
 
     def shortest_path_m(self, targets: NDArray[np.bool_]) -> NDArray[np.float64]:
         """[ny, nx] length (m) of the shortest allowed 8-connected path to any target cell.

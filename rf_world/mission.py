@@ -3,7 +3,8 @@
 The field names are the contract of DESIGN section 3. Every error names the file, the key path
 and the offending value (`MissionError`). Parsing is strict: unknown keys, wrong types and
 non-positive sizes are refused; geometric sanity (walls inside the plan, openings on a wall,
-victim and start clear of walls) is checked after the schema.
+victim and start clear of walls) is checked after the schema, with `rf_world.geometry`; the
+floor-plan models themselves live in `rf_world.floorplan`, which the geometry is built on.
 """
 
 from __future__ import annotations
@@ -11,14 +12,25 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import re
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import Field, ValidationError
 
 from rf_world.errors import MissionError
+from rf_world.floorplan import (
+    Floorplan,
+    FrozenModel,
+    NonNegative,
+    Opening,
+    OuterWalls,
+    Point,
+    Positive,
+    Wall,
+)
+from rf_world.geometry import FloorPlanGeometry, find_host_wall
+from sar_common.yaml12 import Yaml12Loader
 
 __all__ = [
     "Antenna",
@@ -40,64 +52,7 @@ __all__ = [
     "parse_mission",
 ]
 
-Material = Literal["concrete", "brick", "plasterboard", "wood", "glass"]
-Positive = Annotated[float, Field(gt=0)]
-NonNegative = Annotated[float, Field(ge=0)]
-Point = tuple[float, float]
-
-
-class _Frozen(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
-
-
-class OuterWalls(_Frozen):
-    thickness_m: Positive = 0.3
-    material: Material = "concrete"
-
-
-class Wall(_Frozen):
-    """A straight wall segment in the plan frame (metres)."""
-
-    start: Point = Field(alias="from")
-    end: Point = Field(alias="to")
-    thickness_m: Positive = 0.2
-    material: Material = "concrete"
-
-    model_config = ConfigDict(extra="forbid", frozen=True, strict=True, populate_by_name=True)
-
-
-class Opening(_Frozen):
-    """A door (open doorway, passable) or window (glass pane, not passable) cut into a wall."""
-
-    kind: Literal["door", "window"]
-    center: Point
-    width_m: Positive
-    material: Material | None = None
-    thickness_m: Positive | None = None
-
-    @property
-    def passable(self) -> bool:
-        return self.kind == "door"
-
-    @property
-    def pane_material(self) -> Material:
-        """The material of the pane filling the opening (windows only)."""
-        return self.material or "glass"
-
-    @property
-    def pane_thickness_m(self) -> float:
-        return self.thickness_m if self.thickness_m is not None else 0.006
-
-
-class Floorplan(_Frozen):
-    size_m: tuple[Positive, Positive]
-    wall_height_m: Positive = 3.0
-    outer_walls: OuterWalls = OuterWalls()
-    walls: tuple[Wall, ...] = ()
-    openings: tuple[Opening, ...] = ()
-
-
-class Antenna(_Frozen):
+class Antenna(FrozenModel):
     pattern: Literal["omni", "directional"] = "omni"
     boresight_deg: float | None = None
     gain_dbi: float = 0.0
@@ -105,7 +60,7 @@ class Antenna(_Frozen):
     front_to_back_db: Positive = 30.0
 
 
-class Victim(_Frozen):
+class Victim(FrozenModel):
     position: Point
     height_m: NonNegative = 1.0
     tx_power_dbm: float = 25.0
@@ -113,11 +68,11 @@ class Victim(_Frozen):
     antenna: Antenna = Antenna()
 
 
-class Receiver(_Frozen):
+class Receiver(FrozenModel):
     antenna: Antenna = Antenna(pattern="directional")
 
 
-class Uav(_Frozen):
+class Uav(FrozenModel):
     start: Point
     altitude_m: Positive = 1.5
     speed_mps: Positive = 1.0
@@ -125,11 +80,11 @@ class Uav(_Frozen):
     receiver: Receiver = Receiver()
 
 
-class Grid(_Frozen):
+class Grid(FrozenModel):
     spacing_m: Positive = 1.0
 
 
-class Search(_Frozen):
+class Search(FrozenModel):
     found_radius_m: Positive = 2.0
     max_steps: Annotated[int, Field(gt=0)] = 500
     samples_per_step: Annotated[int, Field(gt=0)] = 1
@@ -137,12 +92,12 @@ class Search(_Frozen):
     eval_starts: tuple[Point, ...] = ()
 
 
-class Shadowing(_Frozen):
+class Shadowing(FrozenModel):
     sigma_db: NonNegative = 0.0
     corr_m: Positive = 6.0
 
 
-class Radio(_Frozen):
+class Radio(FrozenModel):
     reflections: Annotated[int, Field(ge=0, le=2)] = 2
     shadowing: Shadowing = Shadowing()
     fading: Literal["none", "rician", "rayleigh"] = "none"
@@ -152,13 +107,13 @@ class Radio(_Frozen):
     seed: int = 0
 
 
-class Epsilon(_Frozen):
+class Epsilon(FrozenModel):
     start: Annotated[float, Field(ge=0, le=1)] = 1.0
     end: Annotated[float, Field(ge=0, le=1)] = 0.05
     decay_episodes: Annotated[int, Field(ge=0)] = 20000
 
 
-class Training(_Frozen):
+class Training(FrozenModel):
     episodes: Annotated[int, Field(gt=0)] = 30000
     starts: Literal["mission", "random"] = "mission"
     alpha: Annotated[float, Field(gt=0, le=1)] = 0.1
@@ -169,7 +124,7 @@ class Training(_Frozen):
     encoder: str = "cell"
 
 
-class Mission(_Frozen):
+class Mission(FrozenModel):
     """One search: building, victim, drone, grid, radio model and training settings."""
 
     name: Annotated[str, Field(min_length=1)]
@@ -223,15 +178,10 @@ def _tuplify(value: Any) -> Any:
     return value
 
 
-class _Loader(yaml.SafeLoader):
-    """SafeLoader with YAML 1.2 floats (`2.4e9` is a number) and sequences as tuples."""
+class _Loader(Yaml12Loader):
+    """The shared YAML 1.2 float rule (`2.4e9` is a number), and sequences as tuples."""
 
 
-_Loader.add_implicit_resolver(
-    "tag:yaml.org,2002:float",
-    re.compile(r"^[-+]?(?:\d+\.?\d*|\.\d+)[eE][-+]?\d+$"),
-    list("-+0123456789."),
-)
 _Loader.add_constructor(
     "tag:yaml.org,2002:seq",
     lambda loader, node: tuple(loader.construct_sequence(node, deep=True)),  # type: ignore[arg-type]
@@ -283,9 +233,6 @@ def load_mission(path: str | Path) -> Mission:
 
 def _check_geometry(m: Mission, source: str) -> None:
     """Sanity of the plan beyond types: everything inside, openings on walls, points clear."""
-    # Local import: geometry depends on this module's types.
-    from rf_world.geometry import FloorPlanGeometry, find_host_wall
-
     w, h = m.floorplan.size_m
 
     def inside(p: Point) -> bool:

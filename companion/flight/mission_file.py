@@ -9,7 +9,6 @@ keys read are checked, each error naming the file, the key and the value.
 from __future__ import annotations
 
 import math
-import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
@@ -17,10 +16,9 @@ from typing import Any, Literal
 import yaml
 
 from companion.policy import GridMeta
+from sar_common.yaml12 import load_yaml
 
 __all__ = ["FlightMission", "MissionFileError", "Segment"]
-
-_FLOAT = re.compile(r"^[-+]?(?:\d+\.?\d*|\.\d+)[eE][-+]?\d+$")
 
 
 class MissionFileError(ValueError):
@@ -66,7 +64,7 @@ class FlightMission:
     def load(cls, path: str | Path) -> FlightMission:
         source = str(path)
         try:
-            data = yaml.safe_load(Path(path).read_text(encoding="utf-8"))
+            data = load_yaml(Path(path).read_text(encoding="utf-8"))
         except OSError as exc:
             raise MissionFileError(source, "<file>", f"cannot read: {exc.strerror}") from exc
         except yaml.YAMLError as exc:
@@ -104,15 +102,7 @@ class FlightMission:
 
     def grid(self) -> GridMeta:
         """The search grid: cell centres aligned with the take-off point, inside the plan."""
-        w, h = self.size_m
-        s = self.spacing_m
-        x0, y0 = self.start
-        ix_lo = math.floor(-x0 / s) + 1
-        iy_lo = math.floor(-y0 / s) + 1
-        ix_hi = math.ceil((w - x0) / s) - 1
-        iy_hi = math.ceil((h - y0) / s) - 1
-        return GridMeta(origin_x=x0 + ix_lo * s, origin_y=y0 + iy_lo * s, spacing_m=s,
-                        nx=ix_hi - ix_lo + 1, ny=iy_hi - iy_lo + 1, takeoff_x=x0, takeoff_y=y0)
+        return GridMeta.aligned(self.size_m, self.spacing_m, self.start)
 
 
 class _Reader:
@@ -136,8 +126,6 @@ class _Reader:
 
     def number(self, key: str, default: float | None = None) -> float:
         value = self.get(key, ... if default is None else default)
-        if isinstance(value, str) and _FLOAT.match(value):
-            value = float(value)  # YAML 1.1 reads 2.4e9 as a string
         if isinstance(value, bool) or not isinstance(value, int | float) or \
                 not math.isfinite(value):
             raise MissionFileError(self.source, self._key(key),

@@ -17,7 +17,8 @@ from typing import Literal
 
 import numpy as np
 
-from companion.policy import ACTION_DXDY, ACTION_NAMES, HEADINGS_DEG, Observation, Policy
+from companion.policy import Observation, Policy
+from sar_common.actions import ACTION_DXDY, ACTION_NAMES, HEADINGS_DEG, step_length_m
 
 __all__ = ["Decision", "LoopDetector", "SearchLimits", "SearchProgress", "next_decision",
            "step_length_m"]
@@ -76,11 +77,6 @@ class Decision:
     @property
     def action_name(self) -> str:
         return ACTION_NAMES[self.action] if self.action >= 0 else "-"
-
-
-def step_length_m(action: int, spacing_m: float) -> float:
-    """A diagonal step covers spacing x sqrt(2)."""
-    return spacing_m * (math.sqrt(2.0) if action % 2 else 1.0)
 
 
 def next_decision(policy: Policy, obs: Observation, rss_dbm: float, progress: SearchProgress,

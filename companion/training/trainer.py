@@ -39,12 +39,8 @@ class TrainResult:
 
 
 def grid_meta(mission: Mission) -> GridMeta:
-    from rf_world.grid import GridSpec
-
-    spec = GridSpec.for_mission(mission)
-    return GridMeta(origin_x=spec.origin_x, origin_y=spec.origin_y, spacing_m=spec.spacing_m,
-                    nx=spec.nx, ny=spec.ny, takeoff_x=float(mission.uav.start[0]),
-                    takeoff_y=float(mission.uav.start[1]))
+    """The policy's grid of `mission`: the same alignment as `rf_world.grid.GridSpec`."""
+    return GridMeta.aligned(mission.floorplan.size_m, mission.grid.spacing_m, mission.uav.start)
 
 
 def mission_summary(mission: Mission) -> dict[str, object]:

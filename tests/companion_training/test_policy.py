@@ -21,20 +21,15 @@ from companion.policy import (
 )
 from companion.training import TrainConfig, expectation_for, train
 from companion.training.trainer import grid_meta
-from rf_world.grid import ACTION_NAMES, ACTIONS, HEADINGS_DEG, GridSpec
+from rf_world.grid import GridSpec
 from rf_world.mission import load_mission
+from sar_common.actions import ACTION_DXDY, ACTION_NAMES, HEADINGS_DEG
 
 
 @pytest.fixture
 def trained(wall_world):  # type: ignore[no-untyped-def]
     m = wall_world.mission
     return train(TrainConfig.from_mission(m, episodes=100), m, world=wall_world).policy
-
-
-def test_action_table_is_rf_worlds() -> None:
-    assert pol.ACTION_NAMES == ACTION_NAMES
-    assert tuple(map(tuple, ACTIONS.tolist())) == pol.ACTION_DXDY
-    assert tuple(HEADINGS_DEG.tolist()) == pol.HEADINGS_DEG
 
 
 def test_policy_module_does_not_import_rf_world() -> None:
@@ -57,6 +52,8 @@ def test_round_trip(tmp_path: Path, trained: Policy, wall_mission) -> None:  # t
                 "algorithm"):
         assert key in meta
     assert meta["mission"]["sha256"] == wall_mission.sha256
+    assert meta["actions"] == {"names": list(ACTION_NAMES), "headings_deg": list(HEADINGS_DEG),
+                               "dxdy": [list(d) for d in ACTION_DXDY]}  # the shared table
     assert meta["hyper"]["alpha"] == 1.0 and meta["hyper"]["found_bonus"] == 100.0
 
 
