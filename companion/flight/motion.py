@@ -4,10 +4,11 @@ Arrived: within `arrival_tol_m` of the setpoint (horizontal), heading within `ya
 (a directional reading needs the right heading) and slower than `settle_mps`.
 
 Blocked: the vehicle stands still short of the setpoint (moved less than 1 mm between updates
-and slower than 2 cm/s, for `still_updates` updates in a row) with the right heading, and
-either the autopilot said so (a STATUSTEXT about a wall since the setpoint; the real ones do
-not always) or it has stood still for `still_s`. The vehicle itself never crosses the wall: the
-autopilot stops it at its clearance; this only decides that the move is over.
+and slower than 2 cm/s) with the right heading, for `still_updates` updates in a row and for
+`still_s` seconds. The motion alone decides: what an autopilot says about a wall (a STATUSTEXT,
+if it sends one at all) plays no part, so every autopilot is judged alike. The vehicle itself
+never crosses the wall: the autopilot stops it at its clearance; this only decides that the
+move is over.
 """
 
 from __future__ import annotations
@@ -44,8 +45,7 @@ class MoveMonitor:
     updates: int = 0
     error_m: float = field(default=math.inf)
 
-    def update(self, p: Position, yaw_deg: float | None, wall_reported: bool = False
-               ) -> Literal["arrived", "blocked"] | None:
+    def update(self, p: Position, yaw_deg: float | None) -> Literal["arrived", "blocked"] | None:
         """Judge one position update (`p.mono` on the monotonic clock); None: still moving."""
         self.updates += 1
         self.error_m = math.hypot(p.north_m - self.north_m, p.east_m - self.east_m)
@@ -61,7 +61,7 @@ class MoveMonitor:
         self._still += 1
         if self._still_since is None:
             self._still_since = p.mono
-        if self._still >= self.still_updates and self.error_m > self.arrival_tol_m and (
-                wall_reported or p.mono - self._still_since >= self.still_s):
+        if self._still >= self.still_updates and self.error_m > self.arrival_tol_m and \
+                p.mono - self._still_since >= self.still_s:
             return "blocked"
         return None

@@ -15,6 +15,7 @@ import contextlib
 import logging
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -68,6 +69,8 @@ class RssInput:
         self._recent: collections.deque[RssReading] = collections.deque(maxlen=256)
         self.received = 0
         self.dropped = 0
+        self.on_dropped: Callable[[str], None] | None = None
+        """Called on the event loop with the problem of every malformed sample dropped."""
 
     def start(self) -> None:
         self._subscriber = self._session.declare_subscriber(self.key, self._on_sample)
@@ -86,6 +89,9 @@ class RssInput:
         except PayloadError as exc:
             self.dropped += 1
             self._log.warning("dropped a malformed RSS sample: %s", exc)
+            if self.on_dropped is not None:
+                with contextlib.suppress(RuntimeError):  # a closed loop: the flight is over
+                    self._loop.call_soon_threadsafe(self.on_dropped, str(exc))
             return
         with contextlib.suppress(RuntimeError):  # a closed loop: the flight is over
             self._loop.call_soon_threadsafe(self._deliver, RssReading(parsed, now))

@@ -32,13 +32,23 @@ def test_blocked_after_standing_still_short() -> None:
     assert verdicts[:6] == [None] * 6 and verdicts[6] == "blocked"
 
 
-def test_blocked_fast_when_the_autopilot_reports_a_wall() -> None:
-    m = MoveMonitor(1.0, 0.0, 0.0)
+def test_a_block_needs_still_s_of_standing_still_however_many_updates() -> None:
+    """The motion alone decides: a fast telemetry stream standing still for less than
+    `still_s` is no block yet (whatever an autopilot might have said about a wall)."""
+    m = MoveMonitor(1.0, 0.0, 0.0, still_s=0.25)
     m.update(pos(0.0, 0.4, 0.0, vn=1.0), 0.0)
-    # One update to get there, then 5 still ones: 5 ms, not 0.25 s.
-    verdicts = [m.update(pos(0.01 + 0.001 * i, 0.6, 0.0), 0.0, wall_reported=True)
-                for i in range(6)]
-    assert verdicts[-1] == "blocked" and verdicts[:5] == [None] * 5
+    # One update every 6 ms: it gets there at t = 0.01 and stands still from the next update
+    # (t = 0.016); update k has stood still for 0.006 * (k - 1) s.
+    verdicts = [m.update(pos(0.01 + 0.006 * k, 0.6, 0.0), 0.0) for k in range(44)]
+    assert verdicts[:43] == [None] * 43  # up to k = 42: 0.246 s still, 42 updates in a row
+    assert verdicts[43] == "blocked"  # k = 43: 0.252 s
+
+
+def test_creeping_along_is_not_a_block() -> None:
+    """Slow, but more than 1 mm per update: still moving, never blocked."""
+    m = MoveMonitor(1.0, 0.0, 0.0, still_s=0.25)
+    assert all(m.update(pos(0.05 * k, 0.002 * k, 0.0, vn=0.01), 0.0) is None
+               for k in range(100))
 
 
 def test_standing_still_while_turning_is_not_a_block() -> None:

@@ -1,0 +1,48 @@
+"""The tunables of one flight (`FlightOptions`): altitude, limits, tolerances and failsafe times."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+__all__ = ["FlightOptions"]
+
+
+@dataclass(frozen=True)
+class FlightOptions:
+    """Tunables of one flight (metres, m/s, wall-clock seconds)."""
+
+    altitude_m: float = 1.5
+    """Search altitude above the take-off point."""
+    max_steps: int = 500
+    """Step budget: moves flown before the search gives up."""
+    samples_per_step: int = 1
+    """Fresh RSS samples averaged (in mW) after each arrival."""
+    on_found: Literal["hover", "land", "rtl"] = "land"
+    """What the drone does once the victim is found."""
+    hover_s: float = 5.0
+    """With on_found hover: how long to hover before landing (an operator may land or rtl)."""
+    seed: int = 0
+    """Seed of the random replacement of a move a wall stopped."""
+    arrival_tol_m: float = 0.05
+    """Horizontal distance to the setpoint that counts as arrived."""
+    yaw_tol_deg: float = 3.0
+    """Heading error that counts as arrived (a directional reading needs the right heading)."""
+    move_timeout_s: float = 30.0
+    """A move that neither arrives nor stops within this long fails the flight."""
+    connect_timeout_s: float = 15.0
+    """Wait this long for the autopilot's heartbeat."""
+    prepare_timeout_s: float = 60.0
+    """Health, arming, take-off and the switch to position control, each."""
+    rss_timeout_s: float = 2.0
+    """No fresh RSS sample this long after an arrival: hold position (failsafe)."""
+    rss_land_s: float = 10.0
+    """Still no RSS this long after the hold began: land and end the flight."""
+    link_timeout_s: float = 3.0
+    """No autopilot heartbeat this long: the link is lost (MAVSDK's own limit is 3 s)."""
+    link_resume_s: float = 30.0
+    """The link back within this long: resume the search; later: land when it is back."""
+    land_timeout_s: float = 60.0
+    """Wait this long for a landing or a return to finish."""
+    mqtt_flush_s: float = 5.0
+    """At the end, wait this long for queued events to reach the broker."""

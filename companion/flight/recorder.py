@@ -1,0 +1,126 @@
+"""The flight's record: the flight log (JSON lines), and the status, events and telemetry sent to
+the ground over MQTT, with the vehicle's position built in one place (`PlanFix`).
+
+Every status change and every event goes to both: the flight log keeps what the broker may never
+have received. Flight-log records are `{"t": wall s since start, "kind": ..., ...}`; kinds:
+`status`, `event`, `position_control`, `step`, `land`, `hover`, `rss_dropped`, `end`.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import IO, Any
+
+import numpy as np
+
+from companion.flight.link import Link
+from companion.flight.mqtt import Reporter
+from companion.flight.result import Tally
+from companion.policy import GridMeta
+
+__all__ = ["FlightRecorder", "PlanFix"]
+
+
+@dataclass(frozen=True)
+class PlanFix:
+    """Where the vehicle is: plan frame metres, `z` up from the take-off floor."""
+
+    x: float
+    y: float
+    z: float
+
+    @property
+    def xy(self) -> tuple[float, float]:
+        return (self.x, self.y)
+
+    def json(self) -> dict[str, float]:
+        """`{"x", "y", "z"}` in metres, to the millimetre (status and telemetry)."""
+        return {"x": round(self.x, 3), "y": round(self.y, 3), "z": round(self.z, 3)}
+
+    def xy_json(self) -> dict[str, float]:
+        """`{"x", "y"}` (the victim's estimated position)."""
+        return {"x": round(self.x, 3), "y": round(self.y, 3)}
+
+    def xy_list(self) -> list[float]:
+        """`[x, y]` (where a wall stopped the drone)."""
+        return [round(self.x, 3), round(self.y, 3)]
+
+
+class FlightRecorder:
+    """Writes the flight log and reports to the ground; never waits on the broker."""
+
+    def __init__(self, *, reporter: Reporter, link: Link, grid: GridMeta, tally: Tally,
+                 log_path: Path | None) -> None:
+        self._reporter = reporter
+        self._link = link
+        self._grid = grid
+        self._tally = tally
+        self.log_path = log_path
+        self._fh: IO[str] | None = open(log_path, "w", encoding="utf-8") \
+            if log_path else None  # noqa: SIM115 - closed in close()
+        self._t0 = time.monotonic()
+        self.state = "connecting"
+
+    @property
+    def elapsed_s(self) -> float:
+        """Wall seconds since the flight began."""
+        return time.monotonic() - self._t0
+
+    def fix(self) -> PlanFix | None:
+        """The vehicle's last position in the plan frame, None before the first one."""
+        p = self._link.position
+        if p is None:
+            return None
+        x, y = self._grid.plan_of_ned(p.north_m, p.east_m)
+        return PlanFix(x, y, -p.down_m)
+
+    def record(self, kind: str, **fields: Any) -> None:
+        """One line of the flight log (JSON lines; wall time since start in `t`)."""
+        if self._fh is not None:
+            line = {"t": round(self.elapsed_s, 4), "kind": kind, **fields}
+            self._fh.write(json.dumps(line, default=_jsonable) + "\n")
+            self._fh.flush()
+
+    def set_state(self, state: str) -> None:
+        """A new state: reported as the retained status and recorded."""
+        self.state = state
+        self.report_status()
+        self.record("status", state=state)
+
+    def report_status(self) -> None:
+        """The current state again, with the position, last reading and steps as they are now."""
+        fix = self.fix()
+        self._reporter.status(self.state, position=None if fix is None else fix.json(),
+                              rss_dbm=self._tally.last_rss_dbm,
+                              steps=self._tally.progress.steps)
+
+    def event(self, kind: str, **fields: Any) -> None:
+        """An event to the ground (kept until the broker has it) and to the flight log."""
+        body = self._reporter.event(kind, **fields)
+        self.record("event", **body)
+
+    async def telemetry(self, period_s: float = 1.0) -> None:
+        """Telemetry at 1 Hz until cancelled: plan position, heading, last RSS, state."""
+        while True:
+            fix = self.fix()
+            if fix is not None:
+                self._reporter.telemetry(**fix.json(), heading_deg=self._link.state.yaw_deg,
+                                         rss_dbm=self._tally.last_rss_dbm, state=self.state)
+            await asyncio.sleep(period_s)
+
+    def close(self) -> None:
+        if self._fh is not None:
+            self._fh.close()
+            self._fh = None
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, Path):
+        return str(value)
+    return str(value)

@@ -1,0 +1,112 @@
+"""How a flight ended (`FlightResult`) and the running figures it is made of (`Tally`)."""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+
+from companion.flight.search import SearchProgress
+
+__all__ = ["FlightResult", "Outcome", "SearchEnded", "Tally"]
+
+Outcome = Literal["found", "not_found", "aborted", "failed"]
+
+
+@dataclass
+class FlightResult:
+    """How the flight ended and its figures (plan frame metres, dBm, wall seconds)."""
+
+    outcome: Outcome
+    reason: str
+    steps: int = 0
+    path_m: float = 0.0
+    wall_blocks: int = 0
+    cells: list[tuple[int, int]] = field(default_factory=list)
+    estimate_xy: tuple[float, float] | None = None
+    rss_dbm: float | None = None
+    threshold_dbm: float = math.nan
+    search_wall_s: float = 0.0
+    search_sim_s: float | None = None
+    flight_wall_s: float = 0.0
+    latencies_ms: list[float] = field(default_factory=list)
+    failsafes: list[str] = field(default_factory=list)
+    events_undelivered: int = 0
+    rss_dropped: int = 0
+    """Malformed RSS samples dropped during the flight."""
+    commands_dropped: int = 0
+    """Operator messages on the cmd topic that were not a command, dropped."""
+    flight_log: str | None = None
+    tlog: str | None = None
+    plot: str | None = None
+
+    @property
+    def exit_code(self) -> int:
+        return 0 if self.outcome == "found" else 1
+
+    def summary(self) -> dict[str, Any]:
+        lat = np.array(self.latencies_ms) if self.latencies_ms else None
+        out = asdict(self)
+        out.pop("latencies_ms")
+        out["cells"] = [list(c) for c in self.cells]
+        if lat is not None:
+            out["latency_ms"] = {"median": float(np.median(lat)),
+                                 "p99": float(np.percentile(lat, 99)), "n": int(lat.size)}
+        return out
+
+
+class SearchEnded(Exception):
+    """The search ended inside a failsafe; carries the flight's result."""
+
+    def __init__(self, result: FlightResult) -> None:
+        self.result = result
+        super().__init__(result.reason)
+
+
+@dataclass
+class Tally:
+    """What the flight has done so far: steps, cells, readings, latencies and failsafes.
+
+    Times: `search_t0` on the monotonic clock (wall seconds); reading times `*_rss_t` on the
+    receiver's clock (the simulated time of the autopilot, for the simulated receiver).
+    """
+
+    threshold_dbm: float
+    progress: SearchProgress = field(default_factory=SearchProgress)
+    cells: list[tuple[int, int]] = field(default_factory=list)
+    latencies_ms: list[float] = field(default_factory=list)
+    failsafes: list[str] = field(default_factory=list)
+    last_rss_dbm: float | None = None
+    last_rss_t: float | None = None
+    first_rss_t: float | None = None
+    search_t0: float | None = None
+
+    def reading(self, rss_dbm: float, t: float) -> None:
+        """The reading a decision is made on: its level (dBm) and its time stamp."""
+        self.last_rss_dbm, self.last_rss_t = rss_dbm, t
+        if self.first_rss_t is None:
+            self.first_rss_t = t
+
+    def search_wall_s(self) -> float:
+        """Wall seconds since the search began (0 before)."""
+        return 0.0 if self.search_t0 is None else time.monotonic() - self.search_t0
+
+    def search_sim_s(self) -> float | None:
+        """Receiver-clock seconds from the first reading to the last."""
+        if self.first_rss_t is None or self.last_rss_t is None:
+            return None
+        return self.last_rss_t - self.first_rss_t
+
+    def result(self, outcome: Outcome, reason: str,
+               estimate: tuple[float, float] | None = None,
+               rss: float | None = None) -> FlightResult:
+        p = self.progress
+        return FlightResult(
+            outcome=outcome, reason=reason, steps=p.steps, path_m=p.path_m,
+            wall_blocks=p.wall_blocks, cells=list(self.cells), estimate_xy=estimate,
+            rss_dbm=rss, threshold_dbm=self.threshold_dbm, search_wall_s=self.search_wall_s(),
+            search_sim_s=self.search_sim_s(), latencies_ms=list(self.latencies_ms),
+            failsafes=list(self.failsafes))

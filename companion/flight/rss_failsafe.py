@@ -1,0 +1,92 @@
+"""Fresh RSS readings for the search, and the RSS failsafe when the receiver falls silent.
+
+After an arrival the search needs a reading taken after it. No fresh sample within
+`rss_timeout_s`: hold position at the nearest cell centre and report it; samples back: resume;
+still none `rss_land_s` after the hold began: land and end the flight (`SearchEnded`).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+
+from companion.flight.finishers import Finishers
+from companion.flight.options import FlightOptions
+from companion.flight.pilot import Pilot
+from companion.flight.recorder import FlightRecorder
+from companion.flight.result import SearchEnded, Tally
+from companion.flight.rss import RssInput, RssReading, RssSilent
+
+__all__ = ["RssFailsafe"]
+
+
+class RssFailsafe:
+    """Readings from `RssInput` that are fresh after an arrival, with the hold-resume-land rule."""
+
+    def __init__(self, *, rss: RssInput, pilot: Pilot, finishers: Finishers,
+                 recorder: FlightRecorder, tally: Tally, options: FlightOptions,
+                 logger: logging.Logger) -> None:
+        self._rss = rss
+        self._pilot = pilot
+        self._finishers = finishers
+        self._recorder = recorder
+        self._tally = tally
+        self._opt = options
+        self._log = logger
+        self._clock_shared: bool | None = None
+
+    def forget_clock(self) -> None:
+        """The autopilot restarted: its clock starts again, decide anew if samples share it."""
+        self._clock_shared = None
+
+    async def fresh(self, mark: float) -> tuple[float, RssReading]:
+        """The mean (dBm) of fresh readings that arrived after `mark` (monotonic s) and the last
+        of them; on silence hold, wait, and land after `rss_land_s` (`SearchEnded`)."""
+        o = self._opt
+        rec = self._recorder
+        steps = self._tally.progress.steps
+        try:
+            mean, readings = await self._rss.fresh(mark, o.samples_per_step, o.rss_timeout_s,
+                                                   self._min_sample_t())
+        except RssSilent as exc:
+            self._tally.failsafes.append("rss_silent")
+            hint = "" if exc.last_mono is not None else (
+                f" (is a receiver publishing {self._rss.key} on matching --zenoh endpoints?)")
+            self._log.error("RSS silent: %s%s; holding position", exc, hint)
+            await self._pilot.hold()
+            rec.event("failsafe", reason="rss_silent", action="hold", steps=steps)
+            rec.set_state("failsafe")
+            try:
+                mean, readings = await self._rss.fresh(time.monotonic(), o.samples_per_step,
+                                                       o.rss_land_s)
+            except RssSilent:
+                self._log.error("RSS still silent after %.0f s: landing", o.rss_land_s)
+                rec.event("failsafe", reason="rss_lost", action="land", steps=steps)
+                await self._finishers.land()
+                raise SearchEnded(self._tally.result("failed", "RSS lost")) from None
+            self._log.warning("RSS back; resuming the search")
+            rec.event("failsafe", reason="rss_restored", action="resume", steps=steps)
+            rec.set_state("searching")
+        last = readings[-1]
+        self._tally.reading(mean, last.sample.t)
+        return mean, last
+
+    def _min_sample_t(self) -> float | None:
+        """The arrival on the autopilot's clock, if the receiver stamps samples on that clock.
+
+        The simulated receiver stamps each sample with the time of the pose it was computed
+        at, which is the autopilot's time_boot_ms clock; a receiver with a clock of its own
+        (more than 5 s apart) is only held to "arrived after the arrival" on our clock.
+        """
+        arrival = self._pilot.arrival_boot_s
+        latest = self._rss.latest
+        if arrival is None or not math.isfinite(arrival) or latest is None:
+            return None
+        if self._clock_shared is None:
+            self._clock_shared = abs(latest.sample.t - arrival) < 5.0
+            if not self._clock_shared:
+                self._log.warning("RSS timestamps (t=%.1f) are not on the autopilot's clock "
+                                  "(%.1f s): freshness by arrival time only",
+                                  latest.sample.t, arrival)
+        return arrival if self._clock_shared else None
