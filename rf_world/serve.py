@@ -27,6 +27,7 @@ import numpy as np
 
 from rf_world.errors import MissionError
 from rf_world.mission import Mission, load_mission
+from sar_common.logs import configure_logging, parse_level
 from sar_common.zenoh import (
     DEFAULT_UAV,
     PayloadError,
@@ -188,14 +189,20 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="seed of fading and noise (default: the mission's radio.seed)")
     parser.add_argument("--silence-s", type=float, default=3.0,
                         help="log a warning when no pose arrived for this long (wall s)")
-    parser.add_argument("--log-level", default="INFO", help="DEBUG, INFO, WARNING")
+    parser.add_argument("--log-level", default="INFO",
+                        help="DEBUG, INFO, WARNING: for this project's loggers (libraries stay "
+                             "at INFO or quieter)")
     add_zenoh_args(parser)
 
 
 def run(args: argparse.Namespace) -> int:
     """Serve until SIGINT or SIGTERM. 0 on a clean stop, 2 on bad input."""
-    logging.basicConfig(level=args.log_level.upper(),
-                        format="%(asctime)s rf-world %(levelname)s %(message)s")
+    try:
+        level = parse_level(args.log_level)
+    except ValueError as exc:
+        print(f"rf-world serve: --log-level: {exc}", flush=True)
+        return 2
+    configure_logging("rf-world", level)
     log = logging.getLogger("rf_world.serve")
     try:
         mission = load_mission(args.mission)

@@ -22,6 +22,7 @@ from companion.flight.mqtt import BrokerUrl, Reporter
 from companion.flight.rss import RssInput
 from companion.flight.runner import Flight, FlightOptions, FlightResult
 from companion.policy import Policy, PolicyError, PolicyExpectation, load_policy
+from sar_common.logs import configure_logging
 from sar_common.zenoh import DEFAULT_UAV, add_zenoh_args, open_session, rss_key
 
 __all__ = ["configure", "run"]
@@ -63,7 +64,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
                    help="link back within this long: resume, else land when back")
     f.add_argument("--hover-s", type=float, default=d.hover_s,
                    help="on-found hover: hover this long, then land")
-    parser.add_argument("-v", "--verbose", action="store_true")
+    parser.add_argument("-v", "--verbose", action="store_true",
+                        help="DEBUG logging for this project's loggers (libraries stay at INFO)")
     add_zenoh_args(parser)
 
 
@@ -94,8 +96,7 @@ def _options(args: argparse.Namespace, mission: FlightMission | None) -> FlightO
 
 
 def run(args: argparse.Namespace) -> int:
-    logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO,
-                        format="%(asctime)s companion %(levelname)s %(message)s")
+    configure_logging("companion", logging.DEBUG if args.verbose else logging.INFO)
     log = logging.getLogger("companion.fly")
     try:
         mission = FlightMission.load(args.mission) if args.mission else None
@@ -109,6 +110,7 @@ def run(args: argparse.Namespace) -> int:
     except (PolicyError, MissionFileError, ValueError) as exc:
         print(f"companion fly: {exc}", file=sys.stderr)
         return 2
+    log.debug("flight options: %s", options)
     stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
     out = Path(args.out) / f"{args.uav}-{stamp}"
     out.mkdir(parents=True, exist_ok=True)
