@@ -111,6 +111,8 @@ class Reporter:
         self.commands: asyncio.Queue[Command] = asyncio.Queue()
         self.delivered_events = 0
         self.dropped_commands = 0
+        self.failed_connects = 0
+        """Connections to the broker that failed or broke."""
 
     # -- the flight's side: never blocks ------------------------------------------------------
 
@@ -189,6 +191,7 @@ class Reporter:
                         tg.create_task(self._receive_loop(client))
             except* Exception as group:
                 self.connected = False
+                self.failed_connects += 1
                 self._telemetry.clear()
                 _network, other = group.split((aiomqtt.MqttError, OSError, TimeoutError))
                 if other is not None:

@@ -11,16 +11,16 @@ import pytest
 import yaml
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from testkit import REPO
 
 from companion.flight.mission_file import FlightMission
 from companion.training.trainer import grid_meta
 from rf_world.grid import ACTIONS, HEADINGS_DEG, GridSpec
 from rf_world.mission import load_mission
-from sar_common.actions import ACTION_DXDY, ACTION_NAMES, HEADINGS_DEG as SHARED_HEADINGS
-from sar_common.actions import N_ACTIONS, step_length_m
+from sar_common.actions import ACTION_DXDY, ACTION_NAMES, N_ACTIONS, step_length_m
+from sar_common.actions import HEADINGS_DEG as SHARED_HEADINGS
 from sar_common.grid import align_grid
 from sar_common.yaml12 import load_yaml
-from testkit import REPO
 
 
 def test_action_table_is_design_section_2() -> None:

@@ -7,7 +7,7 @@ import subprocess
 from pathlib import Path
 
 import pytest
-from flight_support import REPO
+from testkit import REPO, console_script
 
 from companion.policy import save_policy
 from companion.training.config import TrainConfig
@@ -35,7 +35,7 @@ def predicted_fp2(policies: dict[str, Path], tmp_path_factory: pytest.TempPathFa
                   ) -> dict[str, object]:
     """`companion eval` on floorplan2 from the mission start: the predicted flight."""
     out = tmp_path_factory.mktemp("eval") / "eval.json"
-    subprocess.run([str(REPO / ".venv/bin/companion"), "eval", str(FP2), "--policy",
+    subprocess.run([console_script("companion"), "eval", str(FP2), "--policy",
                     str(policies["floorplan2"]), "--json", str(out), "--no-baselines"],
                    check=True, capture_output=True, cwd=REPO, timeout=300)
     start = json.loads(out.read_text())["per_start"][0]

@@ -1,4 +1,7 @@
-"""Shared helpers of the flight tests: free ports, a real Mosquitto, processes, waiting."""
+"""The flight tests' support: a real Mosquitto, processes, an MQTT recorder, a whole stack.
+
+Ports, waiting and the console scripts come from `testkit` (shared by every test area).
+"""
 
 from __future__ import annotations
 
@@ -11,34 +14,31 @@ import shutil
 import signal
 import socket
 import subprocess
-import sys
-import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import aiomqtt
+from testkit import PY, REPO, console_script, free_port, wait_until
 
-REPO = Path(__file__).resolve().parents[2]
-PY = sys.executable
+__all__ = ["FLY_NO_RF_WORLD", "MOSQUITTO", "PY", "REPO", "FlightStack", "Mosquitto",
+           "MqttRecorder", "Proc", "console_script", "free_port", "mosquitto", "read_flight_log",
+           "wait_until"]
+
 MOSQUITTO = shutil.which("mosquitto") or "/usr/sbin/mosquitto"
 
 
-def free_port(kind: int = socket.SOCK_STREAM) -> int:
-    """A port the OS just had free on loopback (TCP by default, UDP with SOCK_DGRAM)."""
-    with socket.socket(socket.AF_INET, kind) as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-def wait_until(cond: Callable[[], bool], timeout_s: float, what: str,
-               poll_s: float = 0.01) -> None:
-    """Poll `cond` on the monotonic clock; fail the test naming `what` on timeout."""
-    deadline = time.monotonic() + timeout_s
-    while not cond():
-        if time.monotonic() > deadline:
-            raise AssertionError(f"timed out after {timeout_s:g} s waiting for {what}")
-        time.sleep(poll_s)
+def read_flight_log(path: Path) -> list[dict[str, Any]]:
+    """The complete records of a flight log (JSON lines) written so far."""
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError:
+        return []
+    records = []
+    for line in text.splitlines(keepends=True):
+        if line.endswith("\n"):  # the last one may still be being written
+            records.append(json.loads(line))
+    return records
 
 
 def port_open(port: int) -> bool:
@@ -235,13 +235,13 @@ class FlightStack:
         return [f"tcp/127.0.0.1:{p}" for p in (self.z_rf, self.z_ap, self.z_fly)]
 
     def start_rf(self) -> Proc:
-        self.rf = Proc([str(REPO / ".venv/bin/rf-world"), "serve", str(self.mission),
+        self.rf = Proc([console_script("rf-world"), "serve", str(self.mission),
                         "--uav", self.uav, "--zenoh-listen", f"tcp/127.0.0.1:{self.z_rf}",
                         "--silence-s", "60"], self._log("rf-world"))
         return self.rf
 
     def start_ap(self) -> Proc:
-        self.ap = Proc([str(REPO / ".venv/bin/fake-autopilot"), str(self.mission),
+        self.ap = Proc([console_script("fake-autopilot"), str(self.mission),
                         "--personality", self.personality, "--speed", f"{self.speed:g}",
                         "--uav", self.uav, "--link", f"udpout://127.0.0.1:{self.mav}",
                         "--zenoh-connect", f"tcp/127.0.0.1:{self.z_rf}",
@@ -307,6 +307,23 @@ class FlightStack:
         out = found()
         assert out is not None
         return out
+
+    def flight_log(self) -> list[dict[str, Any]]:
+        """The companion's flight log so far (`<out>/<uav>-<stamp>/flight.jsonl`)."""
+        logs = sorted(self.out.glob("*/flight.jsonl"))
+        return read_flight_log(logs[-1]) if logs else []
+
+    def records(self, kind: str, **match: Any) -> list[dict[str, Any]]:
+        """Flight-log records of `kind` whose fields equal `match`."""
+        return [r for r in self.flight_log()
+                if r.get("kind") == kind and all(r.get(k) == v for k, v in match.items())]
+
+    def wait_records(self, kind: str, n: int = 1, timeout_s: float = 60,
+                     **match: Any) -> list[dict[str, Any]]:
+        """Wait until the flight log holds `n` records of `kind` matching `match`."""
+        wait_until(lambda: len(self.records(kind, **match)) >= n, timeout_s,
+                   f"{n} flight-log record(s) {kind} {match}", poll_s=0.05)
+        return self.records(kind, **match)
 
     def result(self, timeout_s: float = 120) -> tuple[int, dict[str, Any]]:
         assert self.fly is not None

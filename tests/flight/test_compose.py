@@ -13,7 +13,7 @@ from urllib.parse import urlsplit
 
 import pytest
 import yaml
-from flight_support import REPO
+from testkit import REPO, console_script
 
 COMPOSE = REPO / "docker-compose.yml"
 DOCKERFILE = REPO / "Dockerfile"
@@ -57,9 +57,8 @@ def ip(compose: dict, service: str) -> str:
 @pytest.mark.parametrize("service", ["rf-world", "autopilot", "companion"])
 def test_every_command_runs_help_here(compose: dict, service: str) -> None:
     cmd = list(compose["services"][service]["command"])
-    exe = REPO / ".venv" / "bin" / cmd[0]
-    out = subprocess.run([str(exe), *cmd[1:], "--help"], capture_output=True, text=True,
-                         timeout=60, cwd=REPO)
+    out = subprocess.run([console_script(cmd[0]), *cmd[1:], "--help"], capture_output=True,
+                         text=True, timeout=60, cwd=REPO)
     assert out.returncode == 0, out.stderr
     assert out.stdout.startswith("usage:")
 

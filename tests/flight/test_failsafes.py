@@ -1,7 +1,8 @@
 """Each failsafe exercised for real, on a live stack: RSS stream, autopilot link, broker, operator.
 
 Flights run floorplan2 at --speed 20; the tests act on the processes (stop, restart) at a given
-step, seen on MQTT, and wait on MQTT events, log lines and exit codes, never on fixed sleeps.
+step, seen on MQTT, and wait on MQTT events, flight-log records and exit codes; they check
+counters in the flight summary. Never on fixed sleeps, never on the wording of a log line.
 """
 
 from __future__ import annotations
@@ -29,6 +30,11 @@ def states(stack: FlightStack) -> list[str]:
     assert stack.recorder is not None
     return [b["state"] for t, b in list(stack.recorder.messages)
             if t.endswith("/status") and isinstance(b, dict)]
+
+
+def failsafe_reasons(stack: FlightStack) -> list[str]:
+    """The failsafe events of the flight log, in order."""
+    return [r["reason"] for r in stack.records("event", event="failsafe")]
 
 
 def test_rss_silent_holds_then_resumes(tmp_path: Path, policies: dict[str, Path]) -> None:
@@ -62,7 +68,9 @@ def test_rss_lost_lands(tmp_path: Path, policies: dict[str, Path]) -> None:
     assert code == 1
     assert summary["outcome"] == "failed" and summary["reason"] == "RSS lost"
     assert states(stack)[-1] == "landed"
-    assert "RSS still silent" in stack.fly.text()
+    # Held first, then landed: never restored in between.
+    assert failsafe_reasons(stack) == ["rss_silent", "rss_lost"]
+    assert summary["failsafes"] == ["rss_silent"]
 
 
 def test_autopilot_restart_resumes(tmp_path: Path, policies: dict[str, Path]) -> None:
@@ -83,7 +91,9 @@ def test_autopilot_restart_resumes(tmp_path: Path, policies: dict[str, Path]) ->
     assert code == 0, stack.fly.text()[-2000:]
     assert summary["outcome"] == "found" and "link_lost" in summary["failsafes"]
     assert summary["steps"] >= 10 + 52 - 1
-    assert "autopilot link lost" in stack.fly.text()
+    assert failsafe_reasons(stack) == ["link_lost", "link_restored"]
+    # Taken off again: the restarted vehicle went back to position control.
+    assert len(stack.records("position_control")) == 2
 
 
 def test_broker_outage_and_malformed_rss_lose_nothing(tmp_path: Path,
@@ -104,22 +114,22 @@ def test_broker_outage_and_malformed_rss_lose_nothing(tmp_path: Path,
             stack.wait_steps(5)
             for junk in (b"{oops", b"[]", b'{"t": 1, "seq": 2, "rss_dbm": NaN}', b"\xff" * 9):
                 pub.put(junk)
-            wait_until(lambda: stack.fly.text().count("dropped a malformed RSS sample") >= 4,
-                       20, "the companion to drop 4 malformed samples")
+            stack.wait_records("rss_dropped", 4, 20)
         finally:
             injector.close()
-        stack.broker.stop()
-        wait_until(lambda: "unreachable" in stack.fly.text(), 20, "the broker warning")
+        stack.broker.stop()  # returns once its port is closed
         assert stack.rf is not None
         stack.rf.stop()
-        wait_until(lambda: "RSS silent" in stack.fly.text(), 20, "the RSS failsafe")
+        # Made while the broker is down: only the flight log has them for now.
+        stack.wait_records("event", 1, 20, event="failsafe", reason="rss_silent")
         stack.start_rf()
-        wait_until(lambda: "RSS back" in stack.fly.text(), 60, "RSS to come back")
+        stack.wait_records("event", 1, 60, event="failsafe", reason="rss_restored")
+        assert not stack.recorder.events("failsafe")
         stack.broker.start()
         code, summary = stack.result(120)
         stack.wait_event("victim_found", 30)
     assert code == 0, stack.fly.text()[-2000:]
-    assert summary["events_undelivered"] == 0
+    assert summary["events_undelivered"] == 0 and summary["rss_dropped"] == 4
     got = stack.recorder.events()
     ids = sorted({e["id"] for e in got})
     assert ids == list(range(1, ids[-1] + 1)), f"an event is missing: {ids}"
@@ -136,15 +146,16 @@ def test_operator_abort_after_garbage(tmp_path: Path, policies: dict[str, Path])
         topic = f"sar/{stack.uav}/cmd"
         publish(stack.broker.port, topic, b"", b"\x00\xff garbage", b"take off again",
                 b'{"cmd": "selfdestruct"}', b"{not json")
-        wait_until(lambda: stack.fly.text().count("dropped garbage on") >= 5, 20,
-                   "5 garbage commands dropped")
         at = stack.steps_reported()
         stack.wait_steps(at + 2)  # still flying the search
+        assert not stack.recorder.events("operator")
+        # The broker delivers in order: the abort reaches the companion after the garbage.
         publish(stack.broker.port, topic, b"abort")
         op = stack.wait_event("operator", 20)
         code, summary = stack.result(60)
     assert op["command"] == "abort"
     assert code == 1 and summary["outcome"] == "aborted"
+    assert summary["commands_dropped"] == 5
     assert states(stack)[-1] == "landed"
 
 
@@ -174,7 +185,8 @@ def test_sigterm_mid_flight_lands_first(tmp_path: Path, policies: dict[str, Path
         code, summary = stack.result(30)
     assert code == 1 and summary["outcome"] == "aborted"
     assert states(stack)[-1] == "landed"
-    assert "SIGTERM: aborting the search" in stack.fly.text()
+    # The signal became an operator abort: land first, then exit.
+    assert [e["command"] for e in stack.recorder.events("operator")] == ["abort"]
 
 
 def test_hover_after_found_until_the_operator_says_rtl(tmp_path: Path,
@@ -183,12 +195,14 @@ def test_hover_after_found_until_the_operator_says_rtl(tmp_path: Path,
                      personality="ardupilot", backend="pymavlink",
                      fly_args=("--on-found", "hover", "--hover-s", "60")) as stack:
         stack.wait_event("victim_found", 60)
-        wait_until(lambda: "hovering" in stack.fly.text(), 10, "the hover")
+        (hover,) = stack.wait_records("hover", 1, 10)
+        assert hover["hover_s"] == 60
         publish(stack.broker.port, f"sar/{stack.uav}/cmd", b"rtl")
         code, summary = stack.result(60)
     assert code == 0 and summary["outcome"] == "found"
     seen = states(stack)
     assert seen.index("found") < seen.index("returning") < seen.index("landed")
+    assert not stack.records("land")  # returned home, not landed where it hovered
 
 
 def test_autopilot_back_too_late_lands(tmp_path: Path, policies: dict[str, Path]) -> None:

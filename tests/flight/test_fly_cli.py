@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import json
+import re
 import subprocess
 from pathlib import Path
 
 import pytest
 from conftest import FP2
-from flight_support import FLY_NO_RF_WORLD, PY, REPO, free_port
+from flight_support import FLY_NO_RF_WORLD, PY, REPO, free_port, read_flight_log
 
 
 def fly(*args: str, timeout_s: float = 60) -> subprocess.CompletedProcess[str]:
@@ -71,12 +73,27 @@ def test_bad_files_are_exit_2(tmp_path: Path, policies: dict[str, Path]) -> None
 @pytest.mark.parametrize("backend", ["mavsdk", "pymavlink"])
 def test_unreachable_link_is_a_clear_failure(tmp_path: Path, policies: dict[str, Path],
                                              backend: str) -> None:
-    """Nobody on the MAVLink port, no broker: a clear error and exit 1, no traceback."""
+    """Nobody on the MAVLink port, no broker: the connect step fails, exit 1, no traceback, and
+    the failsafe event waits in the flight log. With -v: DEBUG for our loggers, not for the
+    libraries (matplotlib draws the trajectory at the end and would flood the log)."""
     out = fly("--policy", str(policies["floorplan2"]), "--mission", str(FP2), "--backend",
               backend, "--link", f"udpin://127.0.0.1:{free_port()}", "--connect-timeout-s",
-              "1.5", "--mqtt", f"mqtt://127.0.0.1:{free_port()}", "--out", str(tmp_path))
+              "1.5", "--mqtt", f"mqtt://127.0.0.1:{free_port()}", "--out", str(tmp_path),
+              "--json", str(tmp_path / "flight.json"), "-v")
     assert out.returncode == 1, out.stderr
     text = out.stdout + out.stderr
-    assert "no autopilot heartbeat" in text or "heartbeat" in text
-    assert "MQTT broker" in text and "unreachable" in text
     assert "Traceback" not in text
+    summary = json.loads((tmp_path / "flight.json").read_text())
+    assert summary["outcome"] == "failed" and summary["steps"] == 0
+    assert summary["reason"].startswith("connect: timed out after 1.5 s waiting for an "
+                                        "autopilot heartbeat"), summary["reason"]
+    # The broker was never there: the event is undelivered, kept in the flight log.
+    assert summary["events_undelivered"] == 1
+    (log,) = tmp_path.glob("*/flight.jsonl")
+    events = [r for r in read_flight_log(log) if r["kind"] == "event"]
+    assert [(e["event"], e["reason"]) for e in events] == [("failsafe", "link_error")]
+    assert Path(summary["plot"]).is_file()  # matplotlib did run
+    debug = [line for line in text.splitlines() if re.search(r" companion DEBUG ", line)]
+    assert any("flight options: FlightOptions(" in line for line in debug), text[-2000:]
+    noisy = [line for line in debug if re.search(r"findfont|matplotlib|selector|font", line)]
+    assert not noisy, noisy[:5]

@@ -5,24 +5,16 @@ from __future__ import annotations
 import asyncio
 import json
 import logging
-import time
 import uuid
 
 import aiomqtt
 import pytest
-from flight_support import Mosquitto, MqttRecorder, free_port, mosquitto
+from flight_support import Mosquitto, MqttRecorder, mosquitto
+from testkit import free_port, wait_until_async
 
 from companion.flight.mqtt import BrokerUrl, Reporter, parse_command
 
 LOG = logging.getLogger("test.mqtt")
-
-
-async def wait_for(cond, timeout_s: float, what: str) -> None:
-    deadline = time.monotonic() + timeout_s
-    while not cond():
-        if time.monotonic() > deadline:
-            raise AssertionError(f"timed out waiting for {what}")
-        await asyncio.sleep(0.01)
 
 
 def test_parse_command() -> None:
@@ -45,11 +37,11 @@ async def test_status_retained_events_and_commands() -> None:
     uav = f"t{uuid.uuid4().hex[:6]}"
     with mosquitto() as broker, MqttRecorder(broker.port, f"sar/{uav}/#") as rec:
         async with Reporter(url=BrokerUrl.parse(broker.url), uav=uav, logger=LOG) as rep:
-            await wait_for(lambda: rep.connected, 10, "the reporter to connect")
+            await wait_until_async(lambda: rep.connected, 10, "the reporter to connect")
             rep.status("searching", steps=3)
             rep.event("wall_blocked", action=2)
             assert await rep.flush(5)
-            await wait_for(lambda: rec.events("wall_blocked"), 5, "the event")
+            await wait_until_async(lambda: bool(rec.events("wall_blocked")), 5, "the event")
             # Garbage and a real command on the cmd topic: garbage is dropped, abort arrives.
             async with aiomqtt.Client("127.0.0.1", broker.port) as ground:
                 await ground.publish(f"sar/{uav}/cmd", b"\x00garbage", qos=1)
@@ -71,7 +63,8 @@ async def test_no_broker_is_a_warning_not_a_crash(caplog: pytest.LogCaptureFixtu
     async with Reporter(url=url, uav="uav1", logger=LOG) as rep:
         rep.event("failsafe", reason="test")
         rep.telemetry(x=1.0)
-        await wait_for(lambda: "unreachable" in caplog.text, 5, "the warning")
+        await wait_until_async(lambda: rep.failed_connects >= 1, 5, "a failed connection")
+        assert "MQTT broker" in caplog.text and "unreachable" in caplog.text  # a warning
         assert not rep.connected
         assert rep.pending_events == 1
         assert not await rep.flush(0.2)
@@ -86,20 +79,20 @@ async def test_broker_outage_loses_no_event() -> None:
         with MqttRecorder(broker.port, f"sar/{uav}/events") as rec:
             async with Reporter(url=BrokerUrl.parse(broker.url), uav=uav, logger=LOG,
                                 backoff_max_s=0.5) as rep:
-                await wait_for(lambda: rep.connected, 10, "the reporter to connect")
+                await wait_until_async(lambda: rep.connected, 10, "the reporter to connect")
                 for i in range(5):
                     rep.event("tick", i=i)
                 assert await rep.flush(5)
                 broker.stop()
-                await wait_for(lambda: not rep.connected, 10, "the reporter to notice")
+                await wait_until_async(lambda: not rep.connected, 10, "the reporter to notice")
                 for i in range(5, 15):
                     rep.event("tick", i=i)
                     rep.telemetry(i=i)
                 assert rep.pending_events == 10
                 broker.start()
                 assert await rep.flush(20), "queued events not delivered after the outage"
-                await wait_for(lambda: len({e["id"] for e in rec.events("tick")}) == 15, 20,
-                               "all 15 events at the subscriber")
+                await wait_until_async(lambda: len({e["id"] for e in rec.events("tick")}) == 15,
+                                       20, "all 15 events at the subscriber")
         got = sorted({e["i"] for e in rec.events("tick")})
         assert got == list(range(15))
         first_seen = [e["i"] for e in rec.events("tick")]

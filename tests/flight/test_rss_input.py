@@ -9,20 +9,12 @@ import uuid
 
 import pytest
 import zenoh
-from flight_support import free_port
+from testkit import free_port, wait_until_async
 
 from companion.flight.rss import RssInput, RssSilent, mean_dbm
 from sar_common.zenoh import RssSample, rss_key, zenoh_config
 
 LOG = logging.getLogger("test.rss")
-
-
-async def wait_for(cond, timeout_s: float, what: str) -> None:
-    deadline = time.monotonic() + timeout_s
-    while not cond():
-        if time.monotonic() > deadline:
-            raise AssertionError(f"timed out waiting for {what}")
-        await asyncio.sleep(0.005)
 
 
 def sample(seq: int, rss: float) -> bytes:
@@ -42,23 +34,29 @@ async def test_fresh_samples_and_malformed_dropped(caplog: pytest.LogCaptureFixt
     sub_session = zenoh.open(zenoh_config(listen=[f"tcp/127.0.0.1:{port}"]))
     pub_session = zenoh.open(zenoh_config(connect=[f"tcp/127.0.0.1:{port}"]))
     rss = RssInput(sub_session, key, loop=asyncio.get_running_loop(), logger=LOG)
+    problems: list[str] = []
+    rss.on_dropped = problems.append
     rss.start()
     try:
         pub = pub_session.declare_publisher(key)
-        await wait_for(lambda: pub.matching_status.matching, 10, "the subscriber to match")
+        await wait_until_async(lambda: pub.matching_status.matching, 10, "the subscriber to match")
         for junk in (b"not json", b"[1,2]", b'{"t": 0, "seq": 1}',
                      b'{"t":0,"seq":1,"rss_dbm":"loud","frequency_hz":1,"heading_deg":0,'
                      b'"antenna":"omni"}'):
             pub.put(junk)
         pub.put(sample(1, -50.0))
-        await wait_for(lambda: rss.received == 1, 5, "the good sample")
+        await wait_until_async(lambda: rss.received == 1, 5, "the good sample")
         assert rss.dropped == 4
         assert "dropped a malformed RSS sample" in caplog.text
+        await wait_until_async(lambda: len(problems) == 4, 5, "the 4 drops on the event loop")
+        assert all(isinstance(p, str) and p for p in problems)
         mark = time.monotonic()
-        # A reading that arrived before the mark is not fresh: we wait for the next ones.
+        # The only reading so far arrived before the mark: it is not fresh, and nothing else is.
+        assert rss.latest is not None and rss.latest.sample.seq == 1
+        with pytest.raises(RssSilent):
+            await rss.fresh(mark, 1, timeout_s=0.3)
+        # The next ones are: three arrive after the mark, and they are the ones averaged.
         task = asyncio.create_task(rss.fresh(mark, 3, timeout_s=5))
-        await asyncio.sleep(0)
-        assert not task.done()
         for i, v in enumerate((-40.0, -40.0, -40.0)):
             pub.put(sample(2 + i, v))
         mean, readings = await task

@@ -7,16 +7,15 @@ import os
 import re
 import signal
 import subprocess
-import time
 from pathlib import Path
 
 from conftest import FP1, FP2
-from flight_support import REPO, wait_until
+from flight_support import REPO, console_script, read_flight_log, wait_until
 
 from companion.sil import policy_for
 from rf_world.mission import load_mission
 
-SIL = [str(REPO / ".venv/bin/companion"), "sil"]
+SIL = [console_script("companion"), "sil"]
 
 
 def processes_mentioning(text: str) -> list[str]:
@@ -60,32 +59,37 @@ def test_sil_flies_and_cleans_up(tmp_path: Path, policies: dict[str, Path]) -> N
                "no process left")
 
 
+def searching(out: Path) -> bool:
+    """Has the companion of a sil run under `out` recorded the start of its search?"""
+    return any(r["kind"] == "status" and r["state"] == "searching"
+               for log in out.glob("*/*/flight.jsonl") for r in read_flight_log(log))
+
+
 def test_sil_ctrl_c_leaves_nothing(tmp_path: Path, policies: dict[str, Path]) -> None:
     out = tmp_path / "runs"
     uav = f"ctrlc{os.getpid()}"  # on every child's command line (rf-world's too)
-    proc = subprocess.Popen([*SIL, str(FP2), "--policy", str(policies["floorplan2"]),
-                             "--speed", "5", "--out", str(out), "--uav", uav], cwd=REPO,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                            start_new_session=True)
+    console = tmp_path / "sil-console.txt"
+    with open(console, "wb") as fh:
+        proc = subprocess.Popen([*SIL, str(FP2), "--policy", str(policies["floorplan2"]),
+                                 "--speed", "5", "--out", str(out), "--uav", uav], cwd=REPO,
+                                stdout=fh, stderr=subprocess.STDOUT, start_new_session=True)
     try:
-        assert proc.stdout is not None
-        deadline = time.monotonic() + 90
-        for line in proc.stdout:
-            if "status searching" in line:
-                break
-            assert time.monotonic() < deadline, "the search did not start"
+        # A real deadline, however quiet the process is meanwhile.
+        wait_until(lambda: searching(out) or proc.poll() is not None, 90,
+                   "the companion's flight log to record the search", poll_s=0.05)
+        assert proc.poll() is None, console.read_text()[-3000:]
         # sil itself, rf-world, the autopilot and companion fly name the drone; mosquitto's
         # configuration is in the run directory.
         assert len(processes_mentioning(uav)) >= 4
         assert len(processes_mentioning(str(out))) >= 3
         proc.send_signal(signal.SIGINT)  # what Ctrl-C sends to the foreground process
-        rest, _ = proc.communicate(timeout=30)
+        proc.wait(timeout=30)
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
     assert proc.returncode == 1
-    assert "interrupted" in rest
+    assert "interrupted" in console.read_text()
     wait_until(lambda: not processes_mentioning(str(out)) and not processes_mentioning(uav), 10,
                "no process left after Ctrl-C")
 

@@ -1,7 +1,10 @@
 """A move a wall stops, flown for real: the autopilot stops the drone short of the wall, the
 companion reports `wall_blocked`, goes back to its cell and, as the paper, takes another
 action at random (seeded); the cell path equals the one `companion eval` predicts with the
-same seed, blocks included, and no wall is crossed."""
+same seed, blocks included, and no wall is crossed or even touched.
+
+The companion judges the block from the motion alone (the drone stands still short of the
+setpoint); what the autopilot says about it plays no part."""
 
 from __future__ import annotations
 
@@ -13,12 +16,18 @@ from pathlib import Path
 
 import numpy as np
 from conftest import FP2
-from flight_support import REPO, FlightStack
+from flight_support import REPO, FlightStack, console_script
 
 from companion.policy import Policy, load_policy, save_policy
 from companion.sil import wall_penetrations
 from companion.training.trainer import grid_meta
+from rf_world.geometry import FloorPlanGeometry
 from rf_world.mission import load_mission
+
+
+def closest_approach_m(mission_path: Path, xy: np.ndarray) -> float:
+    """The smallest distance (m) of any ground-truth position to any wall surface."""
+    return float(FloorPlanGeometry(load_mission(mission_path).floorplan).clearance_many(xy).min())
 
 
 def test_wall_block_then_random_action_as_predicted(tmp_path: Path,
@@ -33,7 +42,7 @@ def test_wall_block_then_random_action_as_predicted(tmp_path: Path,
     save_policy(north, Policy(q=q, meta=dataclasses.replace(
         base.meta, mission_sha256=mission.sha256)))
     ev = tmp_path / "eval.json"
-    res = subprocess.run([str(REPO / ".venv/bin/companion"), "eval", str(short), "--policy",
+    res = subprocess.run([console_script("companion"), "eval", str(short), "--policy",
                           str(north), "--seed", "0", "--json", str(ev), "--no-baselines"],
                          capture_output=True, text=True, cwd=REPO, timeout=300)
     assert res.returncode == 1, res.stderr  # the search fails: the policy is absurd
@@ -44,6 +53,7 @@ def test_wall_block_then_random_action_as_predicted(tmp_path: Path,
         code, summary = stack.result(120)
         blocked = stack.wait_event("wall_blocked", 10)
         xy = stack.watcher.xy()
+        steps = stack.records("step")
     assert code == 1 and summary["outcome"] == "not_found", stack.fly.text()[-2000:]
     grid = grid_meta(mission)
     flown = [mission.uav.start] + [grid.center_plan(grid.state(iy, ix))
@@ -55,5 +65,10 @@ def test_wall_block_then_random_action_as_predicted(tmp_path: Path,
     assert blocked["action"] == "N"
     x, y = blocked["stopped_at"]
     assert math.isclose(x, 5.0, abs_tol=0.05) and 14.3 < y < 14.65
-    assert wall_penetrations(mission, xy) == 0
-    assert xy[:, 1].max() < 14.65 or xy[:, 0].max() > 16.0  # never inside the office wall
+    first = next(r for r in steps if r["outcome"] == "wall_blocked")
+    assert (first["action"], first["stopped_at"]) == ("N", blocked["stopped_at"])
+    assert sum(r["outcome"] == "wall_blocked" for r in steps) == summary["wall_blocks"]
+    assert len(xy) > 100 and wall_penetrations(mission, xy) == 0
+    # Never inside a wall, nor closer to one than the drone's radius (0.3 m): the autopilot
+    # stops it at its clearance (a millimetre of numerical slack).
+    assert closest_approach_m(short, xy) >= mission.uav.radius_m - 1e-3
