@@ -1,0 +1,143 @@
+"""`companion sil MISSION`: its arguments, and the run from start to clean stop."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import signal
+import sys
+import time
+from pathlib import Path
+from types import FrameType
+from typing import Any
+
+from companion.sil.policy_cache import policy_for
+from companion.sil.stack import Child, Stack, find_mosquitto
+from companion.sil.summary import print_summary
+from companion.sil.watch import FlightProgress, PoseWatcher
+
+__all__ = ["configure", "run"]
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    """Arguments of `companion sil` (DESIGN section 10)."""
+    parser.add_argument("mission", help="mission YAML file")
+    parser.add_argument("--policy", help="trained policy (default: train one, cached)")
+    parser.add_argument("--speed", type=float, default=20.0,
+                        help="simulated time runs K times faster than wall time (default 20)")
+    parser.add_argument("--personality", choices=("px4", "ardupilot"), default="px4")
+    parser.add_argument("--backend", choices=("mavsdk", "pymavlink"), default="mavsdk")
+    parser.add_argument("--json", help="write the figures (DESIGN section 9) as JSON here")
+    parser.add_argument("--uav", default="uav1", help="drone id in Zenoh keys and MQTT topics")
+    parser.add_argument("--out", default="sil-runs",
+                        help="directory for the run's logs, tlogs and plots (default sil-runs)")
+    parser.add_argument("--timeout-s", type=float, default=600.0,
+                        help="give up on a flight after this many wall seconds")
+    parser.add_argument("--cache-dir", help="policy cache (default ~/.cache/uav-rf-sar)")
+    parser.add_argument("--no-mqtt", action="store_true", help="do not start a broker")
+    parser.add_argument("--fly-arg", action="append", default=[], metavar="ARG",
+                        help="extra argument for companion fly (repeatable), e.g. "
+                             "--fly-arg=--samples=3")
+
+
+def run(args: argparse.Namespace) -> int:
+    from companion.policy import PolicyError
+    from rf_world.errors import MissionError
+    from rf_world.mission import load_mission
+
+    try:
+        mission = load_mission(args.mission)
+    except MissionError as exc:
+        print(f"companion sil: {exc}", file=sys.stderr)
+        return 2
+    if not (math.isfinite(args.speed) and args.speed > 0):
+        print("companion sil: --speed must be > 0", file=sys.stderr)
+        return 2
+    cache = Path(args.cache_dir) if args.cache_dir else \
+        Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "uav-rf-sar"
+    try:
+        policy = policy_for(mission, args.policy, cache)
+    except PolicyError as exc:
+        print(f"companion sil: {exc}", file=sys.stderr)
+        return 2
+    stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
+    run_dir = Path(args.out) / f"{mission.name}-{args.personality}-{args.backend}-{stamp}"
+    run_dir.mkdir(parents=True, exist_ok=True)
+    stack = Stack(mission_path=Path(args.mission), policy_path=policy, run_dir=run_dir,
+                  uav=args.uav, speed=args.speed, personality=args.personality,
+                  backend=args.backend, mqtt=not args.no_mqtt, fly_args=list(args.fly_arg))
+
+    def on_term(signum: int, _frame: FrameType | None) -> None:
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, on_term)
+    watcher: PoseWatcher | None = None
+    code = 1
+    try:
+        watcher = PoseWatcher(stack.zenoh_endpoints, stack.uav)
+        code, wall_s = _fly(stack, watcher, args.timeout_s)
+        stack.stop_all()  # first, so that the autopilot's closing statistics are in its log
+        print_summary(args, mission, stack, watcher, code, wall_s)
+    except KeyboardInterrupt:
+        print("\ncompanion sil: interrupted; stopping the stack", file=sys.stderr)
+        code = 1
+    except RuntimeError as exc:
+        print(f"companion sil: {exc}", file=sys.stderr)
+        code = 1
+    finally:
+        stack.stop_all()
+        if watcher is not None:
+            watcher.close()
+        signal.signal(signal.SIGTERM, previous)
+    return code
+
+
+def _fly(stack: Stack, watcher: PoseWatcher, timeout_s: float) -> tuple[int, float]:
+    cmds = stack.commands(find_mosquitto())
+    print(f"companion sil: {stack.mission_path} ({stack.personality} x {stack.backend}, "
+          f"speed {stack.speed:g}); run directory {stack.run_dir}")
+    print(f"  Zenoh {stack.zenoh_endpoint}, MAVLink udp 127.0.0.1:{stack.mavlink_port}, "
+          + (f"MQTT 127.0.0.1:{stack.mqtt_port}" if "mosquitto" in cmds else
+             "no MQTT broker (mosquitto not installed or --no-mqtt)"))
+    if "mosquitto" in cmds:
+        stack.start("mosquitto", cmds["mosquitto"])
+    rf = stack.start("rf-world", cmds["rf-world"])
+    _wait(lambda: "rf-world" in watcher.alive, 60, "rf-world serve", rf)
+    ap = stack.start("autopilot", cmds["autopilot"])
+    _wait(lambda: "fake-autopilot" in watcher.alive, 30, "fake-autopilot", ap)
+    t0 = time.monotonic()
+    fly = stack.start("companion", cmds["companion"])
+    progress = FlightProgress(stack.run_dir, sys.stdout)
+    try:
+        while fly.alive():
+            progress.poll()
+            for child in (rf, ap):
+                if not child.alive():
+                    raise RuntimeError(f"{child.name} exited early; see {child.log_path}")
+            if time.monotonic() - t0 > timeout_s:
+                print(f"companion sil: no result after {timeout_s:g} s; stopping",
+                      file=sys.stderr)
+                return 1, time.monotonic() - t0
+            time.sleep(0.1)
+        progress.poll()
+    except RuntimeError as exc:
+        print(f"companion sil: {exc}", file=sys.stderr)
+        return 1, time.monotonic() - t0
+    finally:
+        progress.close()
+    if progress.tty:
+        print()
+    wall = time.monotonic() - t0
+    assert fly.proc is not None  # noqa: S101 - started above
+    return int(fly.proc.returncode), wall
+
+
+def _wait(cond: Any, timeout_s: float, what: str, child: Child) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not cond():
+        if not child.alive():
+            raise RuntimeError(f"{what} exited; log {child.log_path}:\n{child.text()[-2000:]}")
+        if time.monotonic() > deadline:
+            raise RuntimeError(f"{what} not up after {timeout_s:g} s; see {child.log_path}")
+        time.sleep(0.02)

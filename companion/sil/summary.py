@@ -1,0 +1,115 @@
+"""The summary table of a SIL flight and its figures as JSON (DESIGN section 9)."""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+from companion.sil.stack import Stack
+from companion.sil.watch import PoseWatcher, wall_penetrations
+
+__all__ = ["print_summary"]
+
+
+def print_summary(args: argparse.Namespace, mission: Any, stack: Stack, watcher: PoseWatcher,
+             code: int, wall_s: float) -> None:
+    from companion.evaluation.metrics import spl
+    from companion.training.world import SimWorld
+
+    try:
+        flight = json.loads((stack.run_dir / "flight.json").read_text())
+    except (OSError, ValueError):
+        flight = {"outcome": "failed", "reason": "no flight summary (see companion.log)"}
+    xy = watcher.xy()
+    pen = wall_penetrations(mission, xy)
+    world = SimWorld.build(mission)
+    start = world.mission_start
+    shortest = float(world.shortest_m[start])
+    success = flight.get("outcome") == "found"
+    path_m = float(flight.get("path_m", 0.0))
+    est = flight.get("estimate_xy")
+    vx, vy = mission.victim.position
+    err = None if not est else math.hypot(est[0] - vx, est[1] - vy)
+    lat = flight.get("latency_ms") or {}
+    ap_stats = _autopilot_stats(stack.run_dir / "autopilot.log")
+    rows = [
+        ("mission", f"{mission.name} ({args.mission})"),
+        ("autopilot x backend", f"{stack.personality} x {stack.backend}, speed {stack.speed:g}"),
+        ("outcome", f"{flight.get('outcome')} ({flight.get('reason', '')})"),
+        ("steps", flight.get("steps")),
+        ("path flown", f"{path_m:.2f} m (shortest {shortest:.2f} m, "
+                       f"ratio {path_m / shortest:.3f})" if success and shortest > 0 else
+         f"{path_m:.2f} m"),
+        ("SPL", f"{spl(success, shortest, path_m):.3f}"),
+        ("victim estimate", "-" if not est else
+         f"({est[0]:.2f}, {est[1]:.2f}) m, {err:.2f} m from the victim at ({vx:g}, {vy:g})"),
+        ("RSS at the end", "-" if flight.get("rss_dbm") is None else
+         f"{flight['rss_dbm']:.2f} dBm (threshold {flight.get('threshold_dbm', math.nan):.2f})"),
+        ("wall blocks", flight.get("wall_blocks")),
+        ("wall penetrations", f"{pen} (checked on {len(xy)} ground-truth poses)"),
+        ("search time", f"{flight.get('search_wall_s', 0):.1f} s wall, "
+                        f"{flight.get('search_sim_s') or 0:.1f} s sim"),
+        ("stack wall time", f"{wall_s:.1f} s (companion start to exit)"),
+        ("control latency", "-" if not lat else
+         f"median {lat['median']:.2f} ms, p99 {lat['p99']:.2f} ms (RSS sample in -> "
+         f"setpoint on the wire, n={lat['n']})"),
+        ("failsafes", ", ".join(flight.get("failsafes") or []) or "none"),
+        ("autopilot", "-" if not ap_stats else
+         f"wall hits {ap_stats.get('wall_hits')}, sim {ap_stats.get('sim_s')} s"),
+        ("policy", str(stack.policy_path)),
+        ("logs", str(stack.run_dir)),
+    ]
+    width = max(len(k) for k, _ in rows)
+    print("\n" + "-" * 78)
+    for key, value in rows:
+        print(f"{key:<{width}}  {value}")
+    print("-" * 78)
+    print(f"companion sil: exit {code}")
+    if args.json:
+        per_start = {
+            "method": "q_policy_sil", "start_xy": list(mission.uav.start),
+            "success": success, "outcome": flight.get("outcome"),
+            "steps": flight.get("steps"), "path_m": path_m, "shortest_m": shortest,
+            "ratio": path_m / shortest if success and shortest > 0 else None,
+            "spl": spl(success, shortest, path_m), "wall_blocks": flight.get("wall_blocks"),
+            "wall_penetrations": pen, "flight_time_s": flight.get("search_sim_s"),
+            "compute_s": _decide_s(stack.run_dir), "wall_s": flight.get("search_wall_s"),
+            "estimate_xy": est, "estimate_error_m": err, "latency_ms": lat,
+            "cells": flight.get("cells"), "failsafes": flight.get("failsafes"),
+        }
+        out = {"mission": {"name": mission.name, "sha256": mission.sha256},
+               "personality": stack.personality, "backend": stack.backend,
+               "speed": stack.speed, "per_start": [per_start],
+               "summary": {"success_rate": 1.0 if success else 0.0,
+                           "mean_ratio": per_start["ratio"], "spl": per_start["spl"],
+                           "wall_penetrations": pen},
+               "run_dir": str(stack.run_dir), "exit_code": code}
+        Path(args.json).write_text(json.dumps(out, indent=2))
+
+
+def _decide_s(run_dir: Path) -> float:
+    """Seconds the companion spent deciding (policy steps), from its flight log."""
+    total = 0.0
+    for log in run_dir.glob("*/flight.jsonl"):
+        for line in log.read_text().splitlines():
+            with contextlib.suppress(ValueError):
+                rec = json.loads(line)
+                if rec.get("kind") == "step":
+                    total += float(rec.get("decide_ms", 0.0)) / 1e3
+    return total
+
+
+def _autopilot_stats(log: Path) -> dict[str, Any] | None:
+    try:
+        lines = log.read_text(errors="replace").splitlines()
+    except OSError:
+        return None
+    for line in reversed(lines):
+        if "stopped:" in line:
+            with contextlib.suppress(ValueError):
+                return dict(json.loads(line.split("stopped:", 1)[1]))
+    return None
