@@ -20,7 +20,7 @@ def test_paper_figures_and_the_step_length_inconsistency() -> None:
 
 def test_case_trains_and_flies(wall_world: SimWorld) -> None:
     cache = {wall_world.mission.sha256: wall_world}
-    c = reproduce._case("t", wall_world.mission, "default", cache, episodes=300)
+    c = reproduce.run_case("t", wall_world.mission, "default", cache, episodes=300)
     assert c.success and c.penetrations == 0 and c.ratio is not None and c.ratio < 1.0001
     assert c.episodes == 300 and c.result.config.epsilon_decay_episodes == 200  # shape kept
 
