@@ -7,15 +7,13 @@ import subprocess
 from pathlib import Path
 
 import pytest
+from flight_support import FP1, FP2
 from testkit import REPO, console_script
 
 from companion.policy import save_policy
 from companion.training.config import TrainConfig
 from companion.training.trainer import train
 from rf_world.mission import load_mission
-
-FP1 = REPO / "missions" / "floorplan1.yaml"
-FP2 = REPO / "missions" / "floorplan2.yaml"
 
 
 def _policy(mission_path: Path, out: Path) -> Path:

@@ -21,11 +21,12 @@ from typing import Any
 import aiomqtt
 from testkit import PY, REPO, console_script, free_port, wait_until
 
-__all__ = ["FLY_NO_RF_WORLD", "MOSQUITTO", "PY", "REPO", "FlightStack", "Mosquitto",
-           "MqttRecorder", "Proc", "console_script", "free_port", "mosquitto", "read_flight_log",
-           "wait_until"]
+__all__ = ["FLY_NO_RF_WORLD", "FP1", "FP2", "MOSQUITTO", "FlightStack", "Mosquitto",
+           "MqttRecorder", "Proc", "mosquitto", "read_flight_log"]
 
 MOSQUITTO = shutil.which("mosquitto") or "/usr/sbin/mosquitto"
+FP1 = REPO / "missions" / "floorplan1.yaml"
+FP2 = REPO / "missions" / "floorplan2.yaml"
 
 
 def read_flight_log(path: Path) -> list[dict[str, Any]]:

@@ -10,8 +10,7 @@ import math
 from pathlib import Path
 
 import pytest
-from conftest import FP2
-from flight_support import FlightStack
+from flight_support import FP2, FlightStack
 
 from companion.sil import wall_penetrations
 from companion.training.trainer import grid_meta

@@ -12,8 +12,8 @@ import math
 from pathlib import Path
 
 import aiomqtt
-from conftest import FP2
-from flight_support import FlightStack, wait_until
+from flight_support import FP2, FlightStack
+from testkit import wait_until
 
 from rf_world.mission import load_mission
 

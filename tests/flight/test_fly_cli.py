@@ -8,8 +8,8 @@ import subprocess
 from pathlib import Path
 
 import pytest
-from conftest import FP2
-from flight_support import FLY_NO_RF_WORLD, PY, REPO, free_port, read_flight_log
+from flight_support import FLY_NO_RF_WORLD, FP2, read_flight_log
+from testkit import PY, REPO, free_port
 
 
 def fly(*args: str, timeout_s: float = 60) -> subprocess.CompletedProcess[str]:

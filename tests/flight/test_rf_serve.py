@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
+import re
 import threading
-import time
 import uuid
 from pathlib import Path
 
@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 import yaml
 import zenoh
-from flight_support import PY, REPO, Proc, free_port, wait_until
+from flight_support import Proc
+from testkit import PY, REPO, free_port, wait_until
 
 from rf_world.mission import load_mission
 from rf_world.radio import RadioScene
@@ -65,17 +66,20 @@ def test_rss_at_the_exact_pose_and_bad_poses_dropped(tmp_path: Path) -> None:
             assert got.rss_dbm == pytest.approx(want, abs=1e-9)
             assert (got.heading_deg, got.antenna, got.frequency_hz) == (hd, "directional", 2.4e9)
             assert got.t == pytest.approx(seq * 0.05)
-        # Malformed poses are logged and dropped; the service carries on.
+        # Malformed poses are dropped and the service carries on: the next good pose (after
+        # them on the same publisher, so handled after them) is answered as the 4th sample.
         for junk in (b"{", b'{"t": 1}', b'{"t":1,"seq":1,"x":"a","y":0,"z":0,"heading_deg":0}'):
             h.pub.put(junk)
-        wait_until(lambda: proc.text().count("dropped a malformed pose") == 3, 10, "3 drops")
         assert h.pose(9, 6.0, 6.0, 90.0).seq == 4
         assert proc.proc.poll() is None
     finally:
         proc.stop()
         h.close()
     assert proc.proc.returncode == 0, proc.text()
-    assert "samples published" in proc.text()
+    # Its closing counters: 4 poses answered, 3 malformed ones dropped.
+    counts = re.search(r"(\d+) poses, (\d+) samples published, (\d+) malformed dropped",
+                       proc.text())
+    assert counts is not None and counts.groups() == ("4", "4", "3"), proc.text()[-500:]
 
 
 def test_noise_is_seeded(tmp_path: Path) -> None:
@@ -123,10 +127,7 @@ def test_liveliness_token_goes_away_on_stop(tmp_path: Path) -> None:
     try:
         assert h.alive.wait(60), proc.text()
         proc.stop()
-        deadline = time.monotonic() + 10
-        while h.alive.is_set() and time.monotonic() < deadline:
-            time.sleep(0.01)
-        assert not h.alive.is_set()
+        wait_until(lambda: not h.alive.is_set(), 10, "the liveliness token to go")
     finally:
         proc.stop()
         h.close()

@@ -9,8 +9,8 @@ import signal
 import subprocess
 from pathlib import Path
 
-from conftest import FP1, FP2
-from flight_support import REPO, console_script, read_flight_log, wait_until
+from flight_support import FP1, FP2, read_flight_log
+from testkit import REPO, console_script, wait_until
 
 from companion.sil import policy_for
 from rf_world.mission import load_mission

@@ -15,8 +15,8 @@ import subprocess
 from pathlib import Path
 
 import numpy as np
-from conftest import FP2
-from flight_support import REPO, FlightStack, console_script
+from flight_support import FP2, FlightStack
+from testkit import REPO, console_script
 
 from companion.policy import Policy, load_policy, save_policy
 from companion.sil import wall_penetrations

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Any
+
+from testkit import REPO
 
 from rf_world.mission import Mission, parse_mission
 
-MISSIONS = Path(__file__).resolve().parents[2] / "missions"
+MISSIONS = REPO / "missions"
 PAPER_PLANS = ("floorplan1", "floorplan2")
 
 
