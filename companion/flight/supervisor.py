@@ -35,6 +35,9 @@ from companion.flight.search_loop import SearchLoop
 
 __all__ = ["Supervisor"]
 
+_RECANCEL_S = 0.05
+"""How soon a search that went on after being cancelled is cancelled again."""
+
 _Interrupt = tuple[Literal["operator"], Command] | tuple[Literal["link_lost"], None]
 
 
@@ -81,17 +84,17 @@ class Supervisor:
                 for task in (command, watchdog):
                     if not task.done():
                         task.cancel()
-                if search not in done:
-                    if not self._finishers.finishing:
-                        search.cancel()
-                    elif command in done:
-                        self._commands.put_nowait(command.result())
+                interrupted = search not in done and not self._finishers.finishing
+                if interrupted:
+                    await _stop(search)
+                elif search not in done and command in done:
+                    self._commands.put_nowait(command.result())
         except BaseExceptionGroup as group:
             # Only the search can fail (the watchers wait, nothing more): raise its error.
             if len(group.exceptions) == 1:
                 raise group.exceptions[0] from None
             raise
-        if not search.cancelled():
+        if not interrupted:
             return search.result()
         if command.done() and not command.cancelled():
             return ("operator", command.result())
@@ -151,3 +154,15 @@ class Supervisor:
                   setpoints_held=held, steps=self._tally.progress.steps)
         rec.set_state("searching")
         return None
+
+
+async def _stop(task: asyncio.Task[FlightResult]) -> None:
+    """Cancel `task` and wait until it has ended, cancelling again if it went on.
+
+    In Python 3.11 `asyncio.wait_for` swallows a cancellation that arrives just as what it
+    waits for completes (fixed in 3.12); the search waits that way on every position update,
+    so one `cancel()` can be lost and the search would fly on past an operator's abort.
+    """
+    while not task.done():
+        task.cancel()
+        await asyncio.wait({task}, timeout=_RECANCEL_S)
