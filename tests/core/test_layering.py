@@ -7,6 +7,7 @@ still a cycle (it only fails later, and only sometimes).
 from __future__ import annotations
 
 import ast
+import functools
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -45,7 +46,9 @@ def imported(name: str, path: Path) -> Iterator[str]:
             yield from (f"{base}.{a.name}" for a in node.names)
 
 
+@functools.cache
 def graph() -> dict[str, set[str]]:
+    """module -> the project modules it imports (read once per test session)."""
     mods = modules()
 
     def owner(dotted: str) -> str | None:
