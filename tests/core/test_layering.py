@@ -15,10 +15,7 @@ from testkit import REPO
 
 PACKAGES = ("rf_world", "fake_autopilot", "companion", "sar_common")
 
-# Broken by the other half of issue 9 (the link backends import their base class and the base
-# class imports them in open_link); remove this entry when that branch lands.
-KNOWN_CYCLES = {frozenset({"companion.flight.link", "companion.flight.link_mavsdk",
-                           "companion.flight.link_pymavlink"})}
+KNOWN_CYCLES: set[frozenset[str]] = set()  # none: any cycle fails
 
 
 def modules() -> dict[str, Path]:
