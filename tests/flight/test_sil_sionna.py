@@ -15,8 +15,8 @@ import subprocess
 from pathlib import Path
 
 import pytest
-from conftest import FP2
-from flight_support import REPO
+from flight_support import FP2
+from testkit import REPO, console_script
 
 from rf_world.engines import sionna_available
 from rf_world.mission import load_mission
@@ -24,7 +24,7 @@ from rf_world.mission import load_mission
 pytestmark = pytest.mark.skipif(not sionna_available(),
                                 reason="the sionna extra (Sionna RT + libLLVM) is not installed")
 
-SIL = [str(REPO / ".venv/bin/companion"), "sil"]
+SIL = [console_script("companion"), "sil"]
 
 
 def test_sil_flies_a_fast_engine_policy_in_sionnas_world(tmp_path: Path,
