@@ -8,8 +8,8 @@ Plans: every mission in `missions/` and the hand-written plans in `bench/fidelit
 victim's and the drone's antennas are made isotropic (omni, 0 dBi) and both engines compute
 the map: Sionna RT twice (`--rays` and `--rays` + 1009 rays, i.e. two ray lattices, seeds 42
 and 43; averaged in power), per polarisation (V and H, averaged: unpolarised), depth
-`--depth`, no diffraction; ours at each
-reflection order of `--orders` ("mission" is the plan's own `radio.reflections`).
+`--depth`, no diffraction; ours at each reflection order of `--orders` ("mission" is the
+plan's own `radio.reflections`).
 
 Sionna's map holds the mean power over each cell; ours holds the value at each cell's centre,
 which behind a door gap or a wall's end can sit on either side of a sharp shadow edge. The
