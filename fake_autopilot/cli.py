@@ -60,8 +60,10 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--ardupilot-streams", action="store_true",
                     help="ardupilot: stream telemetry unprompted (the real one waits for "
                          "SET_MESSAGE_INTERVAL / REQUEST_DATA_STREAM)")
-    ap.add_argument("--offboard-warmup", type=float, default=1.0, metavar="S",
-                    help="px4: wall seconds of > 2 Hz setpoints before OFFBOARD (default 1)")
+    ap.add_argument("--offboard-warmup", type=float, default=0.0, metavar="S",
+                    help="px4: also require S wall seconds of > 2 Hz setpoints before OFFBOARD "
+                         "(default 0: one setpoint within COM_OF_LOSS_T is enough, as in "
+                         "PX4's OffboardChecks)")
     ap.add_argument("--offboard-loss-land", type=float, default=5.0, metavar="S",
                     help="px4: wall seconds of hold after setpoint loss before landing")
     ap.add_argument("--companion-timeout", type=float, default=3.0, metavar="S",

@@ -59,8 +59,9 @@ class AutopilotConfig:
     ardupilot_streams: bool = False
     """ArduPilot only: stream telemetry unprompted like PX4 (the real one waits for
     SET_MESSAGE_INTERVAL)."""
-    offboard_warmup_s: float = 1.0
-    """PX4: setpoints must have streamed at > 2 Hz this long (wall s) before OFFBOARD is taken."""
+    offboard_warmup_s: float = 0.0
+    """PX4: 0 (PX4's code): a setpoint within COM_OF_LOSS_T is enough for OFFBOARD; > 0: the
+    setpoints must also have streamed at > 2 Hz this long (wall s) first."""
     offboard_loss_land_s: float = 5.0
     """PX4: wall seconds in the offboard-loss hold before the vehicle lands (the hold itself
     starts after COM_OF_LOSS_T, a parameter, without setpoints)."""

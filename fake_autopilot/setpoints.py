@@ -134,7 +134,8 @@ def read_target(m: PositionTarget, rule: FrameRule | None, pose: tuple[float, fl
 
 
 class SetpointStream:
-    """When setpoints arrived (wall s): PX4 takes OFFBOARD only from a live, warm stream."""
+    """When setpoints arrived (wall s): PX4 takes OFFBOARD only while they are recent (and,
+    with the `--offboard-warmup` option, only from a stream that has lasted)."""
 
     def __init__(self) -> None:
         self.start_wall: float | None = None
@@ -153,6 +154,11 @@ class SetpointStream:
         if now_wall - self.last_wall > STREAM_GAP_S:
             return False
         return now_wall - self.start_wall >= warmup_s - 1e-6
+
+    def recent(self, now_wall: float, within_s: float) -> bool:
+        """A setpoint arrived less than `within_s` ago: PX4's "offboard available"
+        (`OffboardChecks`: the last offboard_control_mode is younger than COM_OF_LOSS_T)."""
+        return self.last_wall is not None and now_wall - self.last_wall < within_s
 
     def silent_for(self, now_wall: float) -> float | None:
         """Wall seconds since the last setpoint (None: there never was one)."""

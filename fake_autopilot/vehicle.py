@@ -425,8 +425,13 @@ class Vehicle:
             self._maybe_offboard_liftoff()
 
     def offboard_stream_ok(self) -> bool:
-        """PX4: a setpoint stream at > 2 Hz for `offboard_warmup_s` (wall) is present."""
-        return self.stream.warm(self.now_wall, self.config.offboard_warmup_s)
+        """PX4: a setpoint within the last COM_OF_LOSS_T wall seconds (PX4's `OffboardChecks`;
+        one setpoint is enough, as MAVSDK's offboard example sends). With `offboard_warmup_s`
+        > 0, also a stream at > 2 Hz for that long (what PX4's docs advise, not its code)."""
+        if not self.stream.recent(self.now_wall, self.params["COM_OF_LOSS_T"]):
+            return False
+        warmup = self.config.offboard_warmup_s
+        return warmup <= 0 or self.stream.warm(self.now_wall, warmup)
 
     def _maybe_offboard_liftoff(self) -> None:
         t = self.target

@@ -154,22 +154,31 @@ def acks(ap: Autopilot) -> list[int]:
     return out
 
 
-def test_px4_offboard_needs_a_warm_stream_then_fails_safe_hold_then_land() -> None:
-    ap = make("px4", offboard_loss_land_s=5.0)
+def _px4_hovering(**overrides: float) -> Autopilot:
+    ap = make("px4", **overrides)
     ap.handle(cmd(400, 1), 0, 0.0)
     ap.handle(cmd(22, 0, 0, 0, math.nan, math.nan, math.nan, math.nan), 0, 0.0)
     run(ap, 5)
     v = ap.vehicle
     assert v.behaviour == Behaviour.HOLD and v.kin.altitude_m == pytest.approx(1.5, abs=0.05)
     acks(ap)
+    return ap
+
+
+def test_px4_offboard_takes_one_recent_setpoint_then_fails_safe_hold_then_land() -> None:
+    """PX4's OffboardChecks: OFFBOARD is available while the last setpoint is younger than
+    COM_OF_LOSS_T (1 s); there is no warm-up in its code."""
+    ap = _px4_hovering(offboard_loss_land_s=5.0)
+    v = ap.vehicle
     t = 10.0
-    ap.handle(sp(0, 0, -1.5), 0, t)
-    ap.handle(cmd(176, 1, 6), 0, t)
+    ap.handle(cmd(176, 1, 6), 0, t)                 # no setpoint ever: refused
     assert acks(ap) == [Result.TEMPORARILY_REJECTED]
-    for _ in range(25):           # 20 Hz for 1.2 s
-        t += 0.05
-        ap.handle(sp(2, 0, -1.5), 0, t)
-    ap.handle(cmd(176, 129, 6), 0, t)
+    ap.handle(sp(0, 0, -1.5), 0, t)                 # one setpoint ...
+    ap.handle(cmd(176, 1, 6), 0, t + 1.5)           # ... but older than COM_OF_LOSS_T
+    assert acks(ap) == [Result.TEMPORARILY_REJECTED]
+    t += 2.0
+    ap.handle(sp(2, 0, -1.5), 0, t)                 # one fresh setpoint: enough
+    ap.handle(cmd(176, 129, 6), 0, t + 0.01)
     assert acks(ap) == [Result.ACCEPTED] and ap.vehicle.behaviour == Behaviour.POSITION
     run(ap, 0.5, wall=t + 0.5)    # within COM_OF_LOSS_T: still offboard
     assert ap.vehicle.behaviour == Behaviour.POSITION
@@ -179,6 +188,19 @@ def test_px4_offboard_needs_a_warm_stream_then_fails_safe_hold_then_land() -> No
     assert ap.vehicle.behaviour == Behaviour.LAND
     run(ap, 10, wall=t + 8.0)
     assert not v.flying and not v.armed     # landed and disarmed (COM_DISARM_LAND)
+
+
+def test_px4_offboard_warmup_option_needs_a_stream_that_lasted() -> None:
+    ap = _px4_hovering(offboard_warmup_s=1.0)
+    t = 10.0
+    ap.handle(sp(0, 0, -1.5), 0, t)
+    ap.handle(cmd(176, 1, 6), 0, t)
+    assert acks(ap) == [Result.TEMPORARILY_REJECTED]
+    for _ in range(25):           # 20 Hz for 1.25 s
+        t += 0.05
+        ap.handle(sp(2, 0, -1.5), 0, t)
+    ap.handle(cmd(176, 129, 6), 0, t)
+    assert acks(ap) == [Result.ACCEPTED] and ap.vehicle.behaviour == Behaviour.POSITION
 
 
 def test_companion_heartbeat_loss_lands() -> None:

@@ -42,7 +42,9 @@ async def fly(port: int) -> dict[str, Any]:
         seen["hover"] = pv.position
         seen["mode_after_takeoff"] = await first(tel.subscribe_flight_mode(),
                                                  lambda m: m == FlightMode.HOLD, 5)
-        # Offboard refuses until setpoints have streamed for about a second.
+        # With --offboard-warmup 1, offboard refuses until setpoints have streamed for a second
+        # (PX4's docs' advice; the default is PX4's code: one recent setpoint, see
+        # test_mavsdk_offboard_example.py).
         await off.set_position_ned(PositionNedYaw(0.0, 0.0, -1.2, 0.0))
         try:
             await off.start()
@@ -72,7 +74,8 @@ async def fly(port: int) -> dict[str, Any]:
 
 def test_mavsdk_flies_px4_offboard(autopilot: Any) -> None:
     port = free_port(socket.SOCK_DGRAM)
-    autopilot(MISSION1, "--link", f"udpout://127.0.0.1:{port}", "--speed", "4", "--no-zenoh")
+    autopilot(MISSION1, "--link", f"udpout://127.0.0.1:{port}", "--speed", "4", "--no-zenoh",
+              "--offboard-warmup", "1")
     seen = asyncio.run(fly(port))
     assert seen["health"].is_global_position_ok
     assert seen["takeoff_alt"] == pytest.approx(1.5)          # mission uav.altitude_m
