@@ -19,6 +19,7 @@ from fake_autopilot.config import DEFAULT_LINKS, AutopilotConfig, parse_link_url
 from fake_autopilot.errors import FakeAutopilotError
 from rf_world.errors import MissionError
 from rf_world.mission import load_mission
+from sar_common.mav.signing import SigningKey, SigningKeyError
 
 __all__ = ["main", "build_parser", "config_from_args"]
 
@@ -77,6 +78,11 @@ def build_parser() -> argparse.ArgumentParser:
                     help="horizontal speed limit (default: the mission's uav.speed_mps)")
     ap.add_argument("--physics-rate", type=float, default=100.0, metavar="HZ",
                     help="physics steps per simulated second (default 100)")
+    ap.add_argument("--signing-key", type=Path, default=None, metavar="FILE",
+                    help="MAVLink 2 signing with the 32-byte secret in FILE (raw, or 64 hex "
+                         "digits): every frame sent is signed; unsigned, wrongly signed and "
+                         "replayed frames are refused, counted (FAKE_SIG_* parameters) and "
+                         "reported (one STATUSTEXT a second at most)")
     ap.add_argument("-v", "--verbose", action="store_true")
     return ap
 
@@ -101,7 +107,8 @@ def config_from_args(args: argparse.Namespace) -> AutopilotConfig:
         companion_timeout_s=args.companion_timeout,
         companion_loss_action=args.companion_loss_action,
         battery_endurance_s=args.battery_endurance, battery_start_pct=args.battery_start,
-        max_speed_mps=args.max_speed, physics_rate_hz=args.physics_rate)
+        max_speed_mps=args.max_speed, physics_rate_hz=args.physics_rate,
+        signing_key=SigningKey.load(args.signing_key) if args.signing_key else None)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -113,7 +120,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         mission = load_mission(args.mission)
         config = config_from_args(args)
-    except (MissionError, FakeAutopilotError) as exc:
+    except (MissionError, FakeAutopilotError, SigningKeyError) as exc:
         print(f"fake-autopilot: error: {exc}", file=sys.stderr)
         return 2
     except OSError as exc:

@@ -10,6 +10,7 @@ from typing import Literal
 from fake_autopilot.errors import ConfigError, LinkUrlError
 from sar_common.mav import links
 from sar_common.mav.links import LinkUrl
+from sar_common.mav.signing import SigningKey
 
 __all__ = ["DEFAULT_LINKS", "AutopilotConfig", "LinkUrl", "parse_link_url"]
 
@@ -76,6 +77,9 @@ class AutopilotConfig:
     """Horizontal speed limit (m/s); None: the mission's `uav.speed_mps`."""
     physics_rate_hz: float = 100.0
     """Physics steps per simulated second."""
+    signing_key: SigningKey | None = None
+    """MAVLink 2 signing: sign every frame sent and refuse every frame received that is
+    unsigned, wrongly signed or replayed (None: no signing, as the real SITLs by default)."""
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.speed) and 0.01 <= self.speed <= 10000):

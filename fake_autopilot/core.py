@@ -64,6 +64,7 @@ class Autopilot:
         self.p = pers.build(config.personality, uav.altitude_m,
                             config.max_speed_mps or uav.speed_mps)
         self.counters: Counter[str] = Counter()
+        self._signing_reported = 0
         self.out = Outbox()
         self.params = ParamStore(self.p.params, bytewise=self.p.param_bytewise,
                                  index_on_named_read=self.p.echo_index_on_named_read,
@@ -122,6 +123,26 @@ class Autopilot:
     def build(self, msg_id: int) -> Msg | None:
         """The message with id `msg_id` as it would be streamed now (None: not available)."""
         return messages.build(self.vehicle, msg_id)
+
+    def note_signing(self, refused: dict[str, int], now_wall: float) -> None:
+        """Signing refusals so far, by reason: mirrored in the FAKE_SIG_* parameters and
+        reported by one STATUSTEXT a second at most while the count grows."""
+        total = sum(refused.values())
+        if total == self._signing_reported:
+            return
+        p = self.params
+        p["FAKE_SIG_REFUSED"] = float(total)
+        p["FAKE_SIG_NOSIG"] = float(refused.get("unsigned", 0))
+        p["FAKE_SIG_BAD"] = float(refused.get("bad_signature", 0))
+        p["FAKE_SIG_REPLAY"] = float(refused.get("replay", 0))
+        self.out.now_wall = now_wall
+        before = len(self.out.items)
+        self.out.text(Severity.WARNING,
+                      f"Sig refused {total}: nosig {refused.get('unsigned', 0)} "
+                      f"badsig {refused.get('bad_signature', 0)} replay {refused.get('replay', 0)}",
+                      key="signing", every_s=1.0)
+        if len(self.out.items) > before:
+            self._signing_reported = total
 
     # ==== inbound =========================================================================
     def handle(self, m: Inbound, link: int, now_wall: float) -> None:

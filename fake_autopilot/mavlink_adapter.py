@@ -32,6 +32,7 @@ from fake_autopilot.protocol import (
     RequestDataStream,
     SetMode,
 )
+from sar_common.mav.signing import Refusal, SigningKey, Verifier, timestamp_now
 from sar_common.mav.wire import (
     HEADER_LEN,
     INCOMPAT_SIGNED,
@@ -149,12 +150,19 @@ def _typed(m: Any) -> Inbound | None:
 
 
 class Codec:
-    """Decoder for inbound datagrams; counts what it drops."""
+    """Decoder for inbound datagrams; counts what it drops.
 
-    def __init__(self) -> None:
+    With a signing `verifier`, a frame that decodes but is unsigned, wrongly signed or
+    replayed is dropped too, and counted in `refused` by reason (`Refusal`).
+    """
+
+    def __init__(self, verifier: Verifier | None = None) -> None:
         self._mav = dialect.MAVLink(None, 1, 1)
         self._mav.robust_parsing = True
         self.counters: Counter[str] = Counter()
+        self.verifier = verifier
+        self.refused: Counter[str] = Counter({r.value: 0 for r in Refusal}) if verifier \
+            else Counter()
 
     def decode(self, data: bytes) -> tuple[list[Inbound], list[bytes]]:
         """Typed messages of one datagram, and the raw frames that decoded (for the tlog)."""
@@ -169,6 +177,11 @@ class Codec:
             if isinstance(m, dialect.MAVLink_unknown) or m.get_type() == "UNKNOWN":
                 self.counters["unknown_msgid"] += 1
                 continue
+            if self.verifier is not None:
+                refusal = self.verifier.check(frame)
+                if refusal is not None:
+                    self.refused[refusal.value] += 1
+                    continue
             try:
                 typed = _typed(m)
             except Exception:  # noqa: BLE001 - malformed fields (e.g. bad strings)
@@ -187,12 +200,22 @@ class Codec:
 
 
 class Encoder:
-    """Frames `Msg` values as MAVLink 2 from sysid 1 compid 1, with its own sequence."""
+    """Frames `Msg` values as MAVLink 2 from sysid 1 compid 1, with its own sequence; signed
+    with `signing` (link id `link_id`) when given."""
 
-    def __init__(self, system: int = 1, component: int = 1) -> None:
+    def __init__(self, system: int = 1, component: int = 1, *,
+                 signing: SigningKey | None = None, link_id: int = 0) -> None:
         self._mav = dialect.MAVLink(None, system, component)
+        self._signed = signing is not None
+        if signing is not None:
+            self._mav.signing.secret_key = signing.secret
+            self._mav.signing.link_id = link_id & 0xFF
+            self._mav.signing.sign_outgoing = True
 
     def encode(self, msg: Msg) -> bytes:
+        if self._signed:   # pymavlink only counts up from where it was: keep it at wall time
+            sig = self._mav.signing
+            sig.timestamp = max(sig.timestamp, timestamp_now())
         cls = _message_class(msg.name)
         names = cls.fieldnames
         kwargs = {k: (v.encode("ascii", "replace") if isinstance(v, str) else v)

@@ -52,6 +52,11 @@ _FAKE_PARAMS = (
     Param("FAKE_WALL_HITS", 0, ParamType.INT32, read_only=True),
     Param("FAKE_SP_REFUSED", 0, ParamType.INT32, read_only=True),
     Param("FAKE_BAD_FRAMES", 0, ParamType.INT32, read_only=True),
+    # MAVLink 2 signing (--signing-key): frames refused, in all and per reason.
+    Param("FAKE_SIG_REFUSED", 0, ParamType.INT32, read_only=True),
+    Param("FAKE_SIG_NOSIG", 0, ParamType.INT32, read_only=True),
+    Param("FAKE_SIG_BAD", 0, ParamType.INT32, read_only=True),
+    Param("FAKE_SIG_REPLAY", 0, ParamType.INT32, read_only=True),
 )
 
 

@@ -24,6 +24,7 @@ from fake_autopilot.protocol import Msg
 from fake_autopilot.zenoh_pose import PosePublisher
 from rf_world.mission import Mission
 from sar_common.mav.links import LinkUrl
+from sar_common.mav.signing import Verifier
 from sar_common.mav.tlog import TlogWriter
 
 __all__ = ["AutopilotServer", "run"]
@@ -79,8 +80,10 @@ class AutopilotServer:
         self.config = config
         self.log = log or logging.getLogger("fake_autopilot")
         self.core = Autopilot(mission, config)
-        self.codec = Codec()
-        self.links = [_Link(spec, Encoder()) for spec in config.links]
+        key = config.signing_key
+        self.codec = Codec(Verifier(key) if key is not None else None)
+        self.links = [_Link(spec, Encoder(signing=key, link_id=i))
+                      for i, spec in enumerate(config.links)]
         for i in range(len(self.links)):
             self.core.streams.add_link(i)
         self.tlog = TlogWriter(config.tlog) if config.tlog is not None else None
@@ -126,7 +129,15 @@ class AutopilotServer:
                 "links": [lk.url for lk in self.links],
                 "local_ports": [lk.local[1] for lk in self.links],
                 "zenoh": bool(self.pose and self.pose.active),
-                "tlog": str(self.config.tlog) if self.config.tlog else None}
+                "tlog": str(self.config.tlog) if self.config.tlog else None,
+                "signing": self._signing_info()}
+
+    def _signing_info(self) -> dict[str, Any] | None:
+        """Signing on: the key's public fingerprint and the refusals so far, by reason."""
+        key = self.config.signing_key
+        if key is None:
+            return None
+        return {"key": key.fingerprint, "refused": dict(self.codec.refused)}
 
     def stop(self) -> None:
         self._stop.set()
@@ -163,21 +174,24 @@ class AutopilotServer:
                 "setpoints_refused": int(self.core.params["FAKE_SP_REFUSED"]),
                 "bad_input": dict(self.codec.counters),
                 "handled": dict(self.core.counters),
-                "overrun_sim_s": round(self.overrun_sim_s, 3)}
+                "overrun_sim_s": round(self.overrun_sim_s, 3),
+                "signing": self._signing_info()}
 
     # ---- inbound -----------------------------------------------------------------------
     def on_datagram(self, link_id: int, data: bytes, addr: Any) -> None:
         now = time.monotonic()
         link = self.links[link_id]
-        if addr not in link.peers and len(link.peers) >= MAX_PEERS:
-            oldest = min(link.peers, key=link.peers.__getitem__)
-            del link.peers[oldest]
-        link.peers[addr] = now
         try:
             msgs, frames = self.codec.decode(data)
         except Exception:  # noqa: BLE001 - never let a datagram kill the autopilot
             self.counters["decoder_crash"] += 1
             return
+        # With signing, only a peer that sent an accepted frame is answered.
+        if msgs or self.codec.verifier is None:
+            if addr not in link.peers and len(link.peers) >= MAX_PEERS:
+                oldest = min(link.peers, key=link.peers.__getitem__)
+                del link.peers[oldest]
+            link.peers[addr] = now
         if self.tlog is not None:
             t = time.time()
             for fr in frames:
@@ -190,6 +204,8 @@ class AutopilotServer:
                 self.counters["handler_crash"] += 1
                 self.log.exception("handling %s failed", type(m).__name__)
         self.core.params["FAKE_BAD_FRAMES"] = float(self.codec.bad_frames)
+        if self.codec.verifier is not None:
+            self.core.note_signing(self.codec.refused, now)
         self.flush()
 
     # ---- outbound ----------------------------------------------------------------------
@@ -256,6 +272,8 @@ class AutopilotServer:
                     self._sim0 = core.sim_t
                     self._wall0 = now
                 break
+        if self.codec.verifier is not None:
+            core.note_signing(self.codec.refused, now)
         if now >= self._next_hb:
             period = HEARTBEAT_PERIOD_S / max(1.0, self.config.speed)
             self._next_hb = max(self._next_hb + period, now - period / 2)

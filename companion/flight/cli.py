@@ -15,13 +15,14 @@ import sys
 import time
 from pathlib import Path
 
-from companion.flight.link import BACKENDS, open_link
+from companion.flight.link import BACKENDS, SIGNING_UNSUPPORTED, open_link
 from companion.flight.mavwire import LinkUrl
 from companion.flight.mission_file import FlightMission, MissionFileError
 from companion.flight.mqtt import BrokerUrl, Reporter
 from companion.flight.rss import RssInput
 from companion.flight.runner import Flight, FlightOptions, FlightResult
 from companion.policy import Policy, PolicyError, PolicyExpectation, load_policy
+from sar_common.mav.signing import SigningKey, SigningKeyError
 from sar_common.zenoh import DEFAULT_UAV, add_zenoh_args, open_session, rss_key
 
 __all__ = ["configure", "run"]
@@ -38,6 +39,10 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help=f"MAVLink link to the autopilot (default {DEFAULT_LINK})")
     parser.add_argument("--backend", choices=BACKENDS, default="mavsdk",
                         help="MAVLink library (default mavsdk)")
+    parser.add_argument("--signing-key", metavar="FILE",
+                        help="MAVLink 2 signing with the 32-byte secret in FILE (raw or 64 hex "
+                             "digits): sign what we send, drop what the vehicle sends unsigned, "
+                             "wrongly signed or replayed (pymavlink backend only)")
     parser.add_argument("--mqtt", default="mqtt://127.0.0.1:1883",
                         help="MQTT broker of the ground station (default mqtt://127.0.0.1:1883)")
     parser.add_argument("--uav", default=DEFAULT_UAV, help="drone id in Zenoh keys and MQTT")
@@ -106,14 +111,17 @@ def run(args: argparse.Namespace) -> int:
         options = _options(args, mission)
         broker = BrokerUrl.parse(args.mqtt)
         LinkUrl.parse(args.link)
-    except (PolicyError, MissionFileError, ValueError) as exc:
+        signing = SigningKey.load(args.signing_key) if args.signing_key else None
+        if signing is not None and args.backend in SIGNING_UNSUPPORTED:
+            raise ValueError(f"--signing-key: {SIGNING_UNSUPPORTED[args.backend]}")
+    except (PolicyError, MissionFileError, SigningKeyError, ValueError) as exc:
         print(f"companion fly: {exc}", file=sys.stderr)
         return 2
     stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
     out = Path(args.out) / f"{args.uav}-{stamp}"
     out.mkdir(parents=True, exist_ok=True)
     try:
-        result = asyncio.run(_fly(args, policy, mission, options, broker, out, log))
+        result = asyncio.run(_fly(args, policy, mission, options, broker, out, log, signing))
     except OSError as exc:
         print(f"companion fly: {exc}", file=sys.stderr)
         return 2
@@ -128,8 +136,9 @@ def run(args: argparse.Namespace) -> int:
 
 async def _fly(args: argparse.Namespace, policy: Policy, mission: FlightMission | None,
                options: FlightOptions, broker: BrokerUrl, out: Path,
-               log: logging.Logger) -> FlightResult:
-    link = open_link(args.backend, args.link, logger=log, tlog=out / "link.tlog")
+               log: logging.Logger, signing: SigningKey | None) -> FlightResult:
+    link = open_link(args.backend, args.link, logger=log, tlog=out / "link.tlog",
+                     signing=signing)
     session = open_session(args)
     rss = RssInput(session, rss_key(args.uav), loop=asyncio.get_running_loop(), logger=log)
     rss.start()
@@ -168,6 +177,8 @@ async def _fly(args: argparse.Namespace, policy: Policy, mission: FlightMission 
         session.close()
     if rss.dropped:
         log.warning("%d malformed RSS sample(s) were dropped", rss.dropped)
+    if any(link.wire.refused.values()):
+        log.warning("MAVLink signing: dropped from the vehicle's link: %s", link.wire.refused)
     if mission is not None:
         from companion.flight.plot import plot_trajectory
 

@@ -20,6 +20,7 @@ from typing import Literal
 from companion.flight.mavwire import LinkUrl, Position, SetpointSent, VehicleState, Wire
 from sar_common.mav.ids import LandedState
 from sar_common.mav.modes import position_control_mode
+from sar_common.mav.signing import SigningKey
 
 __all__ = ["Backend", "Link", "LinkError"]
 
@@ -40,10 +41,11 @@ class Link(abc.ABC):
 
     name: Backend
 
-    def __init__(self, url: LinkUrl, *, logger: logging.Logger, tlog: Path | None) -> None:
+    def __init__(self, url: LinkUrl, *, logger: logging.Logger, tlog: Path | None,
+                 signing: SigningKey | None = None) -> None:
         self.url = url
         self.log = logger
-        self.wire = Wire(url, logger=logger, tlog=tlog)
+        self.wire = Wire(url, logger=logger, tlog=tlog, signing=signing)
         self.last_setpoint: SetpointSent | None = None
         self.setpoints_on_wire = 0
         self._pending_target: tuple[float, float] | None = None

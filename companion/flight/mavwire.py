@@ -31,6 +31,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from sar_common.mav.ids import MavAutopilot, MsgId
 from sar_common.mav.links import LinkUrl
+from sar_common.mav.signing import Refusal, SigningKey, Verifier, timestamp_now
 from sar_common.mav.tlog import TlogWriter
 from sar_common.mav.wire import frame_msg_id
 
@@ -126,10 +127,15 @@ class Wire:
     `on_message(msg)` callbacks run on the loop for every decoded message from the vehicle;
     `on_raw(datagram)` (MAVSDK's input) too. `hold_setpoints` drops outgoing position setpoints
     while the link is considered lost, whoever produced them.
+
+    With `signing`, every frame `send_msg` sends is signed (MAVLink 2 signing, link id 0) and
+    every received frame that is unsigned, wrongly signed or replayed is dropped before anything
+    reads it, counted in `refused` by reason (`Refusal`).
     """
 
     def __init__(self, url: LinkUrl, *, logger: logging.Logger, tlog: Path | None = None,
-                 source_system: int = 1, source_component: int = 191) -> None:
+                 source_system: int = 1, source_component: int = 191,
+                 signing: SigningKey | None = None) -> None:
         self.url = url
         self.state = VehicleState()
         self.statustexts: deque[StatusText] = deque(maxlen=200)
@@ -150,6 +156,11 @@ class Wire:
         self._out_lock = threading.Lock()
         self.mav = mavlink.MAVLink(self, srcSystem=source_system, srcComponent=source_component)
         self.mav.robust_parsing = True
+        self._verifier = Verifier(signing) if signing is not None else None
+        self.refused: dict[str, int] = {r.value: 0 for r in Refusal} if signing else {}
+        if signing is not None:
+            self.mav.signing.secret_key = signing.secret
+            self.mav.signing.sign_outgoing = True
         self._waiters: list[tuple[Callable[[], bool], asyncio.Future[None]]] = []
         self.sent = 0
         self.dropped_setpoints = 0
@@ -209,12 +220,22 @@ class Wire:
             if self.on_raw is not None:
                 self.on_raw(data)
             msgs = self._parser.parse_buffer(data) or []
+            verifier = self._verifier
+            if verifier is not None:
+                msgs = [m for m in msgs if self._signed_ok(verifier, m)]
             for msg in msgs:
                 if self._tlog is not None:
                     self._tlog.write(bytes(msg.get_msgbuf()))
                 self._handle(msg)
             if msgs and self._waiters:
                 self._check_waiters()
+
+    def _signed_ok(self, verifier: Verifier, msg: Any) -> bool:
+        refusal = verifier.check(bytes(msg.get_msgbuf()))
+        if refusal is None:
+            return True
+        self.refused[refusal.value] += 1
+        return False
 
     def _handle(self, msg: Any) -> None:
         if msg.get_srcSystem() != 1 or msg.get_srcComponent() != 1:
@@ -285,6 +306,8 @@ class Wire:
 
     def send_msg(self, msg: Any) -> None:
         """Encode and send one message as sysid/compid of `self.mav` (the pymavlink backend)."""
+        if self._verifier is not None:   # pymavlink only counts up: keep it at wall time
+            self.mav.signing.timestamp = max(self.mav.signing.timestamp, timestamp_now())
         self.mav.send(msg)
 
     def send_raw(self, frame: bytes) -> None:

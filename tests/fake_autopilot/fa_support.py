@@ -87,10 +87,13 @@ def start_autopilot(mission: Path, *args: str, tlog: Path, timeout_s: float = 15
 class Client:
     """pymavlink listening on `udpin:127.0.0.1:PORT` (the autopilot sends to it first)."""
 
-    def __init__(self, port: int, *, source: tuple[int, int] = COMPANION) -> None:
+    def __init__(self, port: int, *, source: tuple[int, int] = COMPANION,
+                 signing: bytes | None = None) -> None:
         self.conn = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}",
                                                source_system=source[0],
                                                source_component=source[1])
+        if signing is not None:   # sign what we send, drop what arrives unsigned
+            self.conn.setup_signing(signing, sign_outgoing=True, link_id=0)
         self.seen: list[Any] = []
         self._last_hb_sent = 0.0
         self.stream: Callable[[], None] | None = None

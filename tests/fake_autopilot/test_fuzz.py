@@ -3,7 +3,9 @@
 Garbage, bit-flipped and truncated frames, MAVLink 1, frames for other systems, valid-CRC
 frames with random payloads and well-formed messages with absurd field values all go to a
 second link of the autopilot; none may crash it, the bad ones are counted (FAKE_BAD_FRAMES),
-and afterwards pymavlink flies it on the first link as usual.
+and afterwards pymavlink flies it on the first link as usual. With MAVLink 2 signing on, the
+same fuzz (none of it signed with the key) is refused and counted (FAKE_SIG_REFUSED) on top, and
+the signed client flies it just the same.
 """
 
 from __future__ import annotations
@@ -16,12 +18,16 @@ import struct
 import time
 from typing import Any
 
+from pathlib import Path
+
 import pytest
 from fa_support import MISSION1, Client
 from pymavlink.dialects.v10 import ardupilotmega as mav1
 from pymavlink.dialects.v20 import ardupilotmega as mav2
 from pymavlink.generator.mavcrc import x25crc
 from testkit import free_port
+
+from sar_common.mav.signing import SigningKey, timestamp_now
 
 pytestmark = pytest.mark.timeout(120)
 N_PACKETS = 6000
@@ -106,13 +112,14 @@ def packets(rng: random.Random) -> list[bytes]:
     return out
 
 
-def drain(s: socket.socket, port: int, timeout: float = 10.0) -> None:
+def drain(s: socket.socket, port: int, signer: Any, timeout: float = 10.0) -> None:
     """Wait until the autopilot has worked through the fuzz link: a marker command sent
-    after the fuzz is answered on that link (datagrams of one socket are handled in order)."""
+    after the fuzz is answered on that link (datagrams of one socket are handled in order).
+    `signer`: the pymavlink encoder of the marker (signed when signing is on)."""
     marker = mav2.MAVLink_command_long_message(1, 1, 31999, 0, 0, 0, 0, 0, 0, 0, 0)
     parser = mav2.MAVLink(None)
     parser.robust_parsing = True
-    s.sendto(marker.pack(mav2.MAVLink(None, 1, 191)), ("127.0.0.1", port))
+    s.sendto(marker.pack(signer), ("127.0.0.1", port))
     s.settimeout(0.2)
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
@@ -127,13 +134,30 @@ def drain(s: socket.socket, port: int, timeout: float = 10.0) -> None:
     raise AssertionError("the fuzz link was never drained")
 
 
-@pytest.mark.parametrize("personality", ["ardupilot", "px4"])
-def test_fuzz_then_fly(personality: str, autopilot: Any) -> None:
+def marker_signer(key: bytes | None) -> Any:
+    mav = mav2.MAVLink(None, 1, 191)
+    if key is not None:
+        mav.signing.secret_key = key
+        mav.signing.sign_outgoing = True
+        mav.signing.link_id = 7
+        mav.signing.timestamp = timestamp_now()
+    return mav
+
+
+@pytest.mark.parametrize(("personality", "signed"),
+                         [("ardupilot", False), ("px4", False), ("ardupilot", True),
+                          ("px4", True)])
+def test_fuzz_then_fly(personality: str, signed: bool, autopilot: Any, tmp_path: Path) -> None:
     port = free_port(socket.SOCK_DGRAM)
-    c = Client(port)
+    key = SigningKey.generate() if signed else None
+    extra: list[str] = []
+    if key is not None:
+        extra = ["--signing-key", str(key.write(tmp_path / "mav.key"))]
+    c = Client(port, signing=key.secret if key else None)
+    signer = marker_signer(key.secret if key else None)
     ap = autopilot(MISSION1, "--personality", personality, "--speed", "5", "--no-zenoh",
                    "--link", f"udpout://127.0.0.1:{port}", "--link", "udpin://127.0.0.1:0",
-                   "--companion-loss-action", "off")
+                   "--companion-loss-action", "off", *extra)
     fuzz_port = ap.info["local_ports"][1]
     rng = random.Random(20261212)
     try:
@@ -142,13 +166,15 @@ def test_fuzz_then_fly(personality: str, autopilot: Any) -> None:
             for k, pkt in enumerate(packets(rng)):
                 s.sendto(pkt, ("127.0.0.1", fuzz_port))
                 if k % 100 == 99:  # let it work through each batch (UDP buffers are finite)
-                    drain(s, fuzz_port)
+                    drain(s, fuzz_port, signer)
                     while c.conn.recv_match(blocking=False) is not None:
                         pass   # keep reading the flight link, as a real client would
-            drain(s, fuzz_port)
+            drain(s, fuzz_port, signer)
         assert ap.proc.poll() is None
         assert c.command(512, 148).result == 0          # still answering
         assert c.param_value("FAKE_BAD_FRAMES", bytewise=personality == "px4") > 1000
+        if signed:
+            assert c.param_value("FAKE_SIG_REFUSED", bytewise=personality == "px4") > 1000
         # ... and still flies
         c.set_interval(32, 20)
         if personality == "ardupilot":
@@ -184,3 +210,5 @@ def test_fuzz_then_fly(personality: str, autopilot: Any) -> None:
         assert crash not in bad, (crash, err[err.find("Traceback") - 200:][:2500])
     assert "Traceback" not in err
     assert bad["mavlink1"] > 0 and bad["bad_crc"] > 0 and bad["truncated"] > 0
+    if signed:
+        assert stats["signing"]["refused"]["unsigned"] > 1000
