@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mav2
+from testkit import REPO
 
 from fake_autopilot.config import AutopilotConfig
 from fake_autopilot.core import Autopilot
@@ -19,7 +20,6 @@ from sar_common.mav.signing import (
     Verifier,
     timestamp_now,
 )
-from testkit import REPO
 
 KEY = SigningKey(bytes(range(32)))
 NOW = 300_000_000_000     # a fixed local signing timestamp (10 us units since 2015)

@@ -16,9 +16,8 @@ import random
 import socket
 import struct
 import time
-from typing import Any
-
 from pathlib import Path
+from typing import Any
 
 import pytest
 from fa_support import MISSION1, Client
