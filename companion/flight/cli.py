@@ -121,7 +121,8 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out) / f"{args.uav}-{stamp}"
     out.mkdir(parents=True, exist_ok=True)
     try:
-        result = asyncio.run(_fly(args, policy, mission, options, broker, out, log, signing))
+        result, signing_refused = asyncio.run(
+            _fly(args, policy, mission, options, broker, out, log, signing))
     except OSError as exc:
         print(f"companion fly: {exc}", file=sys.stderr)
         return 2
@@ -130,13 +131,18 @@ def run(args: argparse.Namespace) -> int:
         return 1
     _report(result, log)
     if args.json:
-        Path(args.json).write_text(json.dumps(result.summary(), indent=2))
+        summary = result.summary()
+        if signing is not None:
+            summary["signing_refused"] = signing_refused
+        Path(args.json).write_text(json.dumps(summary, indent=2))
     return result.exit_code
 
 
 async def _fly(args: argparse.Namespace, policy: Policy, mission: FlightMission | None,
                options: FlightOptions, broker: BrokerUrl, out: Path,
-               log: logging.Logger, signing: SigningKey | None) -> FlightResult:
+               log: logging.Logger, signing: SigningKey | None
+               ) -> tuple[FlightResult, dict[str, int]]:
+    """Fly; the result and the vehicle's frames the signing check dropped, by reason."""
     link = open_link(args.backend, args.link, logger=log, tlog=out / "link.tlog",
                      signing=signing)
     session = open_session(args)
@@ -187,7 +193,7 @@ async def _fly(args: argparse.Namespace, policy: Policy, mission: FlightMission 
             trace_xy=flight.trace_xy, cells=result.cells, estimate_xy=result.estimate_xy,
             title=f"{mission.name}: {result.outcome}, {result.steps} steps, "
                   f"{result.path_m:.1f} m ({args.backend} x {link.state.personality})"))
-    return result
+    return result, dict(link.wire.refused)
 
 
 def _report(result: FlightResult, log: logging.Logger) -> None:

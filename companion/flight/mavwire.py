@@ -215,14 +215,17 @@ class Wire:
             except OSError as exc:  # e.g. ICMP port unreachable on a udpout link
                 self._log.debug("MAVLink socket: %s", exc)
                 return
-            if self.url.mode == "in":
-                self._peer = addr
-            if self.on_raw is not None:
-                self.on_raw(data)
             msgs = self._parser.parse_buffer(data) or []
             verifier = self._verifier
             if verifier is not None:
                 msgs = [m for m in msgs if self._signed_ok(verifier, m)]
+            # A udpin link answers the vehicle: whoever last sent a frame as it (1/1), and with
+            # signing only a frame that passed; anyone else cannot divert our setpoints.
+            if self.url.mode == "in" and any(
+                    m.get_srcSystem() == 1 and m.get_srcComponent() == 1 for m in msgs):
+                self._peer = addr
+            if self.on_raw is not None and (verifier is None or msgs):
+                self.on_raw(data)
             for msg in msgs:
                 if self._tlog is not None:
                     self._tlog.write(bytes(msg.get_msgbuf()))

@@ -203,7 +203,8 @@ class FlightStack:
 
     def __init__(self, tmp: Path, *, mission: Path, policy: Path, personality: str,
                  backend: str, speed: float = 20.0, fly_args: tuple[str, ...] = (),
-                 uav: str | None = None) -> None:
+                 uav: str | None = None, ap_args: tuple[str, ...] = (),
+                 signing_key: Path | None = None) -> None:
         import uuid
         self.tmp = tmp
         self.mission = mission
@@ -212,6 +213,8 @@ class FlightStack:
         self.backend = backend
         self.speed = speed
         self.fly_args = list(fly_args)
+        self.ap_args = list(ap_args)
+        self.signing = ["--signing-key", str(signing_key)] if signing_key else []
         self.uav = uav or f"u{uuid.uuid4().hex[:6]}"
         self.z_rf = free_port()
         self.z_ap = free_port()
@@ -246,7 +249,8 @@ class FlightStack:
                         "--uav", self.uav, "--link", f"udpout://127.0.0.1:{self.mav}",
                         "--zenoh-connect", f"tcp/127.0.0.1:{self.z_rf}",
                         "--zenoh-listen", f"tcp/127.0.0.1:{self.z_ap}",
-                        "--tlog", str(self.tmp / f"autopilot-{self._n}.tlog")],
+                        "--tlog", str(self.tmp / f"autopilot-{self._n}.tlog"),
+                        *self.signing, *self.ap_args],
                        self._log("autopilot"))
         return self.ap
 
@@ -257,7 +261,7 @@ class FlightStack:
                 "--zenoh-connect", f"tcp/127.0.0.1:{self.z_rf}",
                 "--zenoh-listen", f"tcp/127.0.0.1:{self.z_fly}",
                 "--out", str(self.out), "--json", str(self.tmp / "flight.json"),
-                *self.fly_args, *extra]
+                *self.signing, *self.fly_args, *extra]
 
     def __enter__(self) -> FlightStack:
         from companion.sil import PoseWatcher
