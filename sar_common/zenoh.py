@@ -11,9 +11,12 @@ import argparse
 import json
 import math
 from dataclasses import asdict, dataclass
+from pathlib import Path
 from typing import Any, Literal
 
 import zenoh
+
+from sar_common.zenoh_security import load_config_file
 
 __all__ = [
     "PayloadError",
@@ -60,12 +63,19 @@ def add_zenoh_args(parser: argparse.ArgumentParser) -> None:
                    help="endpoint to listen on, e.g. tcp/127.0.0.1:7447 (repeatable)")
     g.add_argument("--zenoh-scout", action="store_true",
                    help="enable multicast scouting (off by default)")
+    g.add_argument("--zenoh-config", metavar="FILE", default=None,
+                   help="Zenoh's own JSON5 configuration file (e.g. TLS and user/password "
+                        "authentication, see sar_common/zenoh_security.py); the endpoints "
+                        "above are set on top of it")
 
 
 def zenoh_config(connect: list[str] | tuple[str, ...] = (),
-                 listen: list[str] | tuple[str, ...] = (), *, scout: bool = False) -> zenoh.Config:
-    """A peer-mode config with explicit endpoints; multicast scouting only when asked."""
-    conf = zenoh.Config()
+                 listen: list[str] | tuple[str, ...] = (), *, scout: bool = False,
+                 config_file: str | Path | None = None) -> zenoh.Config:
+    """A peer-mode config with explicit endpoints; multicast scouting only when asked.
+
+    `config_file`: a Zenoh configuration file to start from (raises `ZenohConfigError`)."""
+    conf = load_config_file(config_file) if config_file else zenoh.Config()
     conf.insert_json5("mode", json.dumps("peer"))
     conf.insert_json5("connect/endpoints", json.dumps(list(connect)))
     conf.insert_json5("listen/endpoints", json.dumps(list(listen)))
@@ -76,7 +86,8 @@ def zenoh_config(connect: list[str] | tuple[str, ...] = (),
 def open_session(args: argparse.Namespace) -> zenoh.Session:
     """Open a session from the arguments `add_zenoh_args` added."""
     return zenoh.open(zenoh_config(args.zenoh_connect, args.zenoh_listen,
-                                   scout=getattr(args, "zenoh_scout", False)))
+                                   scout=getattr(args, "zenoh_scout", False),
+                                   config_file=getattr(args, "zenoh_config", None)))
 
 
 def _decode(key: str, payload: bytes | str) -> dict[str, Any]:

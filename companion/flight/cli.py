@@ -19,11 +19,13 @@ from companion.flight.link import BACKENDS, SIGNING_UNSUPPORTED, open_link
 from companion.flight.mavwire import LinkUrl
 from companion.flight.mission_file import FlightMission, MissionFileError
 from companion.flight.mqtt import BrokerUrl, Reporter
+from companion.flight.mqtt_auth import MqttAuth, add_mqtt_auth_args, mqtt_auth
 from companion.flight.rss import RssInput
 from companion.flight.runner import Flight, FlightOptions, FlightResult
 from companion.policy import Policy, PolicyError, PolicyExpectation, load_policy
 from sar_common.mav.signing import SigningKey, SigningKeyError
 from sar_common.zenoh import DEFAULT_UAV, add_zenoh_args, open_session, rss_key
+from sar_common.zenoh_security import load_config_file
 
 __all__ = ["configure", "run"]
 
@@ -44,7 +46,10 @@ def configure(parser: argparse.ArgumentParser) -> None:
                              "digits): sign what we send, drop what the vehicle sends unsigned, "
                              "wrongly signed or replayed (pymavlink backend only)")
     parser.add_argument("--mqtt", default="mqtt://127.0.0.1:1883",
-                        help="MQTT broker of the ground station (default mqtt://127.0.0.1:1883)")
+                        help="MQTT broker of the ground station: mqtt://[USER@]HOST[:PORT] or, "
+                             "over TLS, mqtts://USER@HOST[:8883] (default "
+                             "mqtt://127.0.0.1:1883)")
+    add_mqtt_auth_args(parser)
     parser.add_argument("--uav", default=DEFAULT_UAV, help="drone id in Zenoh keys and MQTT")
     parser.add_argument("--out", default="flights",
                         help="directory for the flight log, tlog and trajectory PNG")
@@ -110,8 +115,11 @@ def run(args: argparse.Namespace) -> int:
         policy = load_policy(args.policy, expect)
         options = _options(args, mission)
         broker = BrokerUrl.parse(args.mqtt)
+        auth = mqtt_auth(args, broker)
         LinkUrl.parse(args.link)
         signing = SigningKey.load(args.signing_key) if args.signing_key else None
+        if args.zenoh_config:
+            load_config_file(args.zenoh_config)
         if signing is not None and args.backend in SIGNING_UNSUPPORTED:
             raise ValueError(f"--signing-key: {SIGNING_UNSUPPORTED[args.backend]}")
     except (PolicyError, MissionFileError, SigningKeyError, ValueError) as exc:
@@ -122,7 +130,7 @@ def run(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     try:
         result, signing_refused = asyncio.run(
-            _fly(args, policy, mission, options, broker, out, log, signing))
+            _fly(args, policy, mission, options, broker, auth, out, log, signing))
     except OSError as exc:
         print(f"companion fly: {exc}", file=sys.stderr)
         return 2
@@ -139,7 +147,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 async def _fly(args: argparse.Namespace, policy: Policy, mission: FlightMission | None,
-               options: FlightOptions, broker: BrokerUrl, out: Path,
+               options: FlightOptions, broker: BrokerUrl, auth: MqttAuth, out: Path,
                log: logging.Logger, signing: SigningKey | None
                ) -> tuple[FlightResult, dict[str, int]]:
     """Fly; the result and the vehicle's frames the signing check dropped, by reason."""
@@ -154,7 +162,8 @@ async def _fly(args: argparse.Namespace, policy: Policy, mission: FlightMission 
     loop = asyncio.get_running_loop()
     main_task = asyncio.current_task()
     try:
-        async with Reporter(url=broker, uav=args.uav, logger=log) as reporter:
+        async with Reporter(url=broker, uav=args.uav, logger=log, password=auth.password,
+                            tls_context=auth.tls_context) as reporter:
             await link.open()
             flight = Flight(policy=policy, link=link, rss=rss, reporter=reporter,
                             options=options, logger=log, log_path=out / "flight.jsonl",

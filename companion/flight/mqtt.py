@@ -16,6 +16,7 @@ import contextlib
 import json
 import logging
 import random
+import ssl
 import time
 from dataclasses import dataclass, field
 from typing import Any, Literal
@@ -31,24 +32,43 @@ COMMANDS: tuple[Command, ...] = ("abort", "land", "rtl")
 
 @dataclass(frozen=True)
 class BrokerUrl:
-    """`mqtt://host[:port]`; the port defaults to 1883."""
+    """`mqtt://[USER@]HOST[:PORT]` (port 1883) or, over TLS, `mqtts://[USER@]HOST[:PORT]`
+    (port 8883). A password never goes in the URL (it would show in process lists and logs):
+    the CLI reads it from a file or the environment (`companion.flight.mqtt_auth`)."""
 
     host: str
     port: int
+    tls: bool = False
+    username: str | None = None
 
     @classmethod
     def parse(cls, url: str) -> BrokerUrl:
         parts = urlsplit(url if "://" in url else f"mqtt://{url}")
-        if parts.scheme not in ("mqtt", "tcp") or not parts.hostname:
-            raise ValueError(f"--mqtt: expected mqtt://HOST[:PORT], got {url!r}")
+        if parts.scheme not in ("mqtt", "tcp", "mqtts", "ssl") or not parts.hostname:
+            raise ValueError(f"--mqtt: expected mqtt://[USER@]HOST[:PORT] or "
+                             f"mqtts://[USER@]HOST[:PORT], got {_redact(url)!r}")
+        if parts.password is not None:
+            raise ValueError(f"--mqtt: {_redact(url)!r}: no password in the URL; give it with "
+                             "--mqtt-password-file or the SAR_MQTT_PASSWORD environment variable")
+        tls = parts.scheme in ("mqtts", "ssl")
         try:
-            port = parts.port or 1883
+            port = parts.port or (8883 if tls else 1883)
         except ValueError as exc:
-            raise ValueError(f"--mqtt: bad port in {url!r}") from exc
-        return cls(parts.hostname, port)
+            raise ValueError(f"--mqtt: bad port in {_redact(url)!r}") from exc
+        return cls(parts.hostname, port, tls, parts.username or None)
 
     def __str__(self) -> str:
-        return f"mqtt://{self.host}:{self.port}"
+        user = f"{self.username}@" if self.username else ""
+        return f"{'mqtts' if self.tls else 'mqtt'}://{user}{self.host}:{self.port}"
+
+
+def _redact(url: str) -> str:
+    """`url` with any password replaced, for error messages."""
+    scheme, sep, rest = url.partition("://")
+    creds, at, host = rest.rpartition("@")
+    if sep and at and ":" in creds:
+        return f"{scheme}://{creds.split(':', 1)[0]}:***@{host}"
+    return url
 
 
 def topics(uav: str) -> dict[str, str]:
@@ -88,10 +108,19 @@ class Reporter:
     def __init__(self, *, url: BrokerUrl, uav: str, logger: logging.Logger,
                  client_id: str | None = None, publish_timeout_s: float = 3.0,
                  backoff_min_s: float = 0.2, backoff_max_s: float = 3.0,
-                 rng: random.Random | None = None) -> None:
+                 rng: random.Random | None = None, password: str | None = None,
+                 tls_context: ssl.SSLContext | None = None) -> None:
         if backoff_min_s <= 0 or backoff_max_s < backoff_min_s:
             raise ValueError("need 0 < backoff_min_s <= backoff_max_s")
+        if password is not None and url.username is None:
+            raise ValueError(f"an MQTT password without a user name in {url}")
+        if tls_context is not None and not url.tls:
+            raise ValueError(f"a TLS context for the plain-text broker URL {url} "
+                             "(use mqtts://)")
         self.url = url
+        self._password = password
+        self._tls = tls_context if tls_context is not None or not url.tls else \
+            ssl.create_default_context()
         self.uav = uav
         self.topics = topics(uav)
         self._log = logger
@@ -173,7 +202,10 @@ class Reporter:
             try:
                 async with aiomqtt.Client(self.url.host, self.url.port,
                                           identifier=self._client_id, keepalive=5,
-                                          timeout=self._publish_timeout_s) as client:
+                                          timeout=self._publish_timeout_s,
+                                          username=self.url.username,
+                                          password=self._password,
+                                          tls_context=self._tls) as client:
                     self.connected = True
                     delay = self._backoff[0]
                     if outage_since is not None:
