@@ -20,6 +20,7 @@ from fake_autopilot.errors import FakeAutopilotError
 from rf_world.errors import MissionError
 from rf_world.mission import load_mission
 from sar_common.mav.signing import SigningKey, SigningKeyError
+from sar_common.zenoh_security import ZenohConfigError
 
 __all__ = ["main", "build_parser", "config_from_args"]
 
@@ -45,6 +46,7 @@ def build_parser() -> argparse.ArgumentParser:
     except ImportError:  # sar_common not installed: keep the flags anyway
         ap.add_argument("--zenoh-connect", action="append", default=[], metavar="ENDPOINT")
         ap.add_argument("--zenoh-listen", action="append", default=[], metavar="ENDPOINT")
+        ap.add_argument("--zenoh-config", default=None, metavar="FILE")
     ap.add_argument("--no-zenoh", action="store_true",
                     help="do not open a Zenoh session (no pose, no liveliness token)")
     ap.add_argument("--tlog", default=None, metavar="PATH",
@@ -100,7 +102,8 @@ def config_from_args(args: argparse.Namespace) -> AutopilotConfig:
     return AutopilotConfig(
         personality=args.personality, speed=args.speed, links=links, uav=args.uav,
         zenoh=not args.no_zenoh, zenoh_connect=tuple(args.zenoh_connect),
-        zenoh_listen=tuple(args.zenoh_listen), tlog=tlog, home_lat_deg=args.home_lat,
+        zenoh_listen=tuple(args.zenoh_listen), zenoh_config_file=_zenoh_file(args),
+        tlog=tlog, home_lat_deg=args.home_lat,
         home_lon_deg=args.home_lon, home_alt_m=args.home_alt, slow_ekf=args.slow_ekf,
         ardupilot_streams=args.ardupilot_streams, offboard_warmup_s=args.offboard_warmup,
         offboard_loss_land_s=args.offboard_loss_land,
@@ -109,6 +112,15 @@ def config_from_args(args: argparse.Namespace) -> AutopilotConfig:
         battery_endurance_s=args.battery_endurance, battery_start_pct=args.battery_start,
         max_speed_mps=args.max_speed, physics_rate_hz=args.physics_rate,
         signing_key=SigningKey.load(args.signing_key) if args.signing_key else None)
+
+
+def _zenoh_file(args: argparse.Namespace) -> Path | None:
+    """`--zenoh-config`, checked now (a bad file is bad input, not a warning later)."""
+    if not args.zenoh_config or args.no_zenoh:
+        return None
+    from sar_common.zenoh_security import load_config_file
+    load_config_file(args.zenoh_config)
+    return Path(args.zenoh_config)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -120,7 +132,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         mission = load_mission(args.mission)
         config = config_from_args(args)
-    except (MissionError, FakeAutopilotError, SigningKeyError) as exc:
+    except (MissionError, FakeAutopilotError, SigningKeyError, ZenohConfigError) as exc:
         print(f"fake-autopilot: error: {exc}", file=sys.stderr)
         return 2
     except OSError as exc:

@@ -47,6 +47,8 @@ class AutopilotConfig:
     """Publish the ground-truth pose and the liveliness token on Zenoh."""
     zenoh_connect: tuple[str, ...] = ()
     zenoh_listen: tuple[str, ...] = ()
+    zenoh_config_file: Path | None = None
+    """Zenoh's own configuration file to start from (TLS, user/password)."""
     tlog: Path | None = None
     """Where to record every frame sent and received (None: no tlog)."""
     home_lat_deg: float | None = None

@@ -117,7 +117,8 @@ class AutopilotServer:
             link.local = (sockname[0], sockname[1])
         if self.config.zenoh:
             self.pose = PosePublisher(self.config.uav, self.config.zenoh_connect,
-                                      self.config.zenoh_listen, self.log)
+                                      self.config.zenoh_listen, self.log,
+                                      self.config.zenoh_config_file)
         self._wall0 = time.monotonic()
         self._next_hb = self._wall0
         self._send_heartbeat()

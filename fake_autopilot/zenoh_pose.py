@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import logging
+from pathlib import Path
 from typing import Any
 
 __all__ = ["PosePublisher"]
@@ -15,7 +16,7 @@ class PosePublisher:
     """Publishes `sar_common.zenoh.Pose` samples; a no-op if Zenoh cannot be opened."""
 
     def __init__(self, uav: str, connect: tuple[str, ...], listen: tuple[str, ...],
-                 log: logging.Logger) -> None:
+                 log: logging.Logger, config_file: Path | None = None) -> None:
         self._log = log
         self._session: Any = None
         self._pub: Any = None
@@ -27,7 +28,8 @@ class PosePublisher:
             from sar_common.zenoh import Pose, alive_key, pose_key, zenoh_config
 
             self._pose_cls = Pose
-            self._session = zenoh.open(zenoh_config(list(connect), list(listen)))
+            self._session = zenoh.open(zenoh_config(list(connect), list(listen),
+                                                    config_file=config_file))
             self._pub = self._session.declare_publisher(pose_key(uav))
             self._token = self._session.liveliness().declare_token(alive_key(uav, PROCESS))
             self.key = pose_key(uav)

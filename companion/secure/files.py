@@ -2,17 +2,16 @@
 
 `SecureFiles.create(dir, ...)` makes, for drone `uav`:
 
-| file | what |
-|---|---|
-| `ca.pem` | the throwaway CA's certificate (its key is never written) |
-| `broker.pem`, `broker.key` | Mosquitto's TLS certificate |
-| `<process>.pem`, `<process>.key` | the Zenoh TLS certificate of rf-world, autopilot, companion, observer, ground |
-| `zenoh-<process>.json5` | that process's Zenoh configuration (mutual TLS, its user and password, the users dictionary) |
-| `zenoh-users.txt` | the Zenoh users dictionary (`user:password` lines) |
-| `mavlink.key` | the 32-byte MAVLink 2 signing secret |
-| `mosquitto.conf`, `mqtt-passwd`, `mqtt-acl` | the broker's configuration, hashed passwords, ACL |
-| `mqtt-drone.password`, `mqtt-ground.password` | the MQTT passwords of the drone and of the ground |
-| `ground.json` | what the ground needs to connect (no secrets: the paths of the files that hold them) |
+- `ca.pem`: the throwaway CA's certificate (its key is never written);
+- `broker.pem`, `broker.key`: Mosquitto's TLS certificate;
+- `<process>.pem`, `<process>.key`: the Zenoh TLS certificate of each of rf-world, autopilot,
+  companion, observer and ground;
+- `zenoh-<process>.json5`: that process's Zenoh configuration (mutual TLS, its user and
+  password, the users dictionary); `zenoh-users.txt`: the dictionary (`user:password` lines);
+- `mavlink.key`: the 32-byte MAVLink 2 signing secret;
+- `mosquitto.conf`, `mqtt-passwd`, `mqtt-acl`: the broker's configuration, hashed passwords,
+  ACL; `mqtt-drone.password`, `mqtt-ground.password`: the drone's and the ground's passwords;
+- `ground.json`: what the ground needs to connect (the paths of the secrets, not the secrets).
 
 Secrets are owner-readable only. `mount` writes the paths inside the files as they will be seen
 from elsewhere (a container that mounts `dir` at `mount`).
