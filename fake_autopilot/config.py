@@ -22,10 +22,10 @@ DEFAULT_LINKS: tuple[str, ...] = ("udpout://127.0.0.1:14540", "udpout://127.0.0.
 
 
 def parse_link_url(url: str) -> LinkUrl:
-    """A `--link` URL (`sar_common.mav.links` forms); the host must be an IP address or
-    localhost, since the autopilot binds and sends without name lookups."""
+    """A `--link` URL (`sar_common.mav.links` forms: udpin, udpout, tcpin, tcp; IP addresses
+    or host names, looked up by the server when the link opens and while not found)."""
     try:
-        return LinkUrl.parse(url, numeric_host=True)
+        return LinkUrl.parse(url)
     except links.LinkUrlError as exc:
         raise LinkUrlError(exc.url, exc.problem) from exc
 

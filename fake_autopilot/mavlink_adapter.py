@@ -43,7 +43,7 @@ from sar_common.mav.wire import (
     mavlink1_frame_len,
 )
 
-__all__ = ["Codec", "Encoder", "split_frames"]
+__all__ = ["Codec", "Encoder", "split_frames", "stream_cut"]
 
 _ACCEPTED_ONLY = frozenset({"ODOMETRY", "VISION_POSITION_ESTIMATE", "TIMESYNC",
                             "SYSTEM_TIME", "GPS_INPUT", "ATT_POS_MOCAP"})
@@ -95,6 +95,34 @@ def split_frames(data: bytes, counters: Counter[str]) -> list[bytes]:
             counters["garbage_bytes"] += 1
             i += 1
     return frames
+
+
+def stream_cut(buf: bytes | bytearray) -> int:
+    """How many leading bytes of a TCP byte stream are whole (frames, MAVLink 1 frames or
+    stray bytes): the rest, a frame still arriving, waits for more bytes."""
+    i, n = 0, len(buf)
+    while i < n:
+        b = buf[i]
+        if b == MAVLINK2_STX:
+            if i + 3 > n:
+                return i
+            if buf[i + 2] & ~INCOMPAT_SIGNED:      # not a real header: a stray byte
+                i += 1
+                continue
+            flen = frame_len(buf[i + 1], buf[i + 2])
+            if i + flen > n:
+                return i
+            i += flen
+        elif b == MAVLINK1_STX:
+            if i + 2 > n:
+                return i
+            flen = mavlink1_frame_len(buf[i + 1])
+            if i + flen > n:
+                return i
+            i += flen
+        else:
+            i += 1
+    return n
 
 
 def _s(v: Any) -> str:

@@ -9,18 +9,17 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
-import functools
 import json
 import logging
-import socket
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 from fake_autopilot.config import AutopilotConfig
 from fake_autopilot.core import Autopilot
 from fake_autopilot.mavlink_adapter import Codec, Encoder
 from fake_autopilot.protocol import Msg
+from fake_autopilot.transports import LinkTransport, open_transport
 from fake_autopilot.zenoh_pose import PosePublisher
 from rf_world.mission import Mission
 from sar_common.mav.links import LinkUrl
@@ -31,44 +30,27 @@ __all__ = ["AutopilotServer", "run"]
 
 POSE_PERIOD_S = 0.05        # sim seconds between Zenoh pose samples (20 Hz sim)
 HEARTBEAT_PERIOD_S = 1.0    # sim seconds (as SITL with speed-up), but never slower than 1 Hz wall
-MAX_PEERS = 8
-PEER_TIMEOUT_S = 30.0
 TICK_BUDGET_S = 0.05        # wall seconds of physics per tick before the clock gives up
 BEHIND_LIMIT_S = 0.25       # wall seconds behind before the simulated clock is reset
 TLOG_FLUSH_STEPS = 200
 
 
-class _Proto(asyncio.DatagramProtocol):
-    def __init__(self, server: AutopilotServer, link: int) -> None:
-        self.server = server
-        self.link = link
-
-    def datagram_received(self, data: bytes, addr: Any) -> None:
-        self.server.on_datagram(self.link, data, addr)
-
-    def error_received(self, exc: Exception) -> None:
-        # udpout with nobody listening yet: ICMP port unreachable. Harmless.
-        self.server.counters["send_errors"] += 1
-
-
 @dataclass
 class _Link:
-    """One MAVLink link. "out": we send to `host:port` (and answer whoever replies to our
-    socket), like PX4 SITL toward MAVSDK's `udpin://`. "in": we bind `host:port` (port 0 = any
-    free port) and answer every peer that has sent us a datagram, like a UDP server."""
+    """One MAVLink link: its transport (`transports`) and its own encoder (sequence, signing
+    link id)."""
 
     spec: LinkUrl
     encoder: Encoder
-    transport: asyncio.DatagramTransport | None = None
-    peers: dict[Any, float] = field(default_factory=dict)
-    local: tuple[str, int] = ("", 0)
+    io: LinkTransport
 
     @property
     def url(self) -> str:
-        scheme = "udpin" if self.spec.mode == "in" else "udpout"
-        if self.spec.mode == "in":
-            return f"{scheme}://{self.local[0]}:{self.local[1]}"
-        return f"{scheme}://{self.spec.host}:{self.spec.port}"
+        return self.io.url
+
+    @property
+    def local(self) -> tuple[str, int]:
+        return self.io.local
 
 
 class AutopilotServer:
@@ -82,13 +64,14 @@ class AutopilotServer:
         self.core = Autopilot(mission, config)
         key = config.signing_key
         self.codec = Codec(Verifier(key) if key is not None else None)
-        self.links = [_Link(spec, Encoder(signing=key, link_id=i))
+        self.counters = self.codec.counters
+        self.links = [_Link(spec, Encoder(signing=key, link_id=i),
+                            open_transport(i, spec, self.on_datagram, self.counters, self.log))
                       for i, spec in enumerate(config.links)]
         for i in range(len(self.links)):
             self.core.streams.add_link(i)
         self.tlog = TlogWriter(config.tlog) if config.tlog is not None else None
         self.pose: PosePublisher | None = None
-        self.counters = self.codec.counters
         self._dt = 1.0 / config.physics_rate_hz
         self._stop = asyncio.Event()
         self._wall0 = 0.0
@@ -102,19 +85,8 @@ class AutopilotServer:
 
     # ---- lifecycle ---------------------------------------------------------------------
     async def start(self) -> None:
-        loop = asyncio.get_running_loop()
-        for i, link in enumerate(self.links):
-            spec = link.spec
-            family = socket.AF_INET6 if ":" in spec.host else socket.AF_INET
-            if spec.mode == "in":
-                local = (spec.host, spec.port)
-            else:
-                local = ("::" if family == socket.AF_INET6 else "0.0.0.0", spec.bind_port)
-            transport, _ = await loop.create_datagram_endpoint(
-                functools.partial(_Proto, self, i), local_addr=local, family=family)
-            link.transport = transport
-            sockname = transport.get_extra_info("sockname")
-            link.local = (sockname[0], sockname[1])
+        for link in self.links:
+            await link.io.start()
         if self.config.zenoh:
             self.pose = PosePublisher(self.config.uav, self.config.zenoh_connect,
                                       self.config.zenoh_listen, self.log,
@@ -160,9 +132,7 @@ class AutopilotServer:
 
     def close(self) -> None:
         for link in self.links:
-            if link.transport is not None:
-                link.transport.close()
-                link.transport = None
+            link.io.close()
         if self.pose is not None:
             self.pose.close()
         if self.tlog is not None:
@@ -189,10 +159,7 @@ class AutopilotServer:
             return
         # With signing, only a peer that sent an accepted frame is answered.
         if msgs or self.codec.verifier is None:
-            if addr not in link.peers and len(link.peers) >= MAX_PEERS:
-                oldest = min(link.peers, key=link.peers.__getitem__)
-                del link.peers[oldest]
-            link.peers[addr] = now
+            link.io.admit(addr, now)
         if self.tlog is not None:
             t = time.time()
             for fr in frames:
@@ -211,19 +178,8 @@ class AutopilotServer:
 
     # ---- outbound ----------------------------------------------------------------------
     def _sendto(self, link: _Link, frame: bytes, now: float) -> None:
-        tr = link.transport
-        if tr is None:
+        if not link.io.send(frame, now):
             return
-        if link.spec.mode == "out":
-            tr.sendto(frame, (link.spec.host, link.spec.port))
-        else:
-            stale = [a for a, t in link.peers.items() if now - t > PEER_TIMEOUT_S]
-            for a in stale:
-                del link.peers[a]
-            if not link.peers:
-                return
-            for addr in link.peers:
-                tr.sendto(frame, addr)
         self.tx_frames += 1
         if self.tlog is not None:
             self.tlog.write(frame)
@@ -282,7 +238,7 @@ class AutopilotServer:
         built: dict[int, Msg | None] = {}
         for link_id, mid in core.streams.due(now, self.config.speed):
             link = self.links[link_id]
-            if link.spec.mode == "in" and not link.peers:
+            if not link.io.has_peers:
                 continue   # a server link nobody has talked to yet
             if mid not in built:
                 built[mid] = core.build(mid)

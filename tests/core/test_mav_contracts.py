@@ -39,14 +39,22 @@ from sar_common.mav.wire import frame_msg_id
     ("udpin://[::1]:14540", ("in", "::1", 14540, 0)),
     ("  udpout://localhost:14540 ", ("out", "localhost", 14540, 0)),
     ("udpout://autopilot:14540", ("out", "autopilot", 14540, 0)),   # a name, resolved on open
+    ("tcp:127.0.0.1:5760", ("out", "127.0.0.1", 5760, 0)),          # ArduPilot SITL, mavutil
+    ("tcp://autopilot:5760", ("out", "autopilot", 5760, 0)),
+    ("tcpout://autopilot:5760", ("out", "autopilot", 5760, 0)),
+    ("tcpin://0.0.0.0:5760", ("in", "0.0.0.0", 5760, 0)),
+    ("tcpin:5760", ("in", "0.0.0.0", 5760, 0)),
 ])
 def test_link_url_forms(url: str, want: tuple[str, str, int, int]) -> None:
     u = LinkUrl.parse(url)
     assert (u.mode, u.host, u.port, u.bind_port) == want
+    assert u.transport == ("tcp" if url.strip().lower().startswith("tcp") else "udp")
     assert LinkUrl.parse(str(u)) == u                    # str() is a URL that reads back
 
 
-@pytest.mark.parametrize("url", ["tcp://1.2.3.4:5", "udpout://127.0.0.1", "udpout://127.0.0.1:0",
+@pytest.mark.parametrize("url", ["sctp://1.2.3.4:5", "udpout://127.0.0.1", "udpout://127.0.0.1:0",
+                                 "tcp://1.2.3.4:0", "tcpin://0.0.0.0:5?bind=6",
+                                 "udpout://bad host:5",
                                  "udpout://127.0.0.1:99999", "garbage", "udpin://1.2.3.4:x",
                                  "udpin://1.2.3.4:5?bind=6", "udpout://1.2.3.4:5?bind=x",
                                  "udpout://1.2.3.4:5?hz=2"])

@@ -263,14 +263,19 @@ def test_unknown_command_is_unsupported_and_other_systems_ignored() -> None:
 @pytest.mark.parametrize("url,mode,port", [("udpout://127.0.0.1:14540", "out", 14540),
                                            ("udpin://0.0.0.0:0", "in", 0),
                                            ("udp:127.0.0.1:14550", "in", 14550),
-                                           ("udpout:127.0.0.1:14540?bind=14580", "out", 14540)])
+                                           ("udpout:127.0.0.1:14540?bind=14580", "out", 14540),
+                                           ("udpout://companion:14540", "out", 14540),
+                                           ("tcp:127.0.0.1:5760", "out", 5760),
+                                           ("tcpin://0.0.0.0:5760", "in", 5760)])
 def test_link_urls(url: str, mode: str, port: int) -> None:
     spec = parse_link_url(url)
     assert (spec.mode, spec.port) == (mode, port)
+    assert spec.transport == ("tcp" if url.startswith("tcp") else "udp")
 
 
-@pytest.mark.parametrize("url", ["tcp://1.2.3.4:5", "udpout://127.0.0.1", "udpin://nohost:5",
-                                 "udpout://127.0.0.1:0", "udpout://127.0.0.1:99999", "garbage"])
+@pytest.mark.parametrize("url", ["sctp://1.2.3.4:5", "udpout://127.0.0.1", "udpin://no_host!:5",
+                                 "udpout://127.0.0.1:0", "udpout://127.0.0.1:99999", "garbage",
+                                 "tcp://host:0", "tcpin://0.0.0.0:1?bind=3"])
 def test_bad_link_urls(url: str) -> None:
     with pytest.raises(LinkUrlError):
         parse_link_url(url)

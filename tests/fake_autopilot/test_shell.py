@@ -105,7 +105,7 @@ def test_default_links_are_px4_sitl_ports() -> None:
 
 @pytest.mark.parametrize("args,needle", [
     (["missing.yaml"], "missing.yaml"),
-    ([str(MISSION1), "--link", "tcp://1.2.3.4:5"], "--link"),
+    ([str(MISSION1), "--link", "sctp://1.2.3.4:5"], "--link"),
     ([str(MISSION1), "--speed", "0"], "--speed"),
     ([str(MISSION1), "--personality", "inav"], "--personality"),
 ])
