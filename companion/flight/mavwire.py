@@ -18,7 +18,6 @@ import asyncio
 import contextlib
 import logging
 import math
-import socket
 import threading
 import time
 from collections import deque
@@ -29,6 +28,7 @@ from typing import Any, Literal
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from companion.flight.wire_socket import LinkSocket
 from sar_common.mav.ids import MavAutopilot, MsgId
 from sar_common.mav.links import LinkUrl
 from sar_common.mav.signing import Refusal, SigningKey, Verifier, timestamp_now
@@ -147,8 +147,7 @@ class Wire:
         self._tlog = TlogWriter(tlog) if tlog is not None else None
         self._loop: asyncio.AbstractEventLoop | None = None
         self._loop_thread: int | None = None
-        self._sock: socket.socket | None = None
-        self._peer: tuple[str, int] | None = None
+        self._socket = LinkSocket(url, logger=logger)
         self._parser = mavlink.MAVLink(None)
         self._parser.robust_parsing = True
         self._out_parser = mavlink.MAVLink(None)
@@ -170,28 +169,10 @@ class Wire:
     def open(self) -> None:
         self._loop = asyncio.get_running_loop()
         self._loop_thread = threading.get_ident()
-        sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        sock.setblocking(False)
-        try:
-            if self.url.mode == "in":
-                sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-                sock.bind((self.url.host, self.url.port))
-            else:
-                sock.bind(("0.0.0.0", 0))
-                self._peer = (socket.gethostbyname(self.url.host), self.url.port)
-        except OSError as exc:
-            sock.close()
-            raise OSError(exc.errno, f"cannot open MAVLink link {self.url}: {exc.strerror}"
-                          ) from exc
-        self._sock = sock
-        self._loop.add_reader(sock.fileno(), self._readable)
+        self._socket.open(self._loop, self._received)
 
     def close(self) -> None:
-        if self._sock is not None:
-            if self._loop is not None and not self._loop.is_closed():
-                self._loop.remove_reader(self._sock.fileno())
-            self._sock.close()
-            self._sock = None
+        self._socket.close()
         for _, fut in self._waiters:
             if not fut.done():
                 fut.cancel()
@@ -205,33 +186,24 @@ class Wire:
 
     # -- receiving (the loop) ------------------------------------------------------------------
 
-    def _readable(self) -> None:
-        sock = self._sock
-        while sock is not None:
-            try:
-                data, addr = sock.recvfrom(65535)
-            except (BlockingIOError, InterruptedError):
-                return
-            except OSError as exc:  # e.g. ICMP port unreachable on a udpout link
-                self._log.debug("MAVLink socket: %s", exc)
-                return
-            msgs = self._parser.parse_buffer(data) or []
-            verifier = self._verifier
-            if verifier is not None:
-                msgs = [m for m in msgs if self._signed_ok(verifier, m)]
-            # A udpin link answers the vehicle: whoever last sent a frame as it (1/1), and with
-            # signing only a frame that passed; anyone else cannot divert our setpoints.
-            if self.url.mode == "in" and any(
-                    m.get_srcSystem() == 1 and m.get_srcComponent() == 1 for m in msgs):
-                self._peer = addr
-            if self.on_raw is not None and (verifier is None or msgs):
-                self.on_raw(data)
-            for msg in msgs:
-                if self._tlog is not None:
-                    self._tlog.write(bytes(msg.get_msgbuf()))
-                self._handle(msg)
-            if msgs and self._waiters:
-                self._check_waiters()
+    def _received(self, data: bytes, addr: Any) -> None:
+        """A datagram (or a chunk of a TCP stream) from the link, on the loop."""
+        msgs = self._parser.parse_buffer(data) or []
+        verifier = self._verifier
+        if verifier is not None:
+            msgs = [m for m in msgs if self._signed_ok(verifier, m)]
+        # A udpin link answers the vehicle: whoever last sent a frame as it (1/1), and with
+        # signing only a frame that passed; anyone else cannot divert our setpoints.
+        if any(m.get_srcSystem() == 1 and m.get_srcComponent() == 1 for m in msgs):
+            self._socket.follow(addr)
+        if self.on_raw is not None and (verifier is None or msgs):
+            self.on_raw(data)
+        for msg in msgs:
+            if self._tlog is not None:
+                self._tlog.write(bytes(msg.get_msgbuf()))
+            self._handle(msg)
+        if msgs and self._waiters:
+            self._check_waiters()
 
     def _signed_ok(self, verifier: Verifier, msg: Any) -> bool:
         refusal = verifier.check(bytes(msg.get_msgbuf()))
@@ -315,7 +287,6 @@ class Wire:
 
     def send_raw(self, frame: bytes) -> None:
         """Send one MAVLink frame (MAVSDK calls this from its thread)."""
-        sock, peer = self._sock, self._peer
         setpoint = None
         if frame_msg_id(frame) == _SETPOINT_ID:
             if self.hold_setpoints:
@@ -323,12 +294,7 @@ class Wire:
                 return
             with self._out_lock, contextlib.suppress(mavlink.MAVError):
                 setpoint = self._out_parser.decode(bytearray(frame))
-        if sock is None or peer is None:
-            return
-        try:
-            sock.sendto(frame, peer)
-        except OSError as exc:
-            self._log.debug("MAVLink send failed: %s", exc)
+        if not self._socket.send(frame):
             return
         now = time.monotonic()
         self.sent += 1
@@ -345,4 +311,4 @@ class Wire:
 
     @property
     def has_peer(self) -> bool:
-        return self._peer is not None
+        return self._socket.has_peer
