@@ -60,7 +60,7 @@ class Receiver:
 
     def __init__(self, mission: Mission, session: Any, *, uav: str = DEFAULT_UAV,
                  rng: np.random.Generator, logger: logging.Logger,
-                 silence_s: float = 3.0) -> None:
+                 silence_s: float = 3.0, pose_from_zenoh: bool = True) -> None:
         # Imported here so that `rf-world --help` stays light.
         from rf_world.radio import RadioScene
 
@@ -84,6 +84,7 @@ class Receiver:
         self._sub: Any = None
         self._pub: Any = None
         self._token: Any = None
+        self._pose_from_zenoh = pose_from_zenoh
 
     def warm_up(self) -> None:
         """Evaluate the model once (JIT compilation happens here, not on the first pose)."""
@@ -94,7 +95,8 @@ class Receiver:
     def start(self) -> None:
         self.warm_up()
         self._pub = self._session.declare_publisher(rss_key(self.uav))
-        self._sub = self._session.declare_subscriber(pose_key(self.uav), self._on_pose)
+        if self._pose_from_zenoh:   # else poses come through `offer` (--pose-from mavlink:)
+            self._sub = self._session.declare_subscriber(pose_key(self.uav), self._on_pose)
         self._thread.start()
         self._token = self._session.liveliness().declare_token(alive_key(self.uav, PROCESS))
         self._log.info("rf-world serve: mission %s, uav %s: %s -> %s (%s receiver, %.4g Hz, "
@@ -130,6 +132,10 @@ class Receiver:
             self.stats.malformed += 1
             self._log.warning("dropped a malformed pose: %s", exc)
             return
+        self.offer(pose)
+
+    def offer(self, pose: Pose) -> None:
+        """A new pose from any source (any thread): the worker answers the newest one."""
         with self._lock:
             self.stats.poses += 1
             if self._pending is not None:
@@ -189,6 +195,13 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--silence-s", type=float, default=3.0,
                         help="log a warning when no pose arrived for this long (wall s)")
     parser.add_argument("--log-level", default="INFO", help="DEBUG, INFO, WARNING")
+    parser.add_argument("--pose-from", default="zenoh", metavar="SOURCE",
+                        help="where the pose comes from: zenoh (sar/<uav>/sim/pose, default) "
+                             "or mavlink:URL, an autopilot's LOCAL_POSITION_NED and ATTITUDE "
+                             "(e.g. mavlink:udpin://0.0.0.0:14551, mavlink:tcp:127.0.0.1:5762 "
+                             "for ArduPilot SITL, PX4 SITL's udp 14540/14550 forwarded)")
+    parser.add_argument("--mavlink-signing-key", metavar="FILE",
+                        help="with --pose-from mavlink: MAVLink 2 signing key (32 bytes)")
     add_zenoh_args(parser)
 
 
@@ -205,6 +218,11 @@ def run(args: argparse.Namespace) -> int:
     if args.silence_s <= 0:
         print("rf-world serve: --silence-s must be > 0", flush=True)
         return 2
+    try:
+        pose_link, pose_key_file = _pose_source(args)
+    except ValueError as exc:
+        print(f"rf-world serve: {exc}", flush=True)
+        return 2
     seed = mission.radio.seed if args.seed is None else args.seed
     stop = threading.Event()
 
@@ -218,18 +236,53 @@ def run(args: argparse.Namespace) -> int:
     except Exception as exc:  # zenoh raises its own ZError for bad endpoints
         print(f"rf-world serve: cannot open the Zenoh session: {exc}", flush=True)
         return 2
+    source = None
     try:
         with Receiver(mission, session, uav=args.uav, rng=np.random.default_rng(seed),
-                      logger=log, silence_s=args.silence_s) as receiver:
+                      logger=log, silence_s=args.silence_s,
+                      pose_from_zenoh=pose_link is None) as receiver:
+            if pose_link is not None:
+                from rf_world.pose_mavlink import MavlinkPose
+                x0, y0 = mission.uav.start
+                source = MavlinkPose(pose_link, origin_xy=(float(x0), float(y0)),
+                                     on_pose=receiver.offer, logger=log, signing=pose_key_file)
+                try:
+                    source.start()
+                except OSError as exc:
+                    print(f"rf-world serve: --pose-from: cannot open {pose_link}: {exc}",
+                          flush=True)
+                    return 2
+                log.info("pose from MAVLink %s (LOCAL_POSITION_NED + ATTITUDE)", pose_link)
             log.info("ready (seed %d)", seed)
             while not stop.wait(0.5):
                 pass
+            if source is not None:
+                source.stop()
+                log.info("MAVLink pose: %s", source.stats)
             s = receiver.stats
             log.info("stopping: %d poses, %d samples published, %d malformed dropped",
                      s.poses, s.published, s.malformed)
     finally:
         session.close()
     return 0
+
+
+def _pose_source(args: argparse.Namespace) -> tuple[Any, Any]:
+    """(link URL or None for Zenoh, signing key or None) of `--pose-from`; ValueError."""
+    from sar_common.mav.links import LinkUrl
+    from sar_common.mav.signing import SigningKey
+
+    source = args.pose_from
+    if source == "zenoh":
+        if args.mavlink_signing_key:
+            raise ValueError("--mavlink-signing-key needs --pose-from mavlink:URL")
+        return None, None
+    kind, _, url = source.partition(":")
+    if kind != "mavlink" or not url:
+        raise ValueError(f"--pose-from: expected zenoh or mavlink:URL, got {source!r}")
+    link = LinkUrl.parse(url)   # LinkUrlError is a ValueError naming the URL
+    key = SigningKey.load(args.mavlink_signing_key) if args.mavlink_signing_key else None
+    return link, key
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,0 +1,64 @@
+"""`rf-world serve --pose-from mavlink:URL`: the receiver follows an autopilot's
+LOCAL_POSITION_NED and ATTITUDE instead of the Zenoh ground truth, as beside a real PX4 or
+ArduPilot SITL. Here our autopilot stands in for one with its Zenoh pose switched off
+(`--no-zenoh`): the receiver is the only way the companion gets RSS, and the search must still
+find the victim (so poses, frame and heading are right)."""
+
+from __future__ import annotations
+
+import math
+import socket
+from pathlib import Path
+
+import pytest
+from conftest import FP2
+from flight_support import FLY_NO_RF_WORLD, Mosquitto, Proc
+from testkit import console_script, free_port
+
+from rf_world.pose_mavlink import plan_pose
+
+pytestmark = pytest.mark.timeout(240)
+
+
+def test_plan_frame_of_design_section_2() -> None:
+    # N = y - y0, E = x - x0, D = -z; yaw in rad -> heading in degrees clockwise from north.
+    assert plan_pose(3.0, 2.0, -1.5, math.pi / 2, (25.0, 5.0)) == (27.0, 8.0, 1.5, 90.0)
+    assert plan_pose(0.0, 0.0, 0.0, -math.pi / 2, (1.0, 1.0))[3] == pytest.approx(270.0)
+
+
+@pytest.mark.parametrize(("personality", "backend", "pose_link"), [
+    ("ardupilot", "pymavlink", "udp"),      # ArduPilot streams only when asked: we ask
+    ("px4", "mavsdk", "tcp"),
+])
+def test_search_with_pose_from_mavlink(tmp_path: Path, policies: dict[str, Path],
+                                       personality: str, backend: str, pose_link: str) -> None:
+    uav = f"m{personality}"
+    z_rf = free_port()
+    mav = free_port(socket.SOCK_DGRAM)
+    pose_port = free_port(socket.SOCK_DGRAM) if pose_link == "udp" else free_port()
+    rf_url, ap_url = (f"udpin://127.0.0.1:{pose_port}", f"udpout://localhost:{pose_port}") \
+        if pose_link == "udp" else (f"tcp:127.0.0.1:{pose_port}",
+                                    f"tcpin://127.0.0.1:{pose_port}")
+    broker = Mosquitto()
+    broker.start()
+    procs: list[Proc] = []
+    try:
+        procs.append(Proc([console_script("rf-world"), "serve", str(FP2), "--uav", uav,
+                           "--zenoh-listen", f"tcp/127.0.0.1:{z_rf}",
+                           "--pose-from", f"mavlink:{rf_url}"], tmp_path / "rf.log"))
+        procs.append(Proc([console_script("fake-autopilot"), str(FP2), "--personality",
+                           personality, "--speed", "20", "--no-zenoh", "--tlog", "none",
+                           "--link", f"udpout://127.0.0.1:{mav}", "--link", ap_url],
+                          tmp_path / "ap.log"))
+        fly = Proc([*FLY_NO_RF_WORLD, "--policy", str(policies["floorplan2"]), "--mission",
+                    str(FP2), "--link", f"udpin://127.0.0.1:{mav}", "--backend", backend,
+                    "--uav", uav, "--mqtt", broker.url, "--zenoh-connect",
+                    f"tcp/127.0.0.1:{z_rf}", "--out", str(tmp_path / "out"),
+                    "--connect-timeout-s", "60"], tmp_path / "fly.log")
+        procs.append(fly)
+        code = fly.wait(200)
+        assert code == 0, fly.text()[-3000:] + procs[0].text()[-2000:]   # 0: victim found
+    finally:
+        for p in reversed(procs):
+            p.stop()
+        broker.stop()
