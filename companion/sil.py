@@ -57,6 +57,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="give up on a flight after this many wall seconds")
     parser.add_argument("--cache-dir", help="policy cache (default ~/.cache/uav-rf-sar)")
     parser.add_argument("--no-mqtt", action="store_true", help="do not start a broker")
+    parser.add_argument("--secure", action="store_true",
+                        help="secure every link: MQTT over TLS with passwords and an ACL, Zenoh "
+                             "with mutual TLS and user/password, MAVLink 2 signing (pymavlink "
+                             "backend); makes a throwaway CA and secrets in the run directory "
+                             "and prints what the ground needs (companion/secure/stack.py)")
     parser.add_argument("--fly-arg", action="append", default=[], metavar="ARG",
                         help="extra argument for companion fly (repeatable), e.g. "
                              "--fly-arg=--samples=3")
@@ -200,6 +205,8 @@ class Stack:
     mavlink_port: int = field(default_factory=lambda: free_port(socket.SOCK_DGRAM))
     mqtt_port: int = field(default_factory=free_port)
     children: list[Child] = field(default_factory=list)
+    secure: Any = None
+    """`companion.secure.files.SecureFiles` of a `--secure` run (None: plain links)."""
 
     @property
     def zenoh_endpoint(self) -> str:
@@ -237,6 +244,9 @@ class Stack:
                              "--mqtt", f"mqtt://127.0.0.1:{self.mqtt_port}",
                              "--zenoh-connect", z, "--out", str(self.run_dir),
                              "--json", str(self.run_dir / "flight.json"), *self.fly_args]
+        if self.secure is not None:
+            from companion.secure.stack import secure_commands
+            cmds = secure_commands(cmds, self.secure, backend=self.backend)
         return cmds
 
     def start(self, name: str, args: list[str]) -> Child:
@@ -254,13 +264,13 @@ class Stack:
 class PoseWatcher:
     """Ground truth from Zenoh: every pose, and the liveliness of the processes."""
 
-    def __init__(self, endpoints: list[str], uav: str) -> None:
+    def __init__(self, endpoints: list[str], uav: str, config_file: Path | None = None) -> None:
         import zenoh
 
         from sar_common.zenoh import Pose, alive_key, pose_key, zenoh_config
 
         self._pose_cls = Pose
-        self.session = zenoh.open(zenoh_config(connect=endpoints))
+        self.session = zenoh.open(zenoh_config(connect=endpoints, config_file=config_file))
         self.poses: list[tuple[float, float, float]] = []
         self.alive: set[str] = set()
         self._lock = threading.Lock()
@@ -384,6 +394,12 @@ def run(args: argparse.Namespace) -> int:
     stack = Stack(mission_path=Path(args.mission), policy_path=policy, run_dir=run_dir,
                   uav=args.uav, speed=args.speed, personality=args.personality,
                   backend=args.backend, mqtt=not args.no_mqtt, fly_args=list(args.fly_arg))
+    endpoints, observer = stack.zenoh_endpoints, None
+    if args.secure:
+        from companion.secure.stack import prepare, secure_endpoints
+        stack.secure = prepare(run_dir, uav=stack.uav, mqtt_port=stack.mqtt_port)
+        endpoints = secure_endpoints(endpoints)
+        observer = stack.secure.zenoh_config("observer")
 
     def on_term(signum: int, _frame: FrameType | None) -> None:
         raise KeyboardInterrupt
@@ -392,7 +408,7 @@ def run(args: argparse.Namespace) -> int:
     watcher: PoseWatcher | None = None
     code = 1
     try:
-        watcher = PoseWatcher(stack.zenoh_endpoints, stack.uav)
+        watcher = PoseWatcher(endpoints, stack.uav, observer)
         code, wall_s = _fly(stack, watcher, args.timeout_s)
         stack.stop_all()  # first, so that the autopilot's closing statistics are in its log
         _summary(args, mission, stack, watcher, code, wall_s)
@@ -419,6 +435,10 @@ def _fly(stack: Stack, watcher: PoseWatcher, timeout_s: float) -> tuple[int, flo
     print(f"  Zenoh {stack.zenoh_endpoint}, MAVLink udp 127.0.0.1:{stack.mavlink_port}, "
           + (f"MQTT 127.0.0.1:{stack.mqtt_port}" if "mosquitto" in cmds else
              "no MQTT broker (mosquitto not installed or --no-mqtt)"))
+    if stack.secure is not None:
+        from companion.secure.stack import describe
+        print("\n".join(describe(stack.secure, backend=stack.backend,
+                                  zenoh_endpoint=stack.zenoh_endpoint)), flush=True)
     if "mosquitto" in cmds:
         stack.start("mosquitto", cmds["mosquitto"])
     rf = stack.start("rf-world", cmds["rf-world"])
@@ -535,6 +555,8 @@ def _summary(args: argparse.Namespace, mission: Any, stack: Stack, watcher: Pose
                            "mean_ratio": per_start["ratio"], "spl": per_start["spl"],
                            "wall_penetrations": pen},
                "run_dir": str(stack.run_dir), "exit_code": code}
+        if stack.secure is not None:
+            out["secure"] = stack.secure.ground_info()
         Path(args.json).write_text(json.dumps(out, indent=2))
 
 
