@@ -1,6 +1,8 @@
-"""docker-compose.yml without a Docker engine: it parses, every service's command runs with
-`--help` here, every flag parses with the real parsers, and the services agree on ports, Zenoh
-endpoints and keys, the drone id, the mission and the policy the Dockerfile trains."""
+"""docker-compose.yml (and docker-compose.secure.yml over it) without a Docker engine: they
+parse, every service's command runs with `--help` here, every flag parses with the real
+parsers, and the services agree on ports, Zenoh endpoints and keys, the drone id, the mission and
+the policy the Dockerfile trains; services reach each other by name. `tests/docker` runs the
+file for real."""
 
 from __future__ import annotations
 
@@ -14,15 +16,46 @@ from urllib.parse import urlsplit
 import pytest
 import yaml
 from flight_support import REPO
+from testkit import console_script
 
 COMPOSE = REPO / "docker-compose.yml"
+SECURE = REPO / "docker-compose.secure.yml"
 DOCKERFILE = REPO / "Dockerfile"
 APP = "/app"
+_VAR = re.compile(r"\$\{(\w+):-([^}]*)\}")
 
 
-@pytest.fixture(scope="module")
-def compose() -> dict:
-    data = yaml.safe_load(COMPOSE.read_text())
+def interpolate(value: object) -> object:
+    """Compose's `${VAR:-default}`, with the defaults (no variable set)."""
+    if isinstance(value, str):
+        return _VAR.sub(lambda m: m.group(2), value)
+    if isinstance(value, list):
+        return [interpolate(v) for v in value]
+    if isinstance(value, dict):
+        return {k: interpolate(v) for k, v in value.items()}
+    return value
+
+
+def merged(*files: Path) -> dict:
+    """The files merged as compose does for these keys (command replaced, volumes added)."""
+    out: dict = {}
+    for f in files:
+        data = interpolate(yaml.safe_load(f.read_text()))
+        assert "name" not in data, f"{f.name}: docker-compose v1 refuses a top-level name"
+        assert str(data["version"]).startswith("3")
+        for svc, conf in data["services"].items():
+            base = out.setdefault("services", {}).setdefault(svc, {})
+            for key, value in conf.items():
+                if key in ("volumes", "ports") and key in base:
+                    base[key] = [*base[key], *value]
+                else:
+                    base[key] = value
+    return out
+
+
+@pytest.fixture(scope="module", params=["plain", "secure"])
+def compose(request: pytest.FixtureRequest) -> dict:
+    data = merged(COMPOSE) if request.param == "plain" else merged(COMPOSE, SECURE)
     assert set(data["services"]) == {"mosquitto", "rf-world", "autopilot", "companion"}
     return data
 
@@ -50,15 +83,11 @@ def parsed(compose: dict, service: str) -> argparse.Namespace:
     raise AssertionError(f"unexpected command {cmd}")
 
 
-def ip(compose: dict, service: str) -> str:
-    return compose["services"][service]["networks"]["sil"]["ipv4_address"]
-
-
 @pytest.mark.parametrize("service", ["rf-world", "autopilot", "companion"])
 def test_every_command_runs_help_here(compose: dict, service: str) -> None:
     cmd = list(compose["services"][service]["command"])
-    exe = REPO / ".venv" / "bin" / cmd[0]
-    out = subprocess.run([str(exe), *cmd[1:], "--help"], capture_output=True, text=True,
+    exe = console_script(cmd[0])
+    out = subprocess.run([exe, *cmd[1:], "--help"], capture_output=True, text=True,
                          timeout=60, cwd=REPO)
     assert out.returncode == 0, out.stderr
     assert out.stdout.startswith("usage:")
@@ -67,7 +96,7 @@ def test_every_command_runs_help_here(compose: dict, service: str) -> None:
 def test_mosquitto_command(compose: dict) -> None:
     svc = compose["services"]["mosquitto"]
     assert svc["image"].startswith("eclipse-mosquitto:2")
-    assert svc["command"][0] == "mosquitto" and "1883:1883" in svc["ports"]
+    assert svc["command"][0] == "mosquitto" and "1883:1883" in svc["ports"]   # the defaults
     exe = shutil.which("mosquitto") or "/usr/sbin/mosquitto"
     if not Path(exe).exists():
         pytest.skip("mosquitto not installed")
@@ -84,19 +113,28 @@ def test_services_agree(compose: dict) -> None:
     assert local(rf.mission).is_file()
     # Zenoh: rf-world listens, the others connect to that very address and port.
     (listen,) = rf.zenoh_listen
-    port = listen.rsplit(":", 1)[1]
+    proto, port = listen.split("/", 1)[0], listen.rsplit(":", 1)[1]
     for who in (ap, fly):
         (connect,) = who.zenoh_connect
-        assert connect == f"tcp/{ip(compose, 'rf-world')}:{port}"
-    # MAVLink: the autopilot sends to the companion's address and the port it listens on.
+        assert connect == f"{proto}/rf-world:{port}"
+        assert who.zenoh_config == rf.zenoh_config or proto == "tls"
+    # MAVLink: the autopilot sends to the companion by name, to the port it listens on.
     (link,) = ap.link
     out = urlsplit(link)
     into = urlsplit(fly.link)
     assert (out.scheme, into.scheme) == ("udpout", "udpin")
-    assert out.hostname == ip(compose, "companion") and out.port == into.port
-    # MQTT: the companion reports to the broker's address and port.
+    assert out.hostname == "companion" and out.port == into.port
+    # MQTT: the companion reports to the broker by name.
     mq = urlsplit(fly.mqtt)
-    assert mq.hostname == ip(compose, "mosquitto") and mq.port == 1883
+    assert mq.hostname == "mosquitto" and mq.port in (1883, 8883)
+    secure = proto == "tls"
+    assert (mq.scheme == "mqtts") == secure and (ap.signing_key is not None) == secure
+    if secure:   # the files `companion secure-files --for-compose` makes, where it puts them
+        assert str(fly.signing_key) == str(ap.signing_key) == "/secure/mavlink.key"
+        assert fly.backend == "pymavlink" and mq.username == "drone-uav1"
+        for path in (rf.zenoh_config, ap.zenoh_config, fly.zenoh_config, fly.mqtt_ca,
+                     fly.mqtt_password_file):
+            assert path.startswith("/secure/")
     assert ap.personality in ("px4", "ardupilot") and fly.backend in ("mavsdk", "pymavlink")
 
 
