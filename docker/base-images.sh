@@ -45,8 +45,18 @@ if [[ ! -s "$CACHE" ]]; then
     mv "$CACHE.part" "$CACHE"
 fi
 
+# Import only when the image is not already this tarball: a new import is a new image id, which
+# would throw away every cached layer built on it.
+stamp=$(stat -c '%s-%Y' "$CACHE")-$ca_key
 for image in "${IMAGES[@]}"; do
+    have=$(docker image inspect -f '{{index .Config.Labels "uav-rf-sar.rootfs"}}' "$image" \
+           2>/dev/null || true)
+    if [[ "$have" == "$stamp" ]]; then
+        echo "$image is already $CACHE"
+        continue
+    fi
     docker import \
+        --change "LABEL uav-rf-sar.rootfs=$stamp" \
         --change 'ENV PATH=/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin' \
         --change 'ENV LANG=C.UTF-8' \
         --change 'CMD ["/bin/bash"]' \
