@@ -3,6 +3,7 @@
 # Where Docker Hub cannot be reached, docker/base-images.sh builds both base images from
 # Debian packages (debootstrap), so this file must work on the stock python:3.11-slim and on
 # Debian's python3 alike: the project goes into a virtual environment of its own.
+# Few layers on purpose: with the vfs storage driver (CI) every layer is a full copy.
 FROM python:3.11-slim
 
 ENV PYTHONUNBUFFERED=1 \
@@ -11,26 +12,23 @@ ENV PYTHONUNBUFFERED=1 \
     NUMBA_CACHE_DIR=/app/.numba-cache \
     XDG_CACHE_HOME=/app/.cache \
     PATH=/opt/venv/bin:$PATH
-
+# MAVLink (companion side, PX4 offboard API port) and Zenoh (rf-world listens).
+EXPOSE 14540/udp 7447/tcp
 WORKDIR /app
-RUN python3 -m venv /opt/venv
+
 # Dependencies first (a layer that survives source edits), then the project itself.
 COPY pyproject.toml README.md ./
-RUN python3 -c "import tomllib; d = tomllib.load(open('pyproject.toml', 'rb')); \
+RUN python3 -m venv /opt/venv \
+ && python3 -c "import tomllib; d = tomllib.load(open('pyproject.toml', 'rb')); \
 print('\n'.join(d['project']['dependencies']))" > /tmp/requirements.txt \
- && pip install -q -r /tmp/requirements.txt
-COPY sar_common sar_common
-COPY rf_world rf_world
-COPY fake_autopilot fake_autopilot
-COPY companion companion
-RUN pip install -q --no-deps .
-COPY missions missions
+ && pip install -q -r /tmp/requirements.txt && rm /tmp/requirements.txt
 
-# Train the policy the compose file flies at build time, so the companion starts flying at once
-# (same command a user types; deterministic under the mission's training seed). Others: run
+# The packages and missions (.dockerignore keeps tests, docs and local state out). Train the
+# policy the compose file flies at build time, so the companion starts flying at once (same
+# command a user types; deterministic under the mission's training seed); others: run
 # `companion train` in a container, or mount a policies directory.
-RUN mkdir -p policies \
+COPY . .
+RUN pip install -q --no-deps . \
+ && mkdir -p policies \
  && companion train missions/floorplan1.yaml --out policies/floorplan1.npz --no-progress
 
-# MAVLink (companion side, PX4 offboard API port), Zenoh (rf-world listens), MQTT over TLS.
-EXPOSE 14540/udp 7447/tcp

@@ -1,6 +1,6 @@
 """The `mavsdk` backend: the native MAVSDK binding (`mavsdk.asyncio`, MAVSDK 4.x).
 
-MAVSDK runs on a `raw://` connection: its outgoing frames go out through our UDP socket
+MAVSDK runs on a `raw://` connection: its outgoing frames go out through our socket (UDP or TCP)
 (`Wire.send_raw`, so they land in the .tlog and setpoints can be timed on the wire) and every
 datagram from the autopilot is passed to it unchanged. Everything else is plain MAVSDK:
 `Action` arms, takes off, lands and returns; `Offboard` streams the position setpoint at 20 Hz

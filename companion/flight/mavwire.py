@@ -1,7 +1,8 @@
-"""The MAVLink wire, shared by both link backends: UDP socket, decoding, vehicle state, .tlog.
+"""The MAVLink wire, shared by both link backends: the socket, decoding, vehicle state, .tlog.
 
 This is the one module that touches pymavlink (its MAVLink 2 codec, used as a library: no
-`mavutil`, no environment switches, no module globals). It owns the UDP socket to the autopilot
+`mavutil`, no environment switches, no module globals). It owns the link's socket (UDP or TCP,
+`wire_socket`; with MAVLink 2 signing when given a key) to the autopilot
 and turns the few messages the flight needs into typed values (`VehicleState`). Both backends
 read the vehicle from here: the pymavlink backend also sends through `Wire.send_msg`; the
 MAVSDK backend runs MAVSDK on a `raw://` connection whose bytes go through `Wire.send_raw`
@@ -122,7 +123,7 @@ class VehicleState:
 
 
 class Wire:
-    """The UDP link to the autopilot, on the running event loop.
+    """The link to the autopilot, on the running event loop.
 
     `on_message(msg)` callbacks run on the loop for every decoded message from the vehicle;
     `on_raw(datagram)` (MAVSDK's input) too. `hold_setpoints` drops outgoing position setpoints

@@ -5,8 +5,8 @@ user/password, MAVLink signing).
 
 Needs root, debootstrap and a running Docker engine (`.ci/run` starts `dockerd
 --storage-driver=vfs`); skipped without an engine, except under CI, where that is a failure.
-The world runs at SIL_SPEED 10 so the flights take seconds, not minutes; the times of each part
-are printed (pytest -s) and written to $SAR_DOCKER_TIMES if set.
+The world runs at SIL_SPEED 20 (as `companion sil`) so the flights take seconds, not minutes;
+the times of each part are printed (pytest -s) and written to $SAR_DOCKER_TIMES if set.
 """
 
 from __future__ import annotations
@@ -77,7 +77,7 @@ def up(project: str, files: list[str], env: dict[str, str], name: str) -> None:
 
 
 def test_compose_up_finds_the_victim(images: None, tmp_path: Path) -> None:
-    env = {"SIL_SPEED": "10", "SIL_FLIGHTS": str(tmp_path / "flights"),
+    env = {"SIL_SPEED": "20", "SIL_FLIGHTS": str(tmp_path / "flights"),
            "SIL_MQTT_PORT": str(free_port())}
     up(f"sar{os.getpid()}", ["docker-compose.yml"], env, "compose up, floorplan1 (plain)")
     assert list((tmp_path / "flights").glob("*/flight.jsonl"))
@@ -88,7 +88,7 @@ def test_secure_compose_up_finds_the_victim(images: None, tmp_path: Path) -> Non
     made = subprocess.run([console_script("companion"), "secure-files", str(secure),
                            "--for-compose"], capture_output=True, text=True, timeout=120)
     assert made.returncode == 0, made.stderr
-    env = {"SIL_SPEED": "10", "SIL_FLIGHTS": str(tmp_path / "flights"),
+    env = {"SIL_SPEED": "20", "SIL_FLIGHTS": str(tmp_path / "flights"),
            "SIL_SECURE": str(secure), "SIL_MQTT_PORT": str(free_port()),
            "SIL_MQTTS_PORT": str(free_port())}
     up(f"sars{os.getpid()}", ["docker-compose.yml", "docker-compose.secure.yml"], env,

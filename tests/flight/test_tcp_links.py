@@ -18,6 +18,8 @@ pytestmark = pytest.mark.timeout(240)
 @pytest.mark.parametrize(("personality", "backend", "ap_link", "fly_link"), [
     ("px4", "mavsdk", "tcpin://127.0.0.1:{port}", "tcp://127.0.0.1:{port}"),
     ("ardupilot", "pymavlink", "tcp:localhost:{port}", "tcpin://127.0.0.1:{port}"),
+    ("px4", "pymavlink", "tcpin://0.0.0.0:{port}", "tcp:localhost:{port}"),
+    ("ardupilot", "mavsdk", "tcp://127.0.0.1:{port}", "tcpin:127.0.0.1:{port}"),
 ])
 def test_search_over_tcp(tmp_path: Path, policies: dict[str, Path], personality: str,
                          backend: str, ap_link: str, fly_link: str) -> None:
