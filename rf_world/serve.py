@@ -269,8 +269,8 @@ def run(args: argparse.Namespace) -> int:
 
 def _pose_source(args: argparse.Namespace) -> tuple[Any, Any]:
     """(link URL or None for Zenoh, signing key or None) of `--pose-from`; ValueError."""
-    from sar_common.mav.links import LinkUrl
-    from sar_common.mav.signing import SigningKey
+    from sar_common.mav.links import LinkUrl, LinkUrlError
+    from sar_common.mav.signing import SigningKey, SigningKeyError
 
     source = args.pose_from
     if source == "zenoh":
@@ -280,8 +280,14 @@ def _pose_source(args: argparse.Namespace) -> tuple[Any, Any]:
     kind, _, url = source.partition(":")
     if kind != "mavlink" or not url:
         raise ValueError(f"--pose-from: expected zenoh or mavlink:URL, got {source!r}")
-    link = LinkUrl.parse(url)   # LinkUrlError is a ValueError naming the URL
-    key = SigningKey.load(args.mavlink_signing_key) if args.mavlink_signing_key else None
+    try:
+        link = LinkUrl.parse(url)
+    except LinkUrlError as exc:
+        raise ValueError(f"--pose-from mavlink:{url}: {exc.problem}") from exc
+    try:
+        key = SigningKey.load(args.mavlink_signing_key) if args.mavlink_signing_key else None
+    except SigningKeyError as exc:
+        raise ValueError(f"--mavlink-signing-key {exc.path}: {exc.problem}") from exc
     return link, key
 
 

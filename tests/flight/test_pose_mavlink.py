@@ -62,3 +62,18 @@ def test_search_with_pose_from_mavlink(tmp_path: Path, policies: dict[str, Path]
         for p in reversed(procs):
             p.stop()
         broker.stop()
+
+
+@pytest.mark.parametrize(("args", "needle"), [
+    (("--pose-from", "serial"), "--pose-from: expected zenoh or mavlink:URL"),
+    (("--pose-from", "mavlink:sctp://x:1"), "--pose-from mavlink:sctp://x:1"),
+    (("--pose-from", "mavlink:udpin://0.0.0.0:0", "--mavlink-signing-key", "/no/key"),
+     "--mavlink-signing-key /no/key"),
+    (("--mavlink-signing-key", "/no/key"), "needs --pose-from mavlink"),
+])
+def test_bad_pose_source_is_exit_2(args: tuple[str, ...], needle: str) -> None:
+    import subprocess
+    out = subprocess.run([console_script("rf-world"), "serve", str(FP2), *args],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2
+    assert needle in out.stdout + out.stderr and "Traceback" not in out.stderr
