@@ -60,13 +60,19 @@ def test_sil_flies_and_cleans_up(tmp_path: Path, policies: dict[str, Path]) -> N
                "no process left")
 
 
+def _default_sigint() -> None:
+    """Ctrl-C as at a terminal: a shell without job control starts background commands (a CI
+    runner's, say) with SIGINT ignored, and the child would inherit that."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_sil_ctrl_c_leaves_nothing(tmp_path: Path, policies: dict[str, Path]) -> None:
     out = tmp_path / "runs"
     uav = f"ctrlc{os.getpid()}"  # on every child's command line (rf-world's too)
     proc = subprocess.Popen([*SIL, str(FP2), "--policy", str(policies["floorplan2"]),
                              "--speed", "5", "--out", str(out), "--uav", uav], cwd=REPO,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                            start_new_session=True)
+                            start_new_session=True, preexec_fn=_default_sigint)
     try:
         assert proc.stdout is not None
         deadline = time.monotonic() + 90
