@@ -39,7 +39,10 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     hosts = tuple(args.host or ("localhost", "127.0.0.1"))
-    mount, mqtt_host, bind, run_as = args.mount, args.mqtt_host, "127.0.0.1", None
+    mount: str | None = args.mount
+    mqtt_host: str = args.mqtt_host
+    bind: str | None = "127.0.0.1"
+    run_as: str | None = None
     if args.for_compose:
         hosts = tuple(dict.fromkeys((*COMPOSE_HOSTS, *(args.host or ()))))
         mount, mqtt_host, bind, run_as = mount or "/secure", "mosquitto", None, "root"
