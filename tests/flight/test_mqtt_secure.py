@@ -214,3 +214,27 @@ def test_fly_mqtt_flags_exit_2_without_leaking(policies: dict[str, Path],
     assert out.returncode == 2, out.stderr
     assert needle in out.stderr and "Traceback" not in out.stderr
     assert "s3cret-pw" not in out.stderr + out.stdout
+
+
+def test_secure_files_for_compose(tmp_path: Path) -> None:
+    """`companion secure-files DIR --for-compose`: the files docker-compose.secure.yml mounts,
+    secrets owner-only, paths as the containers see them, no secret on stdout."""
+    from testkit import console_script
+    d = tmp_path / "secure"
+    out = subprocess.run([console_script("companion"), "secure-files", str(d), "--for-compose"],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    info = json.loads(out.stdout)
+    assert info["mqtt"]["url"] == "mqtts://ground@mosquitto:8883"
+    for secret in ("mavlink.key", "mqtt-drone.password", "mqtt-ground.password",
+                   "zenoh-users.txt", "broker.key", "rf-world.key", "zenoh-companion.json5"):
+        assert (d / secret).stat().st_mode & 0o077 == 0, secret
+        if secret.endswith("password"):
+            assert (d / secret).read_text().strip() not in out.stdout
+    conf = (d / "mosquitto.conf").read_text()
+    assert "allow_anonymous false" in conf and "/secure/mqtt-acl" in conf
+    zconf = json.loads((d / "zenoh-companion.json5").read_text())
+    assert zconf["transport"]["link"]["tls"]["root_ca_certificate"] == "/secure/ca.pem"
+    bad = subprocess.run([console_script("companion"), "secure-files", str(tmp_path / "x"),
+                          "--mqtt-port", "0"], capture_output=True, text=True, timeout=60)
+    assert bad.returncode == 2 and "--mqtt-port" in bad.stderr
