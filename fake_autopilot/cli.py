@@ -19,6 +19,8 @@ from fake_autopilot.config import DEFAULT_LINKS, AutopilotConfig, parse_link_url
 from fake_autopilot.errors import FakeAutopilotError
 from rf_world.errors import MissionError
 from rf_world.mission import load_mission
+from sar_common.mav.signing import SigningKey, SigningKeyError
+from sar_common.zenoh_security import ZenohConfigError
 
 __all__ = ["main", "build_parser", "config_from_args"]
 
@@ -44,6 +46,7 @@ def build_parser() -> argparse.ArgumentParser:
     except ImportError:  # sar_common not installed: keep the flags anyway
         ap.add_argument("--zenoh-connect", action="append", default=[], metavar="ENDPOINT")
         ap.add_argument("--zenoh-listen", action="append", default=[], metavar="ENDPOINT")
+        ap.add_argument("--zenoh-config", default=None, metavar="FILE")
     ap.add_argument("--no-zenoh", action="store_true",
                     help="do not open a Zenoh session (no pose, no liveliness token)")
     ap.add_argument("--tlog", default=None, metavar="PATH",
@@ -60,8 +63,10 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--ardupilot-streams", action="store_true",
                     help="ardupilot: stream telemetry unprompted (the real one waits for "
                          "SET_MESSAGE_INTERVAL / REQUEST_DATA_STREAM)")
-    ap.add_argument("--offboard-warmup", type=float, default=1.0, metavar="S",
-                    help="px4: wall seconds of > 2 Hz setpoints before OFFBOARD (default 1)")
+    ap.add_argument("--offboard-warmup", type=float, default=0.0, metavar="S",
+                    help="px4: also require S wall seconds of > 2 Hz setpoints before OFFBOARD "
+                         "(default 0: one setpoint within COM_OF_LOSS_T is enough, as in "
+                         "PX4's OffboardChecks)")
     ap.add_argument("--offboard-loss-land", type=float, default=5.0, metavar="S",
                     help="px4: wall seconds of hold after setpoint loss before landing")
     ap.add_argument("--companion-timeout", type=float, default=3.0, metavar="S",
@@ -75,6 +80,11 @@ def build_parser() -> argparse.ArgumentParser:
                     help="horizontal speed limit (default: the mission's uav.speed_mps)")
     ap.add_argument("--physics-rate", type=float, default=100.0, metavar="HZ",
                     help="physics steps per simulated second (default 100)")
+    ap.add_argument("--signing-key", type=Path, default=None, metavar="FILE",
+                    help="MAVLink 2 signing with the 32-byte secret in FILE (raw, or 64 hex "
+                         "digits): every frame sent is signed; unsigned, wrongly signed and "
+                         "replayed frames are refused, counted (FAKE_SIG_* parameters) and "
+                         "reported (one STATUSTEXT a second at most)")
     ap.add_argument("-v", "--verbose", action="store_true")
     return ap
 
@@ -92,14 +102,25 @@ def config_from_args(args: argparse.Namespace) -> AutopilotConfig:
     return AutopilotConfig(
         personality=args.personality, speed=args.speed, links=links, uav=args.uav,
         zenoh=not args.no_zenoh, zenoh_connect=tuple(args.zenoh_connect),
-        zenoh_listen=tuple(args.zenoh_listen), tlog=tlog, home_lat_deg=args.home_lat,
+        zenoh_listen=tuple(args.zenoh_listen), zenoh_config_file=_zenoh_file(args),
+        tlog=tlog, home_lat_deg=args.home_lat,
         home_lon_deg=args.home_lon, home_alt_m=args.home_alt, slow_ekf=args.slow_ekf,
         ardupilot_streams=args.ardupilot_streams, offboard_warmup_s=args.offboard_warmup,
         offboard_loss_land_s=args.offboard_loss_land,
         companion_timeout_s=args.companion_timeout,
         companion_loss_action=args.companion_loss_action,
         battery_endurance_s=args.battery_endurance, battery_start_pct=args.battery_start,
-        max_speed_mps=args.max_speed, physics_rate_hz=args.physics_rate)
+        max_speed_mps=args.max_speed, physics_rate_hz=args.physics_rate,
+        signing_key=SigningKey.load(args.signing_key) if args.signing_key else None)
+
+
+def _zenoh_file(args: argparse.Namespace) -> Path | None:
+    """`--zenoh-config`, checked now (a bad file is bad input, not a warning later)."""
+    if not args.zenoh_config or args.no_zenoh:
+        return None
+    from sar_common.zenoh_security import load_config_file
+    load_config_file(args.zenoh_config)
+    return Path(args.zenoh_config)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -111,7 +132,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         mission = load_mission(args.mission)
         config = config_from_args(args)
-    except (MissionError, FakeAutopilotError) as exc:
+    except (MissionError, FakeAutopilotError, SigningKeyError, ZenohConfigError) as exc:
         print(f"fake-autopilot: error: {exc}", file=sys.stderr)
         return 2
     except OSError as exc:

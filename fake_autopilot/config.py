@@ -10,6 +10,7 @@ from typing import Literal
 from fake_autopilot.errors import ConfigError, LinkUrlError
 from sar_common.mav import links
 from sar_common.mav.links import LinkUrl
+from sar_common.mav.signing import SigningKey
 
 __all__ = ["DEFAULT_LINKS", "AutopilotConfig", "LinkUrl", "parse_link_url"]
 
@@ -21,10 +22,10 @@ DEFAULT_LINKS: tuple[str, ...] = ("udpout://127.0.0.1:14540", "udpout://127.0.0.
 
 
 def parse_link_url(url: str) -> LinkUrl:
-    """A `--link` URL (`sar_common.mav.links` forms); the host must be an IP address or
-    localhost, since the autopilot binds and sends without name lookups."""
+    """A `--link` URL (`sar_common.mav.links` forms: udpin, udpout, tcpin, tcp; IP addresses
+    or host names, looked up by the server when the link opens and while not found)."""
     try:
-        return LinkUrl.parse(url, numeric_host=True)
+        return LinkUrl.parse(url)
     except links.LinkUrlError as exc:
         raise LinkUrlError(exc.url, exc.problem) from exc
 
@@ -46,6 +47,8 @@ class AutopilotConfig:
     """Publish the ground-truth pose and the liveliness token on Zenoh."""
     zenoh_connect: tuple[str, ...] = ()
     zenoh_listen: tuple[str, ...] = ()
+    zenoh_config_file: Path | None = None
+    """Zenoh's own configuration file to start from (TLS, user/password)."""
     tlog: Path | None = None
     """Where to record every frame sent and received (None: no tlog)."""
     home_lat_deg: float | None = None
@@ -59,8 +62,9 @@ class AutopilotConfig:
     ardupilot_streams: bool = False
     """ArduPilot only: stream telemetry unprompted like PX4 (the real one waits for
     SET_MESSAGE_INTERVAL)."""
-    offboard_warmup_s: float = 1.0
-    """PX4: setpoints must have streamed at > 2 Hz this long (wall s) before OFFBOARD is taken."""
+    offboard_warmup_s: float = 0.0
+    """PX4: 0 (PX4's code): a setpoint within COM_OF_LOSS_T is enough for OFFBOARD; > 0: the
+    setpoints must also have streamed at > 2 Hz this long (wall s) first."""
     offboard_loss_land_s: float = 5.0
     """PX4: wall seconds in the offboard-loss hold before the vehicle lands (the hold itself
     starts after COM_OF_LOSS_T, a parameter, without setpoints)."""
@@ -75,6 +79,9 @@ class AutopilotConfig:
     """Horizontal speed limit (m/s); None: the mission's `uav.speed_mps`."""
     physics_rate_hz: float = 100.0
     """Physics steps per simulated second."""
+    signing_key: SigningKey | None = None
+    """MAVLink 2 signing: sign every frame sent and refuse every frame received that is
+    unsigned, wrongly signed or replayed (None: no signing, as the real SITLs by default)."""
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.speed) and 0.01 <= self.speed <= 10000):

@@ -15,15 +15,18 @@ import sys
 import time
 from pathlib import Path
 
-from companion.flight.link import BACKENDS, open_link
+from companion.flight.link import BACKENDS, SIGNING_UNSUPPORTED, open_link
 from companion.flight.mavwire import LinkUrl
 from companion.flight.mission_file import FlightMission, MissionFileError
 from companion.flight.mqtt import BrokerUrl, Reporter
+from companion.flight.mqtt_auth import MqttAuth, add_mqtt_auth_args, mqtt_auth
 from companion.flight.rss import RssInput
 from companion.flight.runner import Flight, FlightOptions, FlightResult
 from companion.policy import Policy, PolicyError, PolicyExpectation, load_policy
 from sar_common.logs import configure_logging
+from sar_common.mav.signing import SigningKey, SigningKeyError
 from sar_common.zenoh import DEFAULT_UAV, add_zenoh_args, open_session, rss_key
+from sar_common.zenoh_security import load_config_file
 
 __all__ = ["configure", "run"]
 
@@ -39,8 +42,15 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help=f"MAVLink link to the autopilot (default {DEFAULT_LINK})")
     parser.add_argument("--backend", choices=BACKENDS, default="mavsdk",
                         help="MAVLink library (default mavsdk)")
+    parser.add_argument("--signing-key", metavar="FILE",
+                        help="MAVLink 2 signing with the 32-byte secret in FILE (raw or 64 hex "
+                             "digits): sign what we send, drop what the vehicle sends unsigned, "
+                             "wrongly signed or replayed (pymavlink backend only)")
     parser.add_argument("--mqtt", default="mqtt://127.0.0.1:1883",
-                        help="MQTT broker of the ground station (default mqtt://127.0.0.1:1883)")
+                        help="MQTT broker of the ground station: mqtt://[USER@]HOST[:PORT] or, "
+                             "over TLS, mqtts://USER@HOST[:8883] (default "
+                             "mqtt://127.0.0.1:1883)")
+    add_mqtt_auth_args(parser)
     parser.add_argument("--uav", default=DEFAULT_UAV, help="drone id in Zenoh keys and MQTT")
     parser.add_argument("--out", default="flights",
                         help="directory for the flight log, tlog and trajectory PNG")
@@ -106,8 +116,14 @@ def run(args: argparse.Namespace) -> int:
         policy = load_policy(args.policy, expect)
         options = _options(args, mission)
         broker = BrokerUrl.parse(args.mqtt)
+        auth = mqtt_auth(args, broker)
         LinkUrl.parse(args.link)
-    except (PolicyError, MissionFileError, ValueError) as exc:
+        signing = SigningKey.load(args.signing_key) if args.signing_key else None
+        if args.zenoh_config:
+            load_config_file(args.zenoh_config)
+        if signing is not None and args.backend in SIGNING_UNSUPPORTED:
+            raise ValueError(f"--signing-key: {SIGNING_UNSUPPORTED[args.backend]}")
+    except (PolicyError, MissionFileError, SigningKeyError, ValueError) as exc:
         print(f"companion fly: {exc}", file=sys.stderr)
         return 2
     log.debug("flight options: %s", options)
@@ -115,7 +131,8 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out) / f"{args.uav}-{stamp}"
     out.mkdir(parents=True, exist_ok=True)
     try:
-        result = asyncio.run(_fly(args, policy, mission, options, broker, out, log))
+        result, signing_refused = asyncio.run(
+            _fly(args, policy, mission, options, broker, auth, out, log, signing))
     except OSError as exc:
         print(f"companion fly: {exc}", file=sys.stderr)
         return 2
@@ -124,14 +141,20 @@ def run(args: argparse.Namespace) -> int:
         return 1
     _report(result, log)
     if args.json:
-        Path(args.json).write_text(json.dumps(result.summary(), indent=2))
+        summary = result.summary()
+        if signing is not None:
+            summary["signing_refused"] = signing_refused
+        Path(args.json).write_text(json.dumps(summary, indent=2))
     return result.exit_code
 
 
 async def _fly(args: argparse.Namespace, policy: Policy, mission: FlightMission | None,
-               options: FlightOptions, broker: BrokerUrl, out: Path,
-               log: logging.Logger) -> FlightResult:
-    link = open_link(args.backend, args.link, logger=log, tlog=out / "link.tlog")
+               options: FlightOptions, broker: BrokerUrl, auth: MqttAuth, out: Path,
+               log: logging.Logger, signing: SigningKey | None
+               ) -> tuple[FlightResult, dict[str, int]]:
+    """Fly; the result and the vehicle's frames the signing check dropped, by reason."""
+    link = open_link(args.backend, args.link, logger=log, tlog=out / "link.tlog",
+                     signing=signing)
     session = open_session(args)
     rss = RssInput(session, rss_key(args.uav), loop=asyncio.get_running_loop(), logger=log)
     rss.start()
@@ -141,7 +164,8 @@ async def _fly(args: argparse.Namespace, policy: Policy, mission: FlightMission 
     loop = asyncio.get_running_loop()
     main_task = asyncio.current_task()
     try:
-        async with Reporter(url=broker, uav=args.uav, logger=log) as reporter:
+        async with Reporter(url=broker, uav=args.uav, logger=log, password=auth.password,
+                            tls_context=auth.tls_context) as reporter:
             await link.open()
             flight = Flight(policy=policy, link=link, rss=rss, reporter=reporter,
                             options=options, logger=log, log_path=out / "flight.jsonl",
@@ -170,6 +194,8 @@ async def _fly(args: argparse.Namespace, policy: Policy, mission: FlightMission 
         session.close()
     if rss.dropped:
         log.warning("%d malformed RSS sample(s) were dropped", rss.dropped)
+    if any(link.wire.refused.values()):
+        log.warning("MAVLink signing: dropped from the vehicle's link: %s", link.wire.refused)
     if mission is not None:
         from companion.flight.plot import plot_trajectory
 
@@ -178,7 +204,7 @@ async def _fly(args: argparse.Namespace, policy: Policy, mission: FlightMission 
             trace_xy=flight.trace_xy, cells=result.cells, estimate_xy=result.estimate_xy,
             title=f"{mission.name}: {result.outcome}, {result.steps} steps, "
                   f"{result.path_m:.1f} m ({args.backend} x {link.state.personality})"))
-    return result
+    return result, dict(link.wire.refused)
 
 
 def _report(result: FlightResult, log: logging.Logger) -> None:

@@ -1,7 +1,8 @@
-"""The MAVLink wire, shared by both link backends: UDP socket, decoding, vehicle state, .tlog.
+"""The MAVLink wire, shared by both link backends: the socket, decoding, vehicle state, .tlog.
 
 This is the one module that touches pymavlink (its MAVLink 2 codec, used as a library: no
-`mavutil`, no environment switches, no module globals). It owns the UDP socket to the autopilot
+`mavutil`, no environment switches, no module globals). It owns the link's socket (UDP or TCP,
+`wire_socket`; with MAVLink 2 signing when given a key) to the autopilot
 and turns the few messages the flight needs into typed values (`VehicleState`). Both backends
 read the vehicle from here: the pymavlink backend also sends through `Wire.send_msg`; the
 MAVSDK backend runs MAVSDK on a `raw://` connection whose bytes go through `Wire.send_raw`
@@ -18,7 +19,6 @@ import asyncio
 import contextlib
 import logging
 import math
-import socket
 import threading
 import time
 from collections import deque
@@ -29,8 +29,10 @@ from typing import Any, Literal
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from companion.flight.wire_socket import LinkSocket
 from sar_common.mav.ids import MavAutopilot, MsgId
 from sar_common.mav.links import LinkUrl
+from sar_common.mav.signing import Refusal, SigningKey, Verifier, timestamp_now
 from sar_common.mav.tlog import TlogWriter
 from sar_common.mav.wire import frame_msg_id
 
@@ -121,15 +123,20 @@ class VehicleState:
 
 
 class Wire:
-    """The UDP link to the autopilot, on the running event loop.
+    """The link to the autopilot, on the running event loop.
 
     `on_message(msg)` callbacks run on the loop for every decoded message from the vehicle;
     `on_raw(datagram)` (MAVSDK's input) too. `hold_setpoints` drops outgoing position setpoints
     while the link is considered lost, whoever produced them.
+
+    With `signing`, every frame `send_msg` sends is signed (MAVLink 2 signing, link id 0) and
+    every received frame that is unsigned, wrongly signed or replayed is dropped before anything
+    reads it, counted in `refused` by reason (`Refusal`).
     """
 
     def __init__(self, url: LinkUrl, *, logger: logging.Logger, tlog: Path | None = None,
-                 source_system: int = 1, source_component: int = 191) -> None:
+                 source_system: int = 1, source_component: int = 191,
+                 signing: SigningKey | None = None) -> None:
         self.url = url
         self.state = VehicleState()
         self.statustexts: deque[StatusText] = deque(maxlen=200)
@@ -141,8 +148,7 @@ class Wire:
         self._tlog = TlogWriter(tlog) if tlog is not None else None
         self._loop: asyncio.AbstractEventLoop | None = None
         self._loop_thread: int | None = None
-        self._sock: socket.socket | None = None
-        self._peer: tuple[str, int] | None = None
+        self._socket = LinkSocket(url, logger=logger)
         self._parser = mavlink.MAVLink(None)
         self._parser.robust_parsing = True
         self._out_parser = mavlink.MAVLink(None)
@@ -150,6 +156,11 @@ class Wire:
         self._out_lock = threading.Lock()
         self.mav = mavlink.MAVLink(self, srcSystem=source_system, srcComponent=source_component)
         self.mav.robust_parsing = True
+        self._verifier = Verifier(signing) if signing is not None else None
+        self.refused: dict[str, int] = {r.value: 0 for r in Refusal} if signing else {}
+        if signing is not None:
+            self.mav.signing.secret_key = signing.secret
+            self.mav.signing.sign_outgoing = True
         self._waiters: list[tuple[Callable[[], bool], asyncio.Future[None]]] = []
         self.sent = 0
         self.dropped_setpoints = 0
@@ -159,28 +170,10 @@ class Wire:
     def open(self) -> None:
         self._loop = asyncio.get_running_loop()
         self._loop_thread = threading.get_ident()
-        sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        sock.setblocking(False)
-        try:
-            if self.url.mode == "in":
-                sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-                sock.bind((self.url.host, self.url.port))
-            else:
-                sock.bind(("0.0.0.0", 0))
-                self._peer = (socket.gethostbyname(self.url.host), self.url.port)
-        except OSError as exc:
-            sock.close()
-            raise OSError(exc.errno, f"cannot open MAVLink link {self.url}: {exc.strerror}"
-                          ) from exc
-        self._sock = sock
-        self._loop.add_reader(sock.fileno(), self._readable)
+        self._socket.open(self._loop, self._received)
 
     def close(self) -> None:
-        if self._sock is not None:
-            if self._loop is not None and not self._loop.is_closed():
-                self._loop.remove_reader(self._sock.fileno())
-            self._sock.close()
-            self._sock = None
+        self._socket.close()
         for _, fut in self._waiters:
             if not fut.done():
                 fut.cancel()
@@ -194,27 +187,31 @@ class Wire:
 
     # -- receiving (the loop) ------------------------------------------------------------------
 
-    def _readable(self) -> None:
-        sock = self._sock
-        while sock is not None:
-            try:
-                data, addr = sock.recvfrom(65535)
-            except (BlockingIOError, InterruptedError):
-                return
-            except OSError as exc:  # e.g. ICMP port unreachable on a udpout link
-                self._log.debug("MAVLink socket: %s", exc)
-                return
-            if self.url.mode == "in":
-                self._peer = addr
-            if self.on_raw is not None:
-                self.on_raw(data)
-            msgs = self._parser.parse_buffer(data) or []
-            for msg in msgs:
-                if self._tlog is not None:
-                    self._tlog.write(bytes(msg.get_msgbuf()))
-                self._handle(msg)
-            if msgs and self._waiters:
-                self._check_waiters()
+    def _received(self, data: bytes, addr: Any) -> None:
+        """A datagram (or a chunk of a TCP stream) from the link, on the loop."""
+        msgs = self._parser.parse_buffer(data) or []
+        verifier = self._verifier
+        if verifier is not None:
+            msgs = [m for m in msgs if self._signed_ok(verifier, m)]
+        # A udpin link answers the vehicle: whoever last sent a frame as it (1/1), and with
+        # signing only a frame that passed; anyone else cannot divert our setpoints.
+        if any(m.get_srcSystem() == 1 and m.get_srcComponent() == 1 for m in msgs):
+            self._socket.follow(addr)
+        if self.on_raw is not None and (verifier is None or msgs):
+            self.on_raw(data)
+        for msg in msgs:
+            if self._tlog is not None:
+                self._tlog.write(bytes(msg.get_msgbuf()))
+            self._handle(msg)
+        if msgs and self._waiters:
+            self._check_waiters()
+
+    def _signed_ok(self, verifier: Verifier, msg: Any) -> bool:
+        refusal = verifier.check(bytes(msg.get_msgbuf()))
+        if refusal is None:
+            return True
+        self.refused[refusal.value] += 1
+        return False
 
     def _handle(self, msg: Any) -> None:
         if msg.get_srcSystem() != 1 or msg.get_srcComponent() != 1:
@@ -285,11 +282,12 @@ class Wire:
 
     def send_msg(self, msg: Any) -> None:
         """Encode and send one message as sysid/compid of `self.mav` (the pymavlink backend)."""
+        if self._verifier is not None:   # pymavlink only counts up: keep it at wall time
+            self.mav.signing.timestamp = max(self.mav.signing.timestamp, timestamp_now())
         self.mav.send(msg)
 
     def send_raw(self, frame: bytes) -> None:
         """Send one MAVLink frame (MAVSDK calls this from its thread)."""
-        sock, peer = self._sock, self._peer
         setpoint = None
         if frame_msg_id(frame) == _SETPOINT_ID:
             if self.hold_setpoints:
@@ -297,12 +295,7 @@ class Wire:
                 return
             with self._out_lock, contextlib.suppress(mavlink.MAVError):
                 setpoint = self._out_parser.decode(bytearray(frame))
-        if sock is None or peer is None:
-            return
-        try:
-            sock.sendto(frame, peer)
-        except OSError as exc:
-            self._log.debug("MAVLink send failed: %s", exc)
+        if not self._socket.send(frame):
             return
         now = time.monotonic()
         self.sent += 1
@@ -319,4 +312,4 @@ class Wire:
 
     @property
     def has_peer(self) -> bool:
-        return self._peer is not None
+        return self._socket.has_peer

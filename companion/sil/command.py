@@ -36,6 +36,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="give up on a flight after this many wall seconds")
     parser.add_argument("--cache-dir", help="policy cache (default ~/.cache/uav-rf-sar)")
     parser.add_argument("--no-mqtt", action="store_true", help="do not start a broker")
+    parser.add_argument("--secure", action="store_true",
+                        help="secure every link: MQTT over TLS with passwords and an ACL, Zenoh "
+                             "with mutual TLS and user/password, MAVLink 2 signing (pymavlink "
+                             "backend); makes a throwaway CA and secrets in the run directory "
+                             "and prints what the ground needs (companion/secure/stack.py)")
     parser.add_argument("--world-engine", choices=("fast", "sionna"), default="fast",
                         help="the propagation engine of rf-world serve's truth (sionna: Sionna "
                              "RT maps, the optional extra uav-rf-sar[sionna])")
@@ -71,6 +76,12 @@ def run(args: argparse.Namespace) -> int:
                   uav=args.uav, speed=args.speed, personality=args.personality,
                   backend=args.backend, mqtt=not args.no_mqtt, fly_args=list(args.fly_arg),
                   world_engine=args.world_engine)
+    endpoints, observer = stack.zenoh_endpoints, None
+    if args.secure:
+        from companion.secure.stack import prepare, secure_endpoints
+        stack.secure = prepare(run_dir, uav=stack.uav, mqtt_port=stack.mqtt_port)
+        endpoints = secure_endpoints(endpoints)
+        observer = stack.secure.zenoh_config("observer")
 
     def on_term(signum: int, _frame: FrameType | None) -> None:
         raise KeyboardInterrupt
@@ -79,7 +90,7 @@ def run(args: argparse.Namespace) -> int:
     watcher: PoseWatcher | None = None
     code = 1
     try:
-        watcher = PoseWatcher(stack.zenoh_endpoints, stack.uav)
+        watcher = PoseWatcher(endpoints, stack.uav, observer)
         code, wall_s = _fly(stack, watcher, args.timeout_s)
         stack.stop_all()  # first, so that the autopilot's closing statistics are in its log
         print_summary(args, mission, stack, watcher, code, wall_s)
@@ -104,6 +115,10 @@ def _fly(stack: Stack, watcher: PoseWatcher, timeout_s: float) -> tuple[int, flo
     print(f"  Zenoh {stack.zenoh_endpoint}, MAVLink udp 127.0.0.1:{stack.mavlink_port}, "
           + (f"MQTT 127.0.0.1:{stack.mqtt_port}" if "mosquitto" in cmds else
              "no MQTT broker (mosquitto not installed or --no-mqtt)"))
+    if stack.secure is not None:
+        from companion.secure.stack import describe
+        print("\n".join(describe(stack.secure, backend=stack.backend,
+                                  zenoh_endpoint=stack.zenoh_endpoint)), flush=True)
     if "mosquitto" in cmds:
         stack.start("mosquitto", cmds["mosquitto"])
     rf = stack.start("rf-world", cmds["rf-world"])

@@ -103,6 +103,8 @@ class Stack:
     mavlink_port: int = field(default_factory=lambda: free_port(socket.SOCK_DGRAM))
     mqtt_port: int = field(default_factory=free_port)
     children: list[Child] = field(default_factory=list)
+    secure: Any = None
+    """`companion.secure.files.SecureFiles` of a `--secure` run (None: plain links)."""
 
     @property
     def zenoh_endpoint(self) -> str:
@@ -140,6 +142,9 @@ class Stack:
                              "--mqtt", f"mqtt://127.0.0.1:{self.mqtt_port}",
                              "--zenoh-connect", z, "--out", str(self.run_dir),
                              "--json", str(self.run_dir / "flight.json"), *self.fly_args]
+        if self.secure is not None:
+            from companion.secure.stack import secure_commands
+            cmds = secure_commands(cmds, self.secure, backend=self.backend)
         return cmds
 
     def start(self, name: str, args: list[str]) -> Child:

@@ -88,6 +88,8 @@ def print_summary(args: argparse.Namespace, mission: Any, stack: Stack, watcher:
                            "mean_ratio": per_start["ratio"], "spl": per_start["spl"],
                            "wall_penetrations": pen},
                "run_dir": str(stack.run_dir), "exit_code": code}
+        if stack.secure is not None:
+            out["secure"] = stack.secure.ground_info()
         Path(args.json).write_text(json.dumps(out, indent=2))
 
 

@@ -38,13 +38,13 @@ def wall_penetrations(mission: Any, xy: np.ndarray) -> int:
 class PoseWatcher:
     """Ground truth from Zenoh: every pose, and the liveliness of the processes."""
 
-    def __init__(self, endpoints: list[str], uav: str) -> None:
+    def __init__(self, endpoints: list[str], uav: str, config_file: Path | None = None) -> None:
         import zenoh
 
         from sar_common.zenoh import Pose, alive_key, pose_key, zenoh_config
 
         self._pose_cls = Pose
-        self.session = zenoh.open(zenoh_config(connect=endpoints))
+        self.session = zenoh.open(zenoh_config(connect=endpoints, config_file=config_file))
         self.poses: list[tuple[float, float, float]] = []
         self.alive: set[str] = set()
         self._lock = threading.Lock()

@@ -65,6 +65,12 @@ def searching(out: Path) -> bool:
                for log in out.glob("*/*/flight.jsonl") for r in read_flight_log(log))
 
 
+def _default_sigint() -> None:
+    """Ctrl-C as at a terminal: a shell without job control starts background commands (a CI
+    runner's, say) with SIGINT ignored, and the child would inherit that."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_sil_ctrl_c_leaves_nothing(tmp_path: Path, policies: dict[str, Path]) -> None:
     out = tmp_path / "runs"
     uav = f"ctrlc{os.getpid()}"  # on every child's command line (rf-world's too)
@@ -72,7 +78,8 @@ def test_sil_ctrl_c_leaves_nothing(tmp_path: Path, policies: dict[str, Path]) ->
     with open(console, "wb") as fh:
         proc = subprocess.Popen([*SIL, str(FP2), "--policy", str(policies["floorplan2"]),
                                  "--speed", "5", "--out", str(out), "--uav", uav], cwd=REPO,
-                                stdout=fh, stderr=subprocess.STDOUT, start_new_session=True)
+                                stdout=fh, stderr=subprocess.STDOUT, start_new_session=True,
+                                preexec_fn=_default_sigint)
     try:
         # A real deadline, however quiet the process is meanwhile.
         wait_until(lambda: searching(out) or proc.poll() is not None, 90,
