@@ -1,0 +1,97 @@
+"""The plan a searcher is given: the grid, the free cells, the move table, path lengths.
+
+A rescue team has the building's drawings, so every searcher may know the walls (DESIGN
+section 1); none knows the victim. The move table is rf_world's one wall rule (no corner
+cutting); path lengths are the 8-connected shortest paths of DESIGN section 9.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+from numpy.typing import NDArray
+
+from companion.policy import GridMeta
+from rf_world.grid import SearchGrid
+from rf_world.mission import Mission
+from sar_common.actions import N_ACTIONS, step_length_m
+
+__all__ = ["KnownPlan"]
+
+
+@dataclass(frozen=True, eq=False)
+class KnownPlan:
+    """One mission's plan as navigation cells (state iy*nx + ix of `grid`)."""
+
+    mission: Mission
+    grid: GridMeta
+    free: NDArray[np.bool_]            # [S]
+    next_state: NDArray[np.int64]      # [S, 8], -1 where the move is not allowed
+    xy: NDArray[np.float64]            # [S, 2] cell centres, plan metres
+
+    @classmethod
+    def of(cls, mission: Mission) -> KnownPlan:
+        sg = SearchGrid(mission)
+        grid = GridMeta.aligned(mission.floorplan.size_m, mission.grid.spacing_m,
+                                tuple(mission.uav.start))
+        if grid.shape != sg.spec.shape:
+            raise ValueError(f"grid shapes disagree: {grid.shape} vs {sg.spec.shape}")
+        xy = sg.spec.centers().reshape(-1, 2).astype(np.float64)
+        return cls(mission=mission, grid=grid, free=sg.free.reshape(-1).copy(),
+                   next_state=sg.next_state.copy(), xy=xy)
+
+    @property
+    def n_cells(self) -> int:
+        return self.grid.n_states
+
+    @property
+    def spacing_m(self) -> float:
+        return self.grid.spacing_m
+
+    @cached_property
+    def step_m(self) -> NDArray[np.float64]:
+        return np.array([step_length_m(a, self.spacing_m) for a in range(N_ACTIONS)])
+
+    @cached_property
+    def start_cell(self) -> int:
+        return self.cell_of(*self.mission.uav.start)
+
+    def cell_of(self, x: float, y: float) -> int:
+        return self.grid.state(*self.grid.cell_of_plan(x, y))
+
+    def allowed(self, cell: int) -> list[int]:
+        return [a for a in range(N_ACTIONS) if self.next_state[cell, a] >= 0]
+
+    def path_m(self, targets: NDArray[np.bool_]) -> NDArray[np.float64]:
+        """[S] shortest allowed path length (m) from every cell to any target cell (inf: none).
+
+        Dijkstra over the symmetric move graph, vectorised as repeated relaxation."""
+        dist = np.where(targets & self.free, 0.0, np.inf)
+        nxt = self.next_state
+        ok = nxt >= 0
+        tgt = np.where(ok, nxt, 0)
+        while True:
+            via = np.where(ok, dist[tgt] + self.step_m[None, :], np.inf).min(axis=1)
+            new = np.minimum(dist, via)
+            if np.array_equal(new, dist):
+                return dist
+            dist = new
+
+    def reachable_from(self, cell: int) -> NDArray[np.bool_]:
+        seen = np.zeros(self.n_cells, dtype=bool)
+        seen[cell] = True
+        frontier = np.array([cell])
+        while frontier.size:
+            nb = self.next_state[frontier].reshape(-1)
+            nb = np.unique(nb[nb >= 0])
+            nb = nb[~seen[nb]]
+            seen[nb] = True
+            frontier = nb
+        return seen
+
+    def within_m(self, cell: int, radius_m: float) -> NDArray[np.bool_]:
+        """[S] free cells whose centre is within `radius_m` (horizontal) of `cell`'s centre."""
+        d = np.hypot(*(self.xy - self.xy[cell]).T)
+        return (d <= radius_m + 1e-9) & self.free
