@@ -21,9 +21,10 @@ SEARCHER_KINDS = ("greedy",)
 
 def found_threshold(mission: Mission) -> float:
     """The mission's found threshold (dBm, DESIGN section 4)."""
+    import importlib
     try:
-        from rf_world.radio.threshold import found_threshold_dbm  # type: ignore[import-not-found]
-        return float(found_threshold_dbm(mission))
+        rule = importlib.import_module("rf_world.radio.threshold")
+        return float(rule.found_threshold_dbm(mission))
     except ImportError:  # until the found contract lands
         from rf_world.radio.freespace import found_threshold_dbm as paper
         v = mission.victim

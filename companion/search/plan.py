@@ -35,7 +35,7 @@ class KnownPlan:
     def of(cls, mission: Mission) -> KnownPlan:
         sg = SearchGrid(mission)
         grid = GridMeta.aligned(mission.floorplan.size_m, mission.grid.spacing_m,
-                                tuple(mission.uav.start))
+                                (mission.uav.start[0], mission.uav.start[1]))
         if grid.shape != sg.spec.shape:
             raise ValueError(f"grid shapes disagree: {grid.shape} vs {sg.spec.shape}")
         xy = sg.spec.centers().reshape(-1, 2).astype(np.float64)
