@@ -10,9 +10,11 @@ import argparse
 import asyncio
 import json
 import logging
+import math
 import signal
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 from companion.flight.link import BACKENDS, SIGNING_UNSUPPORTED, open_link
@@ -22,7 +24,8 @@ from companion.flight.mqtt import BrokerUrl, Reporter
 from companion.flight.mqtt_auth import MqttAuth, add_mqtt_auth_args, mqtt_auth
 from companion.flight.rss import RssInput
 from companion.flight.runner import Flight, FlightOptions, FlightResult
-from companion.policy import Policy, PolicyError, PolicyExpectation, load_policy
+from companion.flight.searchers import FlownSearcher, build_searcher, policy_victims
+from companion.policy import GridMeta, Policy, PolicyError, PolicyExpectation, load_policy
 from sar_common.logs import configure_logging
 from sar_common.mav.signing import SigningKey, SigningKeyError
 from sar_common.zenoh import DEFAULT_UAV, add_zenoh_args, open_session, rss_key
@@ -35,9 +38,19 @@ DEFAULT_LINK = "udpin://0.0.0.0:14540"
 
 def configure(parser: argparse.ArgumentParser) -> None:
     """Arguments of `companion fly` (DESIGN section 10)."""
-    parser.add_argument("--policy", required=True, help="trained policy (q.npz)")
+    what = parser.add_argument_group("what flies (one of)")
+    what.add_argument("--policy", help="trained policy: a cell policy (q.npz, trained for the "
+                                       "mission's victim), or one trained over random victims "
+                                       "(g.npz, meta victims: random), flown as the q searcher "
+                                       "(needs --mission)")
+    what.add_argument("--searcher", metavar="KIND",
+                      help="search for a victim nobody knows: a kind of "
+                           "companion.search.factory.SEARCHER_KINDS (greedy, and q, infotaxis "
+                           "where available) or MODULE:FUNCTION returning a Searcher for the "
+                           "mission; needs --mission (the plan it searches, victim not read)")
     parser.add_argument("--mission", help="mission YAML: altitude, limits, walls for the plot; "
-                                          "the policy must have been trained for it")
+                                          "the policy must have been trained for it (its "
+                                          "victim.position, if any, is never read)")
     parser.add_argument("--link", default=DEFAULT_LINK,
                         help=f"MAVLink link to the autopilot (default {DEFAULT_LINK})")
     parser.add_argument("--backend", choices=BACKENDS, default="mavsdk",
@@ -110,10 +123,7 @@ def run(args: argparse.Namespace) -> int:
     log = logging.getLogger("companion.fly")
     try:
         mission = FlightMission.load(args.mission) if args.mission else None
-        expect = None
-        if mission is not None:
-            expect = PolicyExpectation(mission_name=mission.name, grid=mission.grid())
-        policy = load_policy(args.policy, expect)
+        flyer = _what_flies(args, mission)
         options = _options(args, mission)
         broker = BrokerUrl.parse(args.mqtt)
         auth = mqtt_auth(args, broker)
@@ -126,13 +136,19 @@ def run(args: argparse.Namespace) -> int:
     except (PolicyError, MissionFileError, SigningKeyError, ValueError) as exc:
         print(f"companion fly: {exc}", file=sys.stderr)
         return 2
+    except Exception as exc:
+        # rf_world's MissionError (a searcher's plan), without importing rf_world for policies.
+        if type(exc).__name__ != "MissionError":
+            raise
+        print(f"companion fly: {exc}", file=sys.stderr)
+        return 2
     log.debug("flight options: %s", options)
     stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
     out = Path(args.out) / f"{args.uav}-{stamp}"
     out.mkdir(parents=True, exist_ok=True)
     try:
         result, signing_refused = asyncio.run(
-            _fly(args, policy, mission, options, broker, auth, out, log, signing))
+            _fly(args, flyer, mission, options, broker, auth, out, log, signing))
     except OSError as exc:
         print(f"companion fly: {exc}", file=sys.stderr)
         return 2
@@ -148,7 +164,44 @@ def run(args: argparse.Namespace) -> int:
     return result.exit_code
 
 
-async def _fly(args: argparse.Namespace, policy: Policy, mission: FlightMission | None,
+@dataclass(frozen=True)
+class _Flyer:
+    """What flies: a cell policy or a searcher, and the grid either navigates."""
+
+    grid: GridMeta
+    policy: Policy | None = None
+    searcher: FlownSearcher | None = None
+
+    def describe(self, args: argparse.Namespace) -> str:
+        if self.searcher is not None:
+            return (f"searcher {self.searcher.label} on the plan of {args.mission} "
+                    f"({self.searcher.n_cells} free cells)")
+        assert self.policy is not None  # noqa: S101 - one of the two, by construction
+        return (f"policy {args.policy} (mission {self.policy.meta.mission_name}, "
+                f"{self.policy.grid.n_states} states)")
+
+
+def _what_flies(args: argparse.Namespace, mission: FlightMission | None) -> _Flyer:
+    """The policy or searcher of `--policy`/`--searcher`; ValueError or PolicyError."""
+    kind = args.searcher
+    if kind is None and args.policy is None:
+        raise ValueError("give --policy q.npz or --searcher KIND")
+    if kind is None and policy_victims(args.policy) == "random":
+        kind = "q"  # a policy trained over random victims searches; it is the q searcher
+    if kind is None:
+        expect = None
+        if mission is not None:
+            expect = PolicyExpectation(mission_name=mission.name, grid=mission.grid())
+        policy = load_policy(args.policy, expect)
+        return _Flyer(grid=policy.grid, policy=policy)
+    if mission is None:
+        flag = "--searcher" if args.searcher else f"--policy {args.policy} (victims: random)"
+        raise ValueError(f"{flag}: needs --mission, the building's plan it searches")
+    flown = build_searcher(kind, args.mission, policy=args.policy, expect_grid=mission.grid())
+    return _Flyer(grid=flown.grid, searcher=flown)
+
+
+async def _fly(args: argparse.Namespace, flyer: _Flyer, mission: FlightMission | None,
                options: FlightOptions, broker: BrokerUrl, auth: MqttAuth, out: Path,
                log: logging.Logger, signing: SigningKey | None
                ) -> tuple[FlightResult, dict[str, int]]:
@@ -158,18 +211,22 @@ async def _fly(args: argparse.Namespace, policy: Policy, mission: FlightMission 
     session = open_session(args)
     rss = RssInput(session, rss_key(args.uav), loop=asyncio.get_running_loop(), logger=log)
     rss.start()
-    log.info("companion fly: policy %s (mission %s, %d states), backend %s, link %s, RSS %s, "
-             "MQTT %s; log in %s", args.policy, policy.meta.mission_name,
-             policy.grid.n_states, args.backend, args.link, rss_key(args.uav), broker, out)
+    log.info("companion fly: %s, backend %s, link %s, RSS %s, MQTT %s; log in %s",
+             flyer.describe(args), args.backend, args.link, rss_key(args.uav), broker, out)
     loop = asyncio.get_running_loop()
     main_task = asyncio.current_task()
     try:
         async with Reporter(url=broker, uav=args.uav, logger=log, password=auth.password,
                             tls_context=auth.tls_context) as reporter:
             await link.open()
-            flight = Flight(policy=policy, link=link, rss=rss, reporter=reporter,
-                            options=options, logger=log, log_path=out / "flight.jsonl",
-                            mission=mission)
+            searcher = flyer.searcher
+            flight = Flight(policy=flyer.policy,
+                            searcher=None if searcher is None else searcher.searcher,
+                            grid=flyer.grid,
+                            threshold_dbm=math.nan if searcher is None else
+                            searcher.threshold_dbm,
+                            link=link, rss=rss, reporter=reporter, options=options, logger=log,
+                            log_path=out / "flight.jsonl", mission=mission)
 
             def on_signal(signum: signal.Signals) -> None:
                 # First SIGINT/SIGTERM: as an operator abort (land where it is); a second one,
@@ -200,7 +257,7 @@ async def _fly(args: argparse.Namespace, policy: Policy, mission: FlightMission 
         from companion.flight.plot import plot_trajectory
 
         result.plot = str(plot_trajectory(
-            out / "trajectory.png", mission=mission, grid=policy.grid,
+            out / "trajectory.png", mission=mission, grid=flyer.grid,
             trace_xy=flight.trace_xy, cells=result.cells, estimate_xy=result.estimate_xy,
             title=f"{mission.name}: {result.outcome}, {result.steps} steps, "
                   f"{result.path_m:.1f} m ({args.backend} x {link.state.personality})"))
@@ -213,8 +270,11 @@ def _report(result: FlightResult, log: logging.Logger) -> None:
             f"{result.path_m:.1f} m, {result.wall_blocks} wall blocks, "
             f"search {result.search_wall_s:.1f} s wall")
     if result.estimate_xy is not None:
+        rss = "no signal" if result.rss_dbm is None else f"{result.rss_dbm:.2f} dBm"
         line += (f"; victim near ({result.estimate_xy[0]:.2f}, {result.estimate_xy[1]:.2f}) "
-                 f"at {result.rss_dbm:.2f} dBm")
+                 f"at {rss}")
+    elif result.path_xy:
+        line += f"; ended at ({result.path_xy[-1][0]:.2f}, {result.path_xy[-1][1]:.2f})"
     if "latency_ms" in s:
         line += (f"; control latency median {s['latency_ms']['median']:.2f} ms, "
                  f"p99 {s['latency_ms']['p99']:.2f} ms")

@@ -16,7 +16,7 @@ from companion.flight.link import Link, LinkError
 from companion.flight.motion import MoveMonitor
 from companion.flight.options import FlightOptions
 from companion.flight.recorder import FlightRecorder
-from companion.policy import Observation, Policy
+from companion.policy import GridMeta
 
 __all__ = ["Pilot", "Verdict"]
 
@@ -24,12 +24,12 @@ Verdict = Literal["arrived", "blocked"]
 
 
 class Pilot:
-    """Moves the vehicle on the policy's grid at the search altitude (local NED metres)."""
+    """Moves the vehicle on the search grid at the search altitude (local NED metres)."""
 
-    def __init__(self, *, link: Link, policy: Policy, options: FlightOptions,
+    def __init__(self, *, link: Link, grid: GridMeta, options: FlightOptions,
                  recorder: FlightRecorder, logger: logging.Logger) -> None:
         self._link = link
-        self._policy = policy
+        self._grid = grid
         self._opt = options
         self._recorder = recorder
         self._log = logger
@@ -64,15 +64,16 @@ class Pilot:
         return 0.0 if yaw is None else yaw
 
     def state_here(self) -> int | None:
-        """The policy's state at the vehicle's position, None before the first position."""
+        """The grid cell (iy*nx + ix) nearest to the vehicle, None before the first position."""
         p = self._link.position
         if p is None:
             return None
-        return self._policy.encoder.encode(Observation(p.north_m, p.east_m))
+        g = self._grid
+        return g.state(*g.cell_of_plan(*g.plan_of_ned(p.north_m, p.east_m)))
 
     def nearest_centre_ned(self) -> tuple[float, float]:
         state = self.state_here()
-        return (0.0, 0.0) if state is None else self._policy.grid.center_ned(state)
+        return (0.0, 0.0) if state is None else self._grid.center_ned(state)
 
     def horizontal_error(self, north_m: float, east_m: float) -> float:
         p = self._link.position
@@ -88,7 +89,7 @@ class Pilot:
         deadline = time.monotonic() + o.move_timeout_s
         judge = MoveMonitor(north_m, east_m, yaw_deg, arrival_tol_m=o.arrival_tol_m,
                             yaw_tol_deg=o.yaw_tol_deg)
-        grid = self._policy.grid
+        grid = self._grid
         while True:
             remaining = deadline - time.monotonic()
             if remaining <= 0:

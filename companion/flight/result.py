@@ -26,6 +26,12 @@ class FlightResult:
     path_m: float = 0.0
     wall_blocks: int = 0
     cells: list[tuple[int, int]] = field(default_factory=list)
+    """Grid cells (iy, ix) reached, in order (array indices, for tools that index maps)."""
+    path_xy: list[tuple[float, float]] = field(default_factory=list)
+    """The flown path as plan (x, y) metres: the cell centre the search began at, then every
+    cell centre reached, in order."""
+    searcher: str | None = None
+    """The searcher flown (`greedy`, `q`, `infotaxis`, ...); None for a cell policy."""
     estimate_xy: tuple[float, float] | None = None
     rss_dbm: float | None = None
     threshold_dbm: float = math.nan
@@ -33,6 +39,8 @@ class FlightResult:
     search_sim_s: float | None = None
     flight_wall_s: float = 0.0
     latencies_ms: list[float] = field(default_factory=list)
+    decide_ms: list[float] = field(default_factory=list)
+    """Wall milliseconds of every decision (reading in -> decision out), in order."""
     failsafes: list[str] = field(default_factory=list)
     events_undelivered: int = 0
     rss_dropped: int = 0
@@ -51,10 +59,17 @@ class FlightResult:
         lat = np.array(self.latencies_ms) if self.latencies_ms else None
         out = asdict(self)
         out.pop("latencies_ms")
+        out.pop("decide_ms")
         out["cells"] = [list(c) for c in self.cells]
+        out["path_xy"] = [[round(x, 3), round(y, 3)] for x, y in self.path_xy]
         if lat is not None:
             out["latency_ms"] = {"median": float(np.median(lat)),
                                  "p99": float(np.percentile(lat, 99)), "n": int(lat.size)}
+        if self.decide_ms:
+            dec = np.array(self.decide_ms)
+            out["decide_ms"] = {"median": float(np.median(dec)),
+                                "p99": float(np.percentile(dec, 99)),
+                                "max": float(dec.max()), "n": int(dec.size)}
         return out
 
 
@@ -77,14 +92,22 @@ class Tally:
     threshold_dbm: float
     progress: SearchProgress = field(default_factory=SearchProgress)
     cells: list[tuple[int, int]] = field(default_factory=list)
+    path_xy: list[tuple[float, float]] = field(default_factory=list)
     latencies_ms: list[float] = field(default_factory=list)
+    decide_ms: list[float] = field(default_factory=list)
     failsafes: list[str] = field(default_factory=list)
+    searcher: str | None = None
     last_rss_dbm: float | None = None
     last_rss_t: float | None = None
     first_rss_t: float | None = None
     search_t0: float | None = None
 
-    def reading(self, rss_dbm: float, t: float) -> None:
+    def at(self, xy: tuple[float, float]) -> None:
+        """The search is at this cell centre (plan metres): extends `path_xy` if it moved."""
+        if not self.path_xy or self.path_xy[-1] != xy:
+            self.path_xy.append(xy)
+
+    def reading(self, rss_dbm: float | None, t: float) -> None:
         """The reading a decision is made on: its level (dBm) and its time stamp."""
         self.last_rss_dbm, self.last_rss_t = rss_dbm, t
         if self.first_rss_t is None:
@@ -106,7 +129,8 @@ class Tally:
         p = self.progress
         return FlightResult(
             outcome=outcome, reason=reason, steps=p.steps, path_m=p.path_m,
-            wall_blocks=p.wall_blocks, cells=list(self.cells), estimate_xy=estimate,
-            rss_dbm=rss, threshold_dbm=self.threshold_dbm, search_wall_s=self.search_wall_s(),
+            wall_blocks=p.wall_blocks, cells=list(self.cells), path_xy=list(self.path_xy),
+            searcher=self.searcher, estimate_xy=estimate, rss_dbm=rss,
+            threshold_dbm=self.threshold_dbm, search_wall_s=self.search_wall_s(),
             search_sim_s=self.search_sim_s(), latencies_ms=list(self.latencies_ms),
-            failsafes=list(self.failsafes))
+            decide_ms=list(self.decide_ms), failsafes=list(self.failsafes))

@@ -5,7 +5,8 @@ RSS input, the MQTT reporter and the flight log. It is put together from one par
 
 - `FlightRecorder` (recorder.py): the flight log, status, events and telemetry to the ground;
 - `Pilot` (pilot.py): take-off, position control, one setpoint at a time, judged by the motion;
-- `SearchLoop` (search_loop.py): reading, pure decision (`search.next_decision`), move;
+- `SearchLoop` (search_loop.py): reading, pure decision (`search.next_decision`), move; or
+  `SearcherLoop` (searcher_loop.py): the same for any `companion.search.Searcher`;
 - `RssFailsafe` (rss_failsafe.py): fresh readings; hold, resume or land when they stop;
 - `Supervisor` (supervisor.py): the search under watch of operator commands and the link;
 - `Finishers` (finishers.py): land, return to launch, hover;
@@ -19,8 +20,10 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import logging
+import math
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -36,24 +39,46 @@ from companion.flight.rss import RssInput
 from companion.flight.rss_failsafe import RssFailsafe
 from companion.flight.search import next_decision
 from companion.flight.search_loop import DecisionStep, SearchLoop
-from companion.flight.supervisor import Supervisor
-from companion.policy import Policy
+from companion.flight.supervisor import RestartableSearch, Supervisor
+from companion.policy import GridMeta, Policy
+
+if TYPE_CHECKING:
+    from companion.search.api import Searcher
 
 __all__ = ["Flight", "FlightOptions", "FlightResult", "Outcome"]
 
 
 class Flight:
-    """One flight of a policy over a link, with RSS from Zenoh and reports to MQTT.
+    """One flight of a cell policy or a searcher over a link, with RSS from Zenoh and reports
+    to MQTT.
 
-    `rng` draws the replacement of a move a wall stopped (default: seeded with
-    `options.seed`); `decide` is the search's decision step (default `next_decision`).
+    Give either `policy` (a cell policy, flown by `SearchLoop` with the decision step `decide`,
+    default `next_decision`) or `searcher` with the `grid` it navigates (flown by
+    `SearcherLoop`; `threshold_dbm` is only reported). `rng` draws the cell policy's
+    replacement of a move a wall stopped, or is the searcher's (default: seeded with
+    `options.seed`).
     """
 
-    def __init__(self, *, policy: Policy, link: Link, rss: RssInput, reporter: Reporter,
-                 options: FlightOptions, logger: logging.Logger, log_path: Path | None = None,
+    def __init__(self, *, link: Link, rss: RssInput, reporter: Reporter,
+                 options: FlightOptions, logger: logging.Logger, policy: Policy | None = None,
+                 searcher: Searcher | None = None, grid: GridMeta | None = None,
+                 threshold_dbm: float = math.nan, log_path: Path | None = None,
                  mission: FlightMission | None = None, rng: np.random.Generator | None = None,
                  decide: DecisionStep = next_decision) -> None:
+        if (policy is None) == (searcher is None):
+            raise ValueError("a flight flies either a policy or a searcher, not both or none")
+        if searcher is not None and grid is None:
+            raise ValueError("a searcher's flight needs the grid it navigates")
+        if policy is not None:
+            if grid is not None and grid.differences(policy.grid):
+                raise ValueError("grid: the policy's grid differs: "
+                                 + "; ".join(grid.differences(policy.grid)))
+            grid = policy.grid
+            threshold_dbm = policy.meta.threshold_dbm
+        assert grid is not None  # noqa: S101 - for mypy: set on both branches above
         self.policy = policy
+        self.searcher = searcher
+        self.grid = grid
         self.link = link
         self.rss = rss
         self.reporter = reporter
@@ -61,21 +86,31 @@ class Flight:
         self.log = logger
         self.mission = mission
         self.signalled = False
-        self.tally = Tally(threshold_dbm=policy.meta.threshold_dbm)
-        self.recorder = FlightRecorder(reporter=reporter, link=link, grid=policy.grid,
+        self.tally = Tally(threshold_dbm=threshold_dbm)
+        self.recorder = FlightRecorder(reporter=reporter, link=link, grid=grid,
                                        tally=self.tally, log_path=log_path)
-        self.pilot = Pilot(link=link, policy=policy, options=options, recorder=self.recorder,
+        self.pilot = Pilot(link=link, grid=grid, options=options, recorder=self.recorder,
                            logger=logger)
         self.finishers = Finishers(link=link, recorder=self.recorder,
                                    commands=reporter.commands, options=options, logger=logger)
         self.rss_failsafe = RssFailsafe(rss=rss, pilot=self.pilot, finishers=self.finishers,
                                         recorder=self.recorder, tally=self.tally,
                                         options=options, logger=logger)
-        self.search = SearchLoop(
-            policy=policy, link=link, pilot=self.pilot, rss=self.rss_failsafe,
-            finishers=self.finishers, recorder=self.recorder, tally=self.tally, options=options,
-            logger=logger, rng=np.random.default_rng(options.seed) if rng is None else rng,
-            decide=decide)
+        rng = np.random.default_rng(options.seed) if rng is None else rng
+        self.search: RestartableSearch
+        if policy is not None:
+            self.search = SearchLoop(
+                policy=policy, link=link, pilot=self.pilot, rss=self.rss_failsafe,
+                finishers=self.finishers, recorder=self.recorder, tally=self.tally,
+                options=options, logger=logger, rng=rng, decide=decide)
+        else:
+            assert searcher is not None  # noqa: S101 - for mypy: checked above
+            from companion.flight.searcher_loop import SearcherLoop  # only a searcher needs it
+
+            self.search = SearcherLoop(
+                searcher=searcher, grid=grid, link=link, pilot=self.pilot,
+                rss=self.rss_failsafe, finishers=self.finishers, recorder=self.recorder,
+                tally=self.tally, options=options, logger=logger, rng=rng)
         self.supervisor = Supervisor(
             search=self.search, link=link, pilot=self.pilot, rss=self.rss_failsafe,
             finishers=self.finishers, recorder=self.recorder, tally=self.tally,

@@ -90,28 +90,35 @@ class SearchLoop:
             # the take-off point), which is no loop of the policy's; and the arrival time of a
             # previous autopilot's clock means nothing now.
             self._loops = LoopDetector()
-            self._loops.start(self._policy.encoder.encode(Observation(p0.north_m, p0.east_m)))
+            here = self._policy.encoder.encode(Observation(p0.north_m, p0.east_m))
+            self._loops.start(here)
+            self._tally.at(self._policy.grid.center_plan(here))
             pilot.arrival_boot_s = p0.boot_s
 
-    async def _step(self, rss_dbm: float, last: RssReading) -> FlightResult | None:
+    async def _step(self, reading: float | None, last: RssReading) -> FlightResult | None:
         """Decide on a fresh reading and fly the move; a result when the search is over."""
         o, grid, tally = self._opt, self._policy.grid, self._tally
         p = self._link.position
         if p is None:
             raise LinkError("telemetry", "no position")
-        obs = Observation(p.north_m, p.east_m, rss_dbm, self._link.state.yaw_deg)
+        # "No signal" (None) is below any found threshold: the cell policy reads it as -inf.
+        rss_dbm = -math.inf if reading is None else reading
+        obs = Observation(p.north_m, p.east_m, reading, self._link.state.yaw_deg)
         t_dec = time.perf_counter()
         d = self._decide(self._policy, obs, rss_dbm, tally.progress, self.limits, self._rng)
         decide_ms = (time.perf_counter() - t_dec) * 1e3
+        tally.decide_ms.append(decide_ms)
         if d.kind != "move":
             return await self._conclude(d)
         await self._link.move_to(d.north_m, d.east_m, -o.altitude_m, d.yaw_deg)
         cell = grid.cell(d.state)
         step: dict[str, Any] = {
-            "step": tally.progress.steps + 1, "cell": list(cell), "action": d.action_name,
-            "random": d.random, "rss_dbm": round(rss_dbm, 3), "rss_seq": last.sample.seq,
-            "rss_t": last.sample.t, "target_ned": [d.north_m, d.east_m],
-            "decide_ms": round(decide_ms, 4)}
+            "step": tally.progress.steps + 1, "cell": list(cell),
+            "xy": _xy(grid.center_plan(d.state)), "action": d.action_name,
+            "target_xy": _xy(grid.center_plan(d.target_state)),
+            "random": d.random, "rss_dbm": None if reading is None else round(reading, 3),
+            "rss_seq": last.sample.seq, "rss_t": last.sample.t,
+            "target_ned": [d.north_m, d.east_m], "decide_ms": round(decide_ms, 4)}
         verdict = await self._pilot.fly_to(d.north_m, d.east_m, d.yaw_deg, purpose="step",
                                            sent=True)
         # The setpoint's first time on the wire is known once it has left (MAVSDK sends
@@ -124,6 +131,7 @@ class SearchLoop:
         if verdict == "arrived":
             tally.progress = tally.progress.arrived(d.action, grid.spacing_m)
             tally.cells.append(grid.cell(d.target_state))
+            tally.at(grid.center_plan(d.target_state))
             looped = self._loops.arrive(d.target_state)
             self._recorder.record("step", **step, outcome="arrived",
                                   path_m=round(tally.progress.path_m, 3))
@@ -138,7 +146,7 @@ class SearchLoop:
         stopped_at = None if fix is None else fix.xy_list()
         self._recorder.record("step", **step, outcome="wall_blocked", stopped_at=stopped_at)
         self._recorder.event("wall_blocked", action=d.action_name, cell=list(cell),
-                             stopped_at=stopped_at, steps=tally.progress.steps)
+                             xy=step["xy"], stopped_at=stopped_at, steps=tally.progress.steps)
         cn, ce = grid.center_ned(d.state)
         back = await self._pilot.fly_to(cn, ce, d.yaw_deg, purpose="back")
         if back != "arrived":
@@ -158,8 +166,10 @@ class SearchLoop:
                               "steps, %.1f m", d.rss_dbm, self.limits.threshold_dbm, *xy,
                               progress.steps, progress.path_m)
             sim = tally.search_sim_s()
+            grid = self._policy.grid
             rec.event("victim_found", position=None if fix is None else fix.xy_json(),
-                      cell=list(self._policy.grid.cell(d.state)), rss_dbm=round(d.rss_dbm, 3),
+                      cell=list(grid.cell(d.state)), xy=_xy(grid.center_plan(d.state)),
+                      rss_dbm=round(d.rss_dbm, 3),
                       threshold_dbm=round(self.limits.threshold_dbm, 3),
                       steps=progress.steps, path_m=round(progress.path_m, 3),
                       wall_blocks=progress.wall_blocks,
@@ -169,8 +179,15 @@ class SearchLoop:
             return tally.result("found", "RSS at or above the found threshold",
                                 None if fix is None else fix.xy, d.rss_dbm)
         reason = _FAILED.get(d.kind, "every move refused here")
-        self._log.error("search ended without the victim: %s", reason)
+        self._log.error("search ended without the victim at (%.2f, %.2f): %s",
+                        *self._policy.grid.center_plan(d.state), reason)
         rec.event("search_failed", reason=reason, steps=progress.steps,
                   path_m=round(progress.path_m, 3))
         await self._finishers.land()
-        return tally.result("not_found", reason, None, d.rss_dbm)
+        return tally.result("not_found", reason, None,
+                            None if math.isinf(d.rss_dbm) else d.rss_dbm)
+
+
+def _xy(xy: tuple[float, float]) -> list[float]:
+    """Plan (x, y) metres for a record, to the millimetre."""
+    return [round(xy[0], 3), round(xy[1], 3)]

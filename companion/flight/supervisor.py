@@ -21,7 +21,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import logging
-from typing import Literal
+from typing import Literal, Protocol
 
 from companion.flight.finishers import Finishers
 from companion.flight.link import Link
@@ -31,9 +31,16 @@ from companion.flight.pilot import Pilot
 from companion.flight.recorder import FlightRecorder
 from companion.flight.result import FlightResult, Tally
 from companion.flight.rss_failsafe import RssFailsafe
-from companion.flight.search_loop import SearchLoop
 
-__all__ = ["Supervisor"]
+__all__ = ["RestartableSearch", "Supervisor"]
+
+
+class RestartableSearch(Protocol):
+    """A search that can be cancelled between two awaits and run again from where the drone is
+    (`SearchLoop` for a cell policy, `SearcherLoop` for any `Searcher`)."""
+
+    async def run(self) -> FlightResult: ...
+
 
 _RECANCEL_S = 0.05
 """How soon a search that went on after being cancelled is cancelled again."""
@@ -44,7 +51,7 @@ _Interrupt = tuple[Literal["operator"], Command] | tuple[Literal["link_lost"], N
 class Supervisor:
     """Runs the search of one flight to its end, through operator commands and link losses."""
 
-    def __init__(self, *, search: SearchLoop, link: Link, pilot: Pilot, rss: RssFailsafe,
+    def __init__(self, *, search: RestartableSearch, link: Link, pilot: Pilot, rss: RssFailsafe,
                  finishers: Finishers, recorder: FlightRecorder, tally: Tally,
                  commands: asyncio.Queue[Command], options: FlightOptions,
                  logger: logging.Logger) -> None:

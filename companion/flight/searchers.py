@@ -1,0 +1,141 @@
+"""What `companion fly` flies for a victim nobody knows: a searcher on the mission's plan.
+
+A searcher needs the building's plan (a rescue team has the drawings) and may use rf_world's
+geometry and radio model on it (DESIGN section 1); it never gets the victim's position: the
+mission is read here with `victim.position` removed before it is parsed, so nothing in the
+flight can read it. rf_world is imported only on this path: the paper's cell policies fly
+without it.
+
+`--searcher KIND` names one of `companion.search.factory.SEARCHER_KINDS`, or
+`MODULE:FUNCTION`, a callable `(mission) -> Searcher` of one's own; `--policy g.npz` with
+`"victims": "random"` in its meta is flown as the `q` searcher.
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import math
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from companion.policy import GridMeta
+
+if TYPE_CHECKING:
+    from companion.search.api import Searcher
+    from rf_world.mission import Mission
+
+__all__ = ["FlownSearcher", "build_searcher", "plan_mission", "policy_victims"]
+
+
+@dataclass(frozen=True)
+class FlownSearcher:
+    """A searcher ready to fly: itself, the grid it navigates, the found level it reports."""
+
+    searcher: Searcher
+    grid: GridMeta
+    threshold_dbm: float
+    label: str
+    n_cells: int
+
+
+def policy_victims(path: str | Path) -> str:
+    """`random` for a policy trained over random victims, else `mission` (the cell policies).
+
+    Read from the archive's `meta` (top-level `victims`, or under `extra`); a file that cannot
+    be read that way is left to `load_policy`, which names the problem."""
+    try:
+        with np.load(path, allow_pickle=False) as npz:
+            meta = json.loads(str(npz["meta"])) if "meta" in npz.files else {}
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):
+        return "mission"
+    if not isinstance(meta, dict):
+        return "mission"
+    extra = meta.get("extra")
+    victims = meta.get("victims", extra.get("victims") if isinstance(extra, dict) else None)
+    return "random" if victims == "random" else "mission"
+
+
+def plan_mission(path: str | Path) -> Mission:
+    """The mission at `path` as the flight may know it: `victim.position` dropped unread.
+
+    Raises `rf_world.errors.MissionError` naming the file and key."""
+    import yaml
+
+    from rf_world.errors import MissionError
+    from rf_world.mission import parse_mission
+    from sar_common.yaml12 import load_yaml
+
+    source = str(path)
+    try:
+        data = load_yaml(Path(path).read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise MissionError(source, "<file>", None, f"cannot read: {exc.strerror}") from exc
+    except yaml.YAMLError as exc:
+        raise MissionError(source, "<yaml>", None, f"not valid YAML: {exc}") from exc
+    if isinstance(data, dict) and isinstance(data.get("victim"), dict):
+        data["victim"] = {k: v for k, v in data["victim"].items() if k != "position"}
+    return parse_mission(_tuples(data), source=source)
+
+
+def build_searcher(kind: str, mission_path: str | Path, *, policy: str | Path | None,
+                   expect_grid: GridMeta | None = None) -> FlownSearcher:
+    """The searcher `kind` for the plan of the mission at `mission_path`.
+
+    ValueError (naming `--searcher` or the policy) or `MissionError` on bad input."""
+    from companion.search.factory import SEARCHER_KINDS, found_threshold, make_searcher
+    from companion.search.plan import KnownPlan
+
+    mission = plan_mission(mission_path)
+    plan = KnownPlan.of(mission)
+    if expect_grid is not None and plan.grid.differences(expect_grid):
+        raise ValueError(f"{mission_path}: the plan's grid and the flight mission's differ: "
+                         + "; ".join(plan.grid.differences(expect_grid)))
+    if ":" in kind:
+        searcher = _custom(kind, mission)
+    elif kind not in SEARCHER_KINDS:
+        raise ValueError(f"--searcher: unknown searcher {kind!r} (known: "
+                         f"{', '.join(SEARCHER_KINDS)}, or MODULE:FUNCTION)")
+    else:
+        try:
+            searcher = make_searcher(kind, mission, policy=None if policy is None
+                                     else Path(policy), plan=plan)
+        except ValueError as exc:
+            where = f"--policy {policy}" if policy is not None else f"--searcher {kind}"
+            raise ValueError(f"{where}: {exc}") from exc
+    try:
+        threshold = float(found_threshold(mission))
+    except Exception:  # noqa: BLE001 - only reported; a searcher decides by its own rule
+        threshold = math.nan
+    label = kind if policy is None else f"{kind} ({policy})"
+    return FlownSearcher(searcher=searcher, grid=plan.grid, threshold_dbm=threshold,
+                         label=label, n_cells=int(plan.free.sum()))
+
+
+def _custom(spec: str, mission: Mission) -> Searcher:
+    module_name, _, func_name = spec.partition(":")
+    try:
+        factory = getattr(importlib.import_module(module_name), func_name)
+    except (ImportError, AttributeError) as exc:
+        raise ValueError(f"--searcher {spec}: cannot import it ({exc})") from exc
+    if not callable(factory):
+        raise ValueError(f"--searcher {spec}: not callable")
+    searcher: Searcher = factory(mission)
+    for attr in ("name", "reset", "decide"):
+        if not hasattr(searcher, attr):
+            raise ValueError(f"--searcher {spec}: what it returned has no {attr!r} "
+                             "(not a companion.search.Searcher)")
+    return searcher
+
+
+def _tuples(value: Any) -> Any:
+    """Sequences as tuples, as rf_world's own loader reads them."""
+    if isinstance(value, dict):
+        return {k: _tuples(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return tuple(_tuples(v) for v in value)
+    return value
