@@ -36,6 +36,9 @@ uav:
 grid: {spacing_m: 1.0}
 search:
   found_radius_m: 2.0
+  # The paper's rule, P_tx - FSPL(found radius) (-21.07 dBm here), not the default `ring`:
+  # keeps the paper reproduction (`companion reproduce`) bit-for-bit unchanged.
+  found_rule: paper
   max_steps: 500
   eval_starts: [[5, 5]]        # Tables IV and V start from (5, 5)
 radio:

@@ -35,6 +35,9 @@ uav:
 grid: {spacing_m: 1.0}
 search:
   found_radius_m: 2.0
+  # The paper's rule, P_tx - FSPL(found radius) (-21.07 dBm here), not the default `ring`:
+  # keeps the paper reproduction (`companion reproduce`) bit-for-bit unchanged.
+  found_rule: paper
   max_steps: 500
 radio:
   reflections: 2

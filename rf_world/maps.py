@@ -245,8 +245,8 @@ def draw_plan(ax: Axes, mission: Mission, *, victim: bool = True, start: bool = 
                 solid_capstyle="butt", zorder=5)
     ax.plot([], [], color="#ff00ff", linewidth=3, label="door")
     ax.plot([], [], color="#ff8c00", linewidth=3, label="window")
-    if victim:
-        vx, vy = mission.victim.position
+    if victim and mission.victim.position is not None:
+        vx, vy = mission.victim_xy()
         ax.plot(vx, vy, marker="*", markersize=14, color="red", markeredgecolor="white",
                 linestyle="none", zorder=6, label="victim")
         ant = mission.victim.antenna

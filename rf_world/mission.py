@@ -61,7 +61,7 @@ class Antenna(FrozenModel):
 
 
 class Victim(FrozenModel):
-    position: Point
+    position: Point | None = None  # the truth for rf-world; absent where the victim is unknown
     height_m: NonNegative = 1.0
     tx_power_dbm: float = 25.0
     frequency_hz: Positive = 2.4e9
@@ -70,6 +70,7 @@ class Victim(FrozenModel):
 
 class Receiver(FrozenModel):
     antenna: Antenna = Antenna(pattern="directional")
+    sensitivity_dbm: float = -95.0  # below it the receiver reports no signal (DESIGN 4)
 
 
 class Uav(FrozenModel):
@@ -86,6 +87,8 @@ class Grid(FrozenModel):
 
 class Search(FrozenModel):
     found_radius_m: Positive = 2.0
+    found_threshold_dbm: float | None = None  # overrides the rule (rf_world.radio.threshold)
+    found_rule: Literal["ring", "paper"] = "ring"
     max_steps: Annotated[int, Field(gt=0)] = 500
     samples_per_step: Annotated[int, Field(gt=0)] = 1
     on_found: Literal["hover", "land", "rtl"] = "land"
@@ -145,6 +148,19 @@ class Mission(FrozenModel):
     def sha256(self) -> str:
         """sha256 of the parsed form: the same mission written differently hashes the same."""
         return hashlib.sha256(self.canonical_json().encode()).hexdigest()
+
+    def victim_xy(self) -> tuple[float, float]:
+        """The victim's plan position (m); `MissionError` when the mission gives none."""
+        p = self.victim.position
+        if p is None:
+            raise MissionError(self.name, "victim.position", None,
+                               "the mission has no victim.position; give one, "
+                               "or pass --victim X,Y")
+        return (float(p[0]), float(p[1]))
+
+    def with_victim(self, xy: tuple[float, float] | Point) -> Mission:
+        """A copy with the victim at `xy`, validated like the file (inside, not in a wall)."""
+        return self.with_changes(victim={"position": (float(xy[0]), float(xy[1]))})
 
     def with_changes(self, **sections: Any) -> Mission:
         """A copy with whole sections or nested fields replaced, re-validated.
@@ -251,8 +267,9 @@ def _check_geometry(m: Mission, source: str) -> None:
             raise MissionError(source, f"floorplan.openings[{i}].center", list(op.center),
                                "not on any wall (an opening must lie on the wall it cuts)")
     geo = FloorPlanGeometry(m.floorplan)
-    checks = (("victim.position", m.victim.position, 0.0),
-              ("uav.start", m.uav.start, m.uav.radius_m))
+    checks = [("uav.start", m.uav.start, m.uav.radius_m)]
+    if m.victim.position is not None:
+        checks.insert(0, ("victim.position", m.victim.position, 0.0))
     for key, p, clearance in checks:
         if not inside(p):
             raise MissionError(source, key, list(p), f"outside the plan (0..{w:g}, 0..{h:g})")

@@ -205,7 +205,7 @@ def solve(mission: Mission, settings: SionnaSettings) -> SionnaResult:
     spec = GridSpec.for_mission(mission)
     s = spec.spacing_m
     centre = (spec.origin_x + (spec.nx - 1) * s / 2, spec.origin_y + (spec.ny - 1) * s / 2)
-    vx, vy = mission.victim.position
+    vx, vy = mission.victim_xy()
     cy, cx = spec.cell_of(vx, vy)
     k = int(math.ceil(NEAR_M / s))
     near_x = np.arange(max(cx - k, 0), min(cx + k, spec.nx - 1) + 1)

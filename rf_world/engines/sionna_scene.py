@@ -143,8 +143,8 @@ def build_scene(mission: Mission, *, polarization: str) -> Any:
     """The Sionna scene of a mission with its transmitter at the victim, polarised "V"
     (vertical) or "H" (horizontal)."""
     v = mission.victim
-    return scene_of(slab_groups(mission), tx_position_m=(v.position[0], v.position[1],
-                                                         v.height_m),
+    vx, vy = mission.victim_xy()
+    return scene_of(slab_groups(mission), tx_position_m=(vx, vy, v.height_m),
                     frequency_hz=v.frequency_hz, tx_antenna=v.antenna,
                     tx_boresight_deg=v.antenna.boresight_deg or 0.0,
                     tx_power_dbm=v.tx_power_dbm, polarization=polarization)

@@ -5,7 +5,7 @@ repeated evaluation, `found_threshold_dbm`, and the building blocks below for st
 """
 
 from rf_world.radio.antennas import AntennaPattern, azimuth_deg, zenith_deg
-from rf_world.radio.freespace import found_threshold_dbm, friis_rss_dbm, fspl_db, wavelength_m
+from rf_world.radio.freespace import friis_rss_dbm, fspl_db, wavelength_m
 from rf_world.radio.materials import (
     P2040_TABLE,
     complex_permittivity,
@@ -18,6 +18,7 @@ from rf_world.radio.materials import (
 from rf_world.radio.paths import Path, Propagator, Surfaces, Transmitter, path_gain, trace_paths
 from rf_world.radio.scene import MODEL_VERSION, RadioScene, rss_dbm, scene_for
 from rf_world.radio.stochastic import ShadowingField, fading_power_gain, sample_rss_dbm
+from rf_world.radio.threshold import found_threshold_dbm
 
 __all__ = [
     "MODEL_VERSION",

@@ -105,7 +105,8 @@ class Transmitter:
     @classmethod
     def from_mission(cls, mission: Mission) -> Transmitter:
         v = mission.victim
-        return cls(position_m=(v.position[0], v.position[1], v.height_m),
+        vx, vy = mission.victim_xy()
+        return cls(position_m=(vx, vy, v.height_m),
                    power_dbm=v.tx_power_dbm, frequency_hz=v.frequency_hz,
                    antenna=AntennaPattern.from_mission(v.antenna),
                    boresight_deg=v.antenna.boresight_deg or 0.0)

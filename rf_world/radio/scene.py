@@ -12,9 +12,9 @@ from numpy.typing import ArrayLike, NDArray
 from rf_world.geometry import FloorPlanGeometry
 from rf_world.mission import Mission
 from rf_world.radio.antennas import AntennaPattern
-from rf_world.radio.freespace import found_threshold_dbm
 from rf_world.radio.paths import Path, Propagator, Surfaces, Transmitter
 from rf_world.radio.stochastic import ShadowingField, sample_rss_dbm
+from rf_world.radio.threshold import found_threshold_dbm
 from sar_common.fingerprint import source_fingerprint
 
 __all__ = ["MODEL_VERSION", "RadioScene", "rss_dbm", "scene_for"]
@@ -58,9 +58,7 @@ class RadioScene:
                                      reflections=self.reflections,
                                      combine=self.combine,  # type: ignore[arg-type]
                                      parallel=parallel)
-        self.threshold_dbm = found_threshold_dbm(mission.victim.tx_power_dbm,
-                                                 mission.victim.frequency_hz,
-                                                 mission.search.found_radius_m)
+        self.threshold_dbm = found_threshold_dbm(mission)
 
     @cached_property
     def shadowing(self) -> ShadowingField | None:
@@ -129,6 +127,9 @@ class RadioScene:
             "seed": r.seed,
             "floor_ceiling": f"{self.surfaces.slab_material} {self.surfaces.slab_thickness_m} m",
             "threshold_dbm": self.threshold_dbm,
+            "found_rule": ("override" if self.mission.search.found_threshold_dbm is not None
+                           else self.mission.search.found_rule),
+            "sensitivity_dbm": self.mission.uav.receiver.sensitivity_dbm,
         }
 
 

@@ -16,7 +16,8 @@ from rf_world.geometry import FloorPlanGeometry
 from rf_world.grid import SearchGrid
 from rf_world.maps import RssMap, cache_path, compute_map, load_map, map_for, plot_heatmap, save_map
 from rf_world.mission import Mission
-from rf_world.radio import RadioScene, found_threshold_dbm, fspl_db
+from rf_world.radio import RadioScene, fspl_db
+from rf_world.radio.freespace import found_threshold_dbm
 
 
 def test_found_threshold_is_derived_from_free_space() -> None:
@@ -49,8 +50,9 @@ def test_map_cells_equal_friis_in_an_empty_room() -> None:
     xx, yy = np.meshgrid(r.x_m, r.y_m)
     d = np.sqrt((xx - 14.0) ** 2 + (yy - 11.0) ** 2 + 0.5 ** 2)
     np.testing.assert_allclose(r.rss_dbm[0], 25.0 - fspl_db(d, 2.4e9), atol=0.01)
-    # Found exactly within the found radius (3-D distance), as the threshold was derived.
-    np.testing.assert_array_equal(r.found, (d <= 2.0 + 1e-4) & r.free)
+    # Found exactly within the found radius (horizontal distance: the ring rule's circle).
+    horizontal = np.hypot(xx - 14.0, yy - 11.0)
+    np.testing.assert_array_equal(r.found, (horizontal <= 2.0 + 1e-4) & r.free)
 
 
 def test_map_holds_the_missions_shadowing_field() -> None:
