@@ -2,7 +2,8 @@
 
 A map holds what the training environment sees: for every cell centre at the drone's altitude
 and every heading (8 in action order for a directional receiver, 1 for omni) the local-mean
-RSS: the deterministic model plus the mission's shadowing field. No per-sample fading.
+RSS: the deterministic model plus the mission's shadowing field. No per-sample fading. Below
+the receiver's sensitivity (`uav.receiver.sensitivity_dbm`) it reports no signal: NaN.
 
 File format (DESIGN section 4): `rss_dbm` float32 [n_headings, ny, nx], `x_m` [nx], `y_m` [ny],
 `free` bool [ny, nx], `found` bool [ny, nx], `threshold_dbm` float64 scalar and `meta` (a JSON
@@ -61,8 +62,8 @@ class RssMap:
         return HEADINGS_DEG.copy() if self.n_headings == 8 else np.zeros(1)
 
     def best_dbm(self) -> NDArray[np.float32]:
-        """[ny, nx] the RSS at the best heading of each cell."""
-        return np.asarray(self.rss_dbm.max(axis=0))
+        """[ny, nx] the RSS at the best heading of each cell; NaN where no heading has signal."""
+        return np.asarray(np.fmax.reduce(self.rss_dbm, axis=0))
 
 
 def compute_map(mission: Mission, *, progress: bool = False,
@@ -103,8 +104,10 @@ def compute_map(mission: Mission, *, progress: bool = False,
         rss = (engine_mean_dbm(engine, mission, engine_settings, cache_dir)
                + scene.shadowing_db(points)[:, None])
     rss_map = rss.T.reshape(len(headings), spec.ny, spec.nx).astype(np.float32)
+    rss_map[rss_map < mission.uav.receiver.sensitivity_dbm] = np.nan  # no signal
     free = grid.free.copy()
-    found = (rss_map.max(axis=0) >= scene.threshold_dbm) & free
+    with np.errstate(invalid="ignore"):
+        found = (np.fmax.reduce(rss_map, axis=0) >= scene.threshold_dbm) & free
     meta = {
         "format": MAP_FORMAT,
         "mission": mission.name,
@@ -311,17 +314,28 @@ def plot_heatmap(mission: Mission, rss_map: RssMap, path: str | os.PathLike[str]
         data = rss_map.rss_dbm[int(heading)]
         which = f"heading {ACTION_NAMES[int(heading)]}"
     shown = np.where(rss_map.free, data, np.nan)
+    no_signal = rss_map.free & np.isnan(data)
     s = float(rss_map.x_m[1] - rss_map.x_m[0]) if rss_map.x_m.size > 1 else 1.0
     extent = (rss_map.x_m[0] - s / 2, rss_map.x_m[-1] + s / 2,
               rss_map.y_m[0] - s / 2, rss_map.y_m[-1] + s / 2)
     w, h = mission.floorplan.size_m
     fig, ax = plt.subplots(figsize=(2.0 + 6.5 * w / max(w, h), 1.0 + 6.5 * h / max(w, h)),
                            dpi=110)
-    vmax = vmax if vmax is not None else float(np.nanmax(shown))
-    vmin = vmin if vmin is not None else max(float(np.nanmin(shown)), vmax - 80.0)
+    signal = bool(np.isfinite(shown).any())
+    vmax = vmax if vmax is not None else (float(np.nanmax(shown)) if signal else 0.0)
+    vmin = vmin if vmin is not None else (max(float(np.nanmin(shown)), vmax - 80.0) if signal
+                                          else vmax - 80.0)
     ax.set_facecolor("#d9d9d9")  # cells the drone cannot occupy
     img = ax.imshow(shown, origin="lower", extent=extent, cmap="viridis", vmin=vmin, vmax=vmax,
                     interpolation="nearest", zorder=1)
+    if no_signal.any():  # free cells below the receiver's sensitivity
+        from matplotlib.colors import ListedColormap
+
+        ax.imshow(np.where(no_signal, 1.0, np.nan), origin="lower", extent=extent,
+                  cmap=ListedColormap(["white"]), vmin=0.0, vmax=1.0, interpolation="nearest",
+                  zorder=1)
+        ax.plot([], [], marker="s", markerfacecolor="white", markeredgecolor="#999999",
+                linestyle="none", label="no signal")
     if rss_map.found.any():
         fy, fx = np.nonzero(rss_map.found)
         for ix, iy in zip(fx, fy, strict=True):  # outline every found cell

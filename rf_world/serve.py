@@ -188,8 +188,10 @@ class Receiver:
 
     def _publish(self, pose: Pose) -> None:
         t0 = time.perf_counter()
-        rss = float(self.truth.rss_dbm([[pose.x, pose.y, pose.z]], [pose.heading_deg],
-                                       rng=self._rng)[0])
+        rss: float | None = float(self.truth.rss_dbm([[pose.x, pose.y, pose.z]],
+                                                     [pose.heading_deg], rng=self._rng)[0])
+        if rss is not None and rss < self.mission.uav.receiver.sensitivity_dbm:
+            rss = None  # below the receiver's sensitivity: no signal ("rss_dbm": null)
         self._seq += 1
         out = RssSample(t=pose.t, seq=self._seq, rss_dbm=rss, frequency_hz=self.frequency_hz,
                         heading_deg=pose.heading_deg, antenna=self.antenna)

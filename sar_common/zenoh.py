@@ -138,11 +138,15 @@ class Pose:
 
 @dataclass(frozen=True)
 class RssSample:
-    """One RSS reading: sim time (s), dBm, carrier (Hz), the heading it was taken at (deg)."""
+    """One RSS reading: sim time (s), dBm, carrier (Hz), the heading it was taken at (deg).
+
+    `rss_dbm` is None (JSON null) when the receiver reports no signal: the reading was below its
+    sensitivity (DESIGN section 4). That is a valid sample, not a silent receiver.
+    """
 
     t: float
     seq: int
-    rss_dbm: float
+    rss_dbm: float | None
     frequency_hz: float
     heading_deg: float
     antenna: Literal["omni", "directional"]
@@ -158,6 +162,6 @@ class RssSample:
             raise PayloadError(key, f"field 'antenna' must be 'omni' or 'directional', "
                                     f"got {antenna!r}")
         return cls(t=_number(key, d, "t"), seq=_integer(key, d, "seq"),
-                   rss_dbm=_number(key, d, "rss_dbm"),
+                   rss_dbm=None if d.get("rss_dbm", 0.0) is None else _number(key, d, "rss_dbm"),
                    frequency_hz=_number(key, d, "frequency_hz"),
                    heading_deg=_number(key, d, "heading_deg"), antenna=antenna)

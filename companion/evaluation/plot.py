@@ -33,7 +33,7 @@ def plot_evaluation(ev: Evaluation, path: str | Path, title: str | None = None,
     m = world.mission
     spec = world.grid.spec
     rss_map = world.rss_map
-    best = np.asarray(rss_map.rss_dbm).max(axis=0)
+    best = np.fmax.reduce(np.asarray(rss_map.rss_dbm), axis=0)  # NaN: no signal
     s = spec.spacing_m
     extent = (spec.x_m[0] - s / 2, spec.x_m[-1] + s / 2, spec.y_m[0] - s / 2, spec.y_m[-1] + s / 2)
     w, h = m.floorplan.size_m

@@ -84,8 +84,9 @@ class Tally:
     first_rss_t: float | None = None
     search_t0: float | None = None
 
-    def reading(self, rss_dbm: float, t: float) -> None:
-        """The reading a decision is made on: its level (dBm) and its time stamp."""
+    def reading(self, rss_dbm: float | None, t: float) -> None:
+        """The reading a decision is made on: its level (dBm, None for no signal) and its time
+        stamp."""
         self.last_rss_dbm, self.last_rss_t = rss_dbm, t
         if self.first_rss_t is None:
             self.first_rss_t = t

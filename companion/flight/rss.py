@@ -4,7 +4,8 @@ Zenoh calls back on its own threads. The callback parses the payload there (a ma
 logged and dropped, never fatal), stamps the wall-clock arrival on the monotonic clock and hands
 the reading to the event loop with `loop.call_soon_threadsafe`. On the loop side the flight asks
 for "the next reading that arrived after time T" (a fresh sample after an arrival), or the mean
-of several.
+of several. A sample with `"rss_dbm": null` is the receiver reporting no signal (below its
+sensitivity): a valid reading, carried as None, that never counts as a silent receiver.
 """
 
 from __future__ import annotations
@@ -44,14 +45,17 @@ class RssSilent(TimeoutError):
         super().__init__(f"no RSS sample for {timeout_s:g} s (last one: {ago})")
 
 
-def mean_dbm(values: list[float]) -> float:
-    """Mean received power of several readings, averaged in mW and returned in dBm."""
+def mean_dbm(values: list[float | None]) -> float | None:
+    """Mean received power of several readings, averaged in mW and returned in dBm.
+
+    A None reading (no signal) counts as 0 mW; None when every reading is None.
+    """
     if not values:
         raise ValueError("no readings to average")
     if len(values) == 1:
         return values[0]
-    mw = sum(10.0 ** (v / 10.0) for v in values) / len(values)
-    return 10.0 * math.log10(mw)
+    mw = sum(0.0 if v is None else 10.0 ** (v / 10.0) for v in values) / len(values)
+    return 10.0 * math.log10(mw) if mw > 0.0 else None
 
 
 class RssInput:
@@ -147,8 +151,9 @@ class RssInput:
             mark = reading.received_mono  # taken before min_t: still in the pipeline
 
     async def fresh(self, after_mono: float, count: int, timeout_s: float,
-                    min_t: float | None = None) -> tuple[float, list[RssReading]]:
-        """`count` consecutive readings that arrived after `after_mono`, and their mean (dBm).
+                    min_t: float | None = None) -> tuple[float | None, list[RssReading]]:
+        """`count` consecutive readings that arrived after `after_mono`, and their mean (dBm;
+        None when none of them had a signal).
 
         The first one is the first to arrive after `after_mono` whose timestamp is at or after
         `min_t` (the arrival on the autopilot's clock, when the receiver shares it), so a reading

@@ -40,9 +40,12 @@ class RssFailsafe:
         """The autopilot restarted: its clock starts again, decide anew if samples share it."""
         self._clock_shared = None
 
-    async def fresh(self, mark: float) -> tuple[float, RssReading]:
+    async def fresh(self, mark: float) -> tuple[float | None, RssReading]:
         """The mean (dBm) of fresh readings that arrived after `mark` (monotonic s) and the last
-        of them; on silence hold, wait, and land after `rss_land_s` (`SearchEnded`)."""
+        of them; on silence hold, wait, and land after `rss_land_s` (`SearchEnded`).
+
+        A "no signal" reading (null on Zenoh, None here) is fresh like any other: the mean is
+        None when no reading had a signal; it never triggers the silence failsafe."""
         o = self._opt
         rec = self._recorder
         steps = self._tally.progress.steps

@@ -66,7 +66,7 @@ class Decision:
 
     kind: Literal["found", "budget", "stuck", "loop", "move"]
     state: int
-    rss_dbm: float
+    rss_dbm: float | None  # None: no signal (below the receiver's sensitivity)
     action: int = -1
     target_state: int = -1
     north_m: float = math.nan
@@ -79,11 +79,13 @@ class Decision:
         return ACTION_NAMES[self.action] if self.action >= 0 else "-"
 
 
-def next_decision(policy: Policy, obs: Observation, rss_dbm: float, progress: SearchProgress,
-                  limits: SearchLimits, rng: np.random.Generator) -> Decision:
-    """The next thing the search does, from the drone's position and a fresh reading (dBm)."""
+def next_decision(policy: Policy, obs: Observation, rss_dbm: float | None,
+                  progress: SearchProgress, limits: SearchLimits,
+                  rng: np.random.Generator) -> Decision:
+    """The next thing the search does, from the drone's position and a fresh reading (dBm;
+    None, no signal, is below any threshold)."""
     state = policy.encoder.encode(obs)
-    if rss_dbm >= limits.threshold_dbm:
+    if rss_dbm is not None and rss_dbm >= limits.threshold_dbm:
         return Decision("found", state, rss_dbm)
     if progress.steps >= limits.max_steps:
         return Decision("budget", state, rss_dbm)
@@ -100,7 +102,8 @@ def next_decision(policy: Policy, obs: Observation, rss_dbm: float, progress: Se
     return _move(policy, state, rss_dbm, action, random=True)
 
 
-def _move(policy: Policy, state: int, rss_dbm: float, action: int, *, random: bool) -> Decision:
+def _move(policy: Policy, state: int, rss_dbm: float | None, action: int, *,
+          random: bool) -> Decision:
     target = policy.grid.neighbour(state, action)
     if target is None:
         raise ValueError(f"action {ACTION_NAMES[action]} leaves the grid at state {state}")

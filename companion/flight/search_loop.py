@@ -36,7 +36,8 @@ from companion.policy import Observation, Policy
 __all__ = ["DecisionStep", "SearchLoop"]
 
 DecisionStep = Callable[
-    [Policy, Observation, float, SearchProgress, SearchLimits, np.random.Generator], Decision]
+    [Policy, Observation, float | None, SearchProgress, SearchLimits, np.random.Generator],
+    Decision]
 """What to do next from (policy, observation, fresh reading dBm, progress, limits, rng)."""
 
 _FAILED = {"budget": "step budget spent",
@@ -93,7 +94,7 @@ class SearchLoop:
             self._loops.start(self._policy.encoder.encode(Observation(p0.north_m, p0.east_m)))
             pilot.arrival_boot_s = p0.boot_s
 
-    async def _step(self, rss_dbm: float, last: RssReading) -> FlightResult | None:
+    async def _step(self, rss_dbm: float | None, last: RssReading) -> FlightResult | None:
         """Decide on a fresh reading and fly the move; a result when the search is over."""
         o, grid, tally = self._opt, self._policy.grid, self._tally
         p = self._link.position
@@ -109,7 +110,8 @@ class SearchLoop:
         cell = grid.cell(d.state)
         step: dict[str, Any] = {
             "step": tally.progress.steps + 1, "cell": list(cell), "action": d.action_name,
-            "random": d.random, "rss_dbm": round(rss_dbm, 3), "rss_seq": last.sample.seq,
+            "random": d.random, "rss_dbm": None if rss_dbm is None else round(rss_dbm, 3),
+            "rss_seq": last.sample.seq,
             "rss_t": last.sample.t, "target_ned": [d.north_m, d.east_m],
             "decide_ms": round(decide_ms, 4)}
         verdict = await self._pilot.fly_to(d.north_m, d.east_m, d.yaw_deg, purpose="step",
@@ -159,7 +161,8 @@ class SearchLoop:
                               progress.steps, progress.path_m)
             sim = tally.search_sim_s()
             rec.event("victim_found", position=None if fix is None else fix.xy_json(),
-                      cell=list(self._policy.grid.cell(d.state)), rss_dbm=round(d.rss_dbm, 3),
+                      cell=list(self._policy.grid.cell(d.state)),
+                      rss_dbm=None if d.rss_dbm is None else round(d.rss_dbm, 3),
                       threshold_dbm=round(self.limits.threshold_dbm, 3),
                       steps=progress.steps, path_m=round(progress.path_m, 3),
                       wall_blocks=progress.wall_blocks,

@@ -10,8 +10,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-__all__ = ["PAPER", "PLANS", "VARIANTS", "Case", "all_starts", "load_plan", "run_case",
-           "world_for"]
+__all__ = ["PAPER", "PAPER_RECEIVER", "PLANS", "VARIANTS", "Case", "all_starts", "load_plan",
+           "run_case", "world_for"]
+
+# The receiver of every reproduction case: the paper's receiver has no sensitivity limit (its
+# RSS map holds a reading everywhere), so ours must not turn weak readings into "no signal"
+# (DESIGN section 4's default -95 dBm would): -300 dBm is below any reading the plans produce,
+# which keeps the reproduction's maps, training and tables bit-for-bit what they were.
+PAPER_RECEIVER: dict[str, Any] = {"sensitivity_dbm": -300.0}
 
 # The paper's figures (its Tables II-VI). Time is its "total time" (MATLAB, training included).
 PAPER: dict[str, dict[str, Any]] = {
@@ -87,10 +93,12 @@ class Case:
 
 
 def load_plan(name: str, **changes: Any) -> Any:
+    """The paper plan `name` (missions/<name>.yaml) with `PAPER_RECEIVER`, then `changes`."""
     from rf_world.mission import load_mission
 
     root = Path(__file__).resolve().parents[2]
     m = load_mission(root / "missions" / f"{name}.yaml")
+    m = m.with_changes(uav={"receiver": PAPER_RECEIVER})
     return m.with_changes(**changes) if changes else m
 
 

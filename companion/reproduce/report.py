@@ -88,7 +88,7 @@ def _tables_2_3(rep: _Report) -> None:
         g = fly_greedy_rss(world, world.mission_start)
         sp = fly_shortest(world, world.mission_start)
         for label, f in (("greedy RSS ascent", g), ("shortest path", sp)):
-            rows.append([label, fmt_xy(m.uav.start), fmt_xy(m.victim.position), "-", "-",
+            rows.append([label, fmt_xy(m.uav.start), fmt_xy(m.victim_xy()), "-", "-",
                          "yes" if f.success else f"no ({f.outcome})", str(f.steps),
                          f"{f.path_m(world):.2f}", f"{world.shortest_m[f.start]:.2f}",
                          fmt(f.path_m(world) / world.shortest_m[f.start] if f.success else None,

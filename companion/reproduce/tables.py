@@ -27,7 +27,7 @@ def md_table(head: list[str], rows: list[list[str]]) -> list[str]:
 def case_rows(cases: list[Case]) -> list[list[str]]:
     rows = []
     for c in cases:
-        rows.append([c.label, fmt_xy(c.mission.uav.start), fmt_xy(c.mission.victim.position),
+        rows.append([c.label, fmt_xy(c.mission.uav.start), fmt_xy(c.mission.victim_xy()),
                      str(c.episodes), f"{c.train_wall_s:.3f}",
                      "yes" if c.success else f"no ({c.flight.outcome})", str(c.steps),
                      f"{c.path_m:.2f}",

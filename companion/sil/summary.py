@@ -32,7 +32,7 @@ def print_summary(args: argparse.Namespace, mission: Any, stack: Stack, watcher:
     success = flight.get("outcome") == "found"
     path_m = float(flight.get("path_m", 0.0))
     est = flight.get("estimate_xy")
-    vx, vy = mission.victim.position
+    vx, vy = mission.victim_xy()
     err = None if not est else math.hypot(est[0] - vx, est[1] - vy)
     lat = flight.get("latency_ms") or {}
     ap_stats = _autopilot_stats(stack.run_dir / "autopilot.log")

@@ -120,8 +120,10 @@ class FlightProgress:
         kind = rec.get("kind")
         if kind == "step":
             self.last_step = rec
+            rss = rec.get("rss_dbm")
+            level = "no signal " if rss is None else f"{rss:7.2f} dBm"
             text = (f"[{t:6.1f} s] step {rec['step']:4d}  cell {tuple(rec['cell'])}  "
-                    f"{rec['action']:>2}  RSS {rec['rss_dbm']:7.2f} dBm  {rec['outcome']}")
+                    f"{rec['action']:>2}  RSS {level}  {rec['outcome']}")
             if self.tty:
                 self.out.write("\r" + text.ljust(78))
             elif rec["step"] % 10 == 0 or rec["outcome"] != "arrived":

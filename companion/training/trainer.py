@@ -45,7 +45,8 @@ def grid_meta(mission: Mission) -> GridMeta:
 
 def mission_summary(mission: Mission) -> dict[str, object]:
     """A few world facts recorded in the policy, so that a refusal can name what differs."""
-    return {"victim_position": list(mission.victim.position),
+    victim = mission.victim.position
+    return {"victim_position": None if victim is None else list(victim),
             "frequency_hz": mission.victim.frequency_hz,
             "tx_antenna": mission.victim.antenna.pattern,
             "rx_antenna": mission.uav.receiver.antenna.pattern,

@@ -8,7 +8,9 @@ grid cells (state = iy*nx + ix). Semantics shared by training, evaluation and th
 - at an episode's start the drone has not flown yet; it yaws once around at take-off and reads
   the best heading (`start_rss` = max over headings), which is also the reading the `found`
   mask uses, so a start counts as found exactly when the map says its cell is found;
-- the search ends when a reading is at or above the found threshold.
+- the search ends when a reading is at or above the found threshold;
+- a map's "no signal" (NaN, below the receiver's sensitivity) reads as the sensitivity level,
+  so reward differences stay finite.
 """
 
 from __future__ import annotations
@@ -71,6 +73,7 @@ class SimWorld:
             raise ValueError(f"RSS map shape {rss_dbm.shape} does not fit the grid "
                              f"[1 or 8, {ny}, {nx}] of mission {mission.name!r}")
         rss = rss_dbm.reshape(rss_dbm.shape[0], ny * nx)
+        rss = np.where(np.isnan(rss), float(mission.uav.receiver.sensitivity_dbm), rss)
         free = grid.free.reshape(-1)
         found = np.asarray(rss_map.found, dtype=bool).reshape(-1) & free
         step = np.array([grid.step_length_m(a) for a in range(len(ACTIONS))], dtype=np.float64)
