@@ -108,7 +108,8 @@ class Tally:
             self.path_xy.append(xy)
 
     def reading(self, rss_dbm: float | None, t: float) -> None:
-        """The reading a decision is made on: its level (dBm) and its time stamp."""
+        """The reading a decision is made on: its level (dBm, None for no signal)
+        and its time stamp."""
         self.last_rss_dbm, self.last_rss_t = rss_dbm, t
         if self.first_rss_t is None:
             self.first_rss_t = t

@@ -36,7 +36,8 @@ from companion.policy import Observation, Policy
 __all__ = ["DecisionStep", "SearchLoop"]
 
 DecisionStep = Callable[
-    [Policy, Observation, float, SearchProgress, SearchLimits, np.random.Generator], Decision]
+    [Policy, Observation, float | None, SearchProgress, SearchLimits, np.random.Generator],
+    Decision]
 """What to do next from (policy, observation, fresh reading dBm, progress, limits, rng)."""
 
 _FAILED = {"budget": "step budget spent",
@@ -95,15 +96,13 @@ class SearchLoop:
             self._tally.at(self._policy.grid.center_plan(here))
             pilot.arrival_boot_s = p0.boot_s
 
-    async def _step(self, reading: float | None, last: RssReading) -> FlightResult | None:
+    async def _step(self, rss_dbm: float | None, last: RssReading) -> FlightResult | None:
         """Decide on a fresh reading and fly the move; a result when the search is over."""
         o, grid, tally = self._opt, self._policy.grid, self._tally
         p = self._link.position
         if p is None:
             raise LinkError("telemetry", "no position")
-        # "No signal" (None) is below any found threshold: the cell policy reads it as -inf.
-        rss_dbm = -math.inf if reading is None else reading
-        obs = Observation(p.north_m, p.east_m, reading, self._link.state.yaw_deg)
+        obs = Observation(p.north_m, p.east_m, rss_dbm, self._link.state.yaw_deg)
         t_dec = time.perf_counter()
         d = self._decide(self._policy, obs, rss_dbm, tally.progress, self.limits, self._rng)
         decide_ms = (time.perf_counter() - t_dec) * 1e3
@@ -116,7 +115,7 @@ class SearchLoop:
             "step": tally.progress.steps + 1, "cell": list(cell),
             "xy": _xy(grid.center_plan(d.state)), "action": d.action_name,
             "target_xy": _xy(grid.center_plan(d.target_state)),
-            "random": d.random, "rss_dbm": None if reading is None else round(reading, 3),
+            "random": d.random, "rss_dbm": None if rss_dbm is None else round(rss_dbm, 3),
             "rss_seq": last.sample.seq, "rss_t": last.sample.t,
             "target_ned": [d.north_m, d.east_m], "decide_ms": round(decide_ms, 4)}
         verdict = await self._pilot.fly_to(d.north_m, d.east_m, d.yaw_deg, purpose="step",
@@ -169,7 +168,7 @@ class SearchLoop:
             grid = self._policy.grid
             rec.event("victim_found", position=None if fix is None else fix.xy_json(),
                       cell=list(grid.cell(d.state)), xy=_xy(grid.center_plan(d.state)),
-                      rss_dbm=round(d.rss_dbm, 3),
+                      rss_dbm=None if d.rss_dbm is None else round(d.rss_dbm, 3),
                       threshold_dbm=round(self.limits.threshold_dbm, 3),
                       steps=progress.steps, path_m=round(progress.path_m, 3),
                       wall_blocks=progress.wall_blocks,
@@ -184,8 +183,7 @@ class SearchLoop:
         rec.event("search_failed", reason=reason, steps=progress.steps,
                   path_m=round(progress.path_m, 3))
         await self._finishers.land()
-        return tally.result("not_found", reason, None,
-                            None if math.isinf(d.rss_dbm) else d.rss_dbm)
+        return tally.result("not_found", reason, None, d.rss_dbm)
 
 
 def _xy(xy: tuple[float, float]) -> list[float]:
