@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import math
 import signal
 import threading
 import time
@@ -205,6 +206,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     """Arguments of `rf-world serve`."""
     parser.add_argument("mission", help="mission YAML file")
     parser.add_argument("--uav", default=DEFAULT_UAV, help="drone id in the Zenoh keys")
+    parser.add_argument("--victim", metavar="X,Y",
+                        help="the victim's true position, plan metres (default: the mission's "
+                             "victim.position; needed when the mission has none)")
     parser.add_argument("--seed", type=int, default=None,
                         help="seed of fading and noise (default: the mission's radio.seed)")
     parser.add_argument("--silence-s", type=float, default=3.0,
@@ -236,8 +240,11 @@ def run(args: argparse.Namespace) -> int:
     configure_logging("rf-world", level)
     log = logging.getLogger("rf_world.serve")
     try:
-        mission = load_mission(args.mission)
+        mission = with_victim_flag(load_mission(args.mission), args.victim)
     except MissionError as exc:
+        print(f"rf-world serve: {exc}", flush=True)
+        return 2
+    except ValueError as exc:
         print(f"rf-world serve: {exc}", flush=True)
         return 2
     if args.silence_s <= 0:
@@ -292,6 +299,31 @@ def run(args: argparse.Namespace) -> int:
     finally:
         session.close()
     return 0
+
+
+def with_victim_flag(mission: Mission, victim: str | None) -> Mission:
+    """The mission with the truth of `--victim X,Y` (plan metres) placed in it, validated like
+    the file (inside the plan, not in a wall); ValueError naming the flag."""
+    if victim is None:
+        if mission.victim.position is None:
+            raise ValueError(f"{mission.name}: the mission has no victim.position: pass "
+                             "--victim X,Y (plan metres), the truth this receiver serves")
+        return mission
+    parts = victim.split(",")
+    try:
+        if len(parts) != 2:
+            raise ValueError
+        xy = (float(parts[0]), float(parts[1]))
+    except ValueError:
+        raise ValueError(f"--victim: expected X,Y in plan metres (e.g. 55,38), got "
+                         f"{victim!r}") from None
+    w, h = mission.floorplan.size_m
+    if not all(map(math.isfinite, xy)) or not (0 <= xy[0] <= w and 0 <= xy[1] <= h):
+        raise ValueError(f"--victim {victim}: outside the plan (0..{w:g}, 0..{h:g})")
+    try:
+        return mission.with_victim(xy)
+    except MissionError as exc:
+        raise ValueError(f"--victim {victim}: {exc.problem}") from exc
 
 
 def _pose_source(args: argparse.Namespace) -> tuple[Any, Any]:

@@ -12,7 +12,7 @@ from pathlib import Path
 from types import FrameType
 from typing import Any
 
-from companion.sil.policy_cache import policy_for
+from companion.sil.policy_cache import policy_for, random_victims_policy_for
 from companion.sil.stack import Child, Stack, find_mosquitto
 from companion.sil.summary import print_summary
 from companion.sil.watch import FlightProgress, PoseWatcher
@@ -23,7 +23,16 @@ __all__ = ["configure", "run"]
 def configure(parser: argparse.ArgumentParser) -> None:
     """Arguments of `companion sil` (DESIGN section 10)."""
     parser.add_argument("mission", help="mission YAML file")
-    parser.add_argument("--policy", help="trained policy (default: train one, cached)")
+    parser.add_argument("--policy", help="trained policy: a cell policy (default: train one "
+                                         "for the mission's victim, cached) or one trained "
+                                         "over random victims (flown as the q searcher)")
+    parser.add_argument("--searcher", metavar="KIND",
+                        help="fly a searcher for an unknown victim (companion fly --searcher: "
+                             "greedy, and q, infotaxis where available)")
+    parser.add_argument("--victim", metavar="X,Y",
+                        help="the true victim position (plan metres) rf-world serves; the "
+                             "flight is judged on it: found within search.found_radius_m, "
+                             "else a false find (exit 1)")
     parser.add_argument("--speed", type=float, default=20.0,
                         help="simulated time runs K times faster than wall time (default 20)")
     parser.add_argument("--personality", choices=("px4", "ardupilot"), default="px4")
@@ -53,10 +62,13 @@ def run(args: argparse.Namespace) -> int:
     from companion.policy import PolicyError
     from rf_world.errors import MissionError
     from rf_world.mission import load_mission
+    from rf_world.serve import with_victim_flag
 
     try:
         mission = load_mission(args.mission)
-    except MissionError as exc:
+        truth = with_victim_flag(mission, args.victim) if args.victim or \
+            mission.victim.position is None else mission
+    except (MissionError, ValueError) as exc:
         print(f"companion sil: {exc}", file=sys.stderr)
         return 2
     if not (math.isfinite(args.speed) and args.speed > 0):
@@ -65,7 +77,7 @@ def run(args: argparse.Namespace) -> int:
     cache = Path(args.cache_dir) if args.cache_dir else \
         Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "uav-rf-sar"
     try:
-        policy = policy_for(mission, args.policy, cache)
+        policy = _what_flies(args, mission, cache)
     except PolicyError as exc:
         print(f"companion sil: {exc}", file=sys.stderr)
         return 2
@@ -75,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
     stack = Stack(mission_path=Path(args.mission), policy_path=policy, run_dir=run_dir,
                   uav=args.uav, speed=args.speed, personality=args.personality,
                   backend=args.backend, mqtt=not args.no_mqtt, fly_args=list(args.fly_arg),
-                  world_engine=args.world_engine)
+                  world_engine=args.world_engine, searcher=args.searcher, victim=args.victim)
     endpoints, observer = stack.zenoh_endpoints, None
     if args.secure:
         from companion.secure.stack import prepare, secure_endpoints
@@ -93,7 +105,7 @@ def run(args: argparse.Namespace) -> int:
         watcher = PoseWatcher(endpoints, stack.uav, observer)
         code, wall_s = _fly(stack, watcher, args.timeout_s)
         stack.stop_all()  # first, so that the autopilot's closing statistics are in its log
-        print_summary(args, mission, stack, watcher, code, wall_s)
+        code = print_summary(args, truth, stack, watcher, code, wall_s)
     except KeyboardInterrupt:
         print("\ncompanion sil: interrupted; stopping the stack", file=sys.stderr)
         code = 1
@@ -106,6 +118,22 @@ def run(args: argparse.Namespace) -> int:
             watcher.close()
         signal.signal(signal.SIGTERM, previous)
     return code
+
+
+def _what_flies(args: argparse.Namespace, mission: Any, cache: Path) -> Path | None:
+    """The policy file companion fly gets (None: the searcher alone); `PolicyError`.
+
+    A searcher or a random-victims policy is checked by companion fly itself (exit 2 there);
+    a cell policy is checked here against the mission file, or trained and cached for it."""
+    from companion.flight.searchers import policy_victims
+
+    if args.searcher is not None:
+        return None if args.policy is None else Path(args.policy)
+    if args.policy is not None and policy_victims(args.policy) == "random":
+        return Path(args.policy)
+    if args.policy is None and args.victim is not None:
+        return random_victims_policy_for(mission, cache)
+    return policy_for(mission, args.policy, cache)
 
 
 def _fly(stack: Stack, watcher: PoseWatcher, timeout_s: float) -> tuple[int, float]:

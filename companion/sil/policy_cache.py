@@ -8,7 +8,21 @@ import time
 from pathlib import Path
 from typing import Any
 
-__all__ = ["policy_for"]
+__all__ = ["policy_for", "random_victims_policy_for"]
+
+
+def random_victims_policy_for(mission: Any, cache_dir: Path, say: Any = print) -> Path:
+    """The policy a `--victim` run flies when no `--policy` or `--searcher` is given: one
+    trained over random victims on `mission`'s plan (`companion train --victims random`),
+    cached like `policy_for`'s.
+
+    The one place where that training is to be wired in; until it is, a `PolicyError` that
+    says what to pass instead."""
+    from companion.policy import PolicyError
+
+    raise PolicyError(str(mission.name), "--victim: pass --policy g.npz (trained with "
+                                         "--victims random) or --searcher KIND; sil does not "
+                                         "train a random-victims policy yet")
 
 
 def policy_for(mission: Any, policy_path: str | None, cache_dir: Path,

@@ -86,10 +86,15 @@ def _bin(name: str) -> str:
 
 @dataclass
 class Stack:
-    """The four processes of one SIL flight and their shared endpoints."""
+    """The four processes of one SIL flight and their shared endpoints.
+
+    What flies is `policy_path` (a cell policy, or a random-victims policy that companion fly
+    flies as the q searcher), `searcher` (a kind, with `policy_path` as its policy if given),
+    or both; `victim` ("X,Y", plan metres) is the truth rf-world serves (None: the mission's).
+    """
 
     mission_path: Path
-    policy_path: Path
+    policy_path: Path | None
     run_dir: Path
     uav: str = "uav1"
     speed: float = 20.0
@@ -98,6 +103,8 @@ class Stack:
     mqtt: bool = True
     fly_args: list[str] = field(default_factory=list)
     world_engine: str = "fast"
+    searcher: str | None = None
+    victim: str | None = None
     zenoh_port: int = field(default_factory=free_port)
     pose_port: int = field(default_factory=free_port)
     mavlink_port: int = field(default_factory=lambda: free_port(socket.SOCK_DGRAM))
@@ -130,14 +137,16 @@ class Stack:
             conf.write_text(f"listener {self.mqtt_port} 127.0.0.1\nallow_anonymous true\n")
             cmds["mosquitto"] = [mosquitto, "-c", str(conf)]
         cmds["rf-world"] = [_bin("rf-world"), "serve", m, "--uav", self.uav,
-                            "--zenoh-listen", z, "--engine", self.world_engine]
+                            "--zenoh-listen", z, "--engine", self.world_engine,
+                            *(["--victim", self.victim] if self.victim else [])]
         cmds["autopilot"] = [_bin("fake-autopilot"), m, "--personality", self.personality,
                              "--speed", f"{self.speed:g}", "--uav", self.uav,
                              "--link", f"udpout://127.0.0.1:{self.mavlink_port}",
                              "--zenoh-connect", z, "--zenoh-listen", self.pose_endpoint,
                              "--tlog", str(self.run_dir / "autopilot.tlog")]
-        cmds["companion"] = [_bin("companion"), "fly", "--policy", str(self.policy_path),
-                             "--mission", m, "--link", f"udpin://127.0.0.1:{self.mavlink_port}",
+        what = [*(["--policy", str(self.policy_path)] if self.policy_path else []),
+                *(["--searcher", self.searcher] if self.searcher else [])]
+        cmds["companion"] = [_bin("companion"), "fly", *what, "--mission", m, "--link", f"udpin://127.0.0.1:{self.mavlink_port}",
                              "--backend", self.backend, "--uav", self.uav,
                              "--mqtt", f"mqtt://127.0.0.1:{self.mqtt_port}",
                              "--zenoh-connect", z, "--out", str(self.run_dir),

@@ -6,19 +6,44 @@ import argparse
 import contextlib
 import json
 import math
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from companion.sil.stack import Stack
 from companion.sil.watch import PoseWatcher, wall_penetrations
 
-__all__ = ["print_summary"]
+__all__ = ["Judged", "judge", "print_summary"]
+
+
+@dataclass(frozen=True)
+class Judged:
+    """A SIL flight judged on the truth (DESIGN section 9), plan metres."""
+
+    outcome: str
+    """found, false_find, or the flight's own outcome (not_found, aborted, failed)."""
+    success: bool
+    error_m: float | None
+    """Horizontal distance of the declared position from the true victim (None: none)."""
+
+
+def judge(flight: dict[str, Any], victim_xy: tuple[float, float],
+          found_radius_m: float) -> Judged:
+    """Found means declared within `found_radius_m` (horizontal) of the victim; a declaration
+    farther away is a false find."""
+    est = flight.get("estimate_xy")
+    err = None if not est else math.hypot(est[0] - victim_xy[0], est[1] - victim_xy[1])
+    outcome = str(flight.get("outcome"))
+    if outcome == "found" and (err is None or err > found_radius_m):
+        return Judged("false_find", False, err)
+    return Judged(outcome, outcome == "found", err)
 
 
 def print_summary(args: argparse.Namespace, mission: Any, stack: Stack, watcher: PoseWatcher,
-             code: int, wall_s: float) -> None:
+                  code: int, wall_s: float) -> int:
+    """Print the table (and write `--json`) for `mission`, whose victim is the truth; the exit
+    status: the companion's, or 1 for a false find."""
     from companion.evaluation.metrics import spl
-    from companion.training.world import SimWorld
 
     try:
         flight = json.loads((stack.run_dir / "flight.json").read_text())
@@ -26,20 +51,28 @@ def print_summary(args: argparse.Namespace, mission: Any, stack: Stack, watcher:
         flight = {"outcome": "failed", "reason": "no flight summary (see companion.log)"}
     xy = watcher.xy()
     pen = wall_penetrations(mission, xy)
-    world = SimWorld.build(mission)
-    start = world.mission_start
-    shortest = float(world.shortest_m[start])
-    success = flight.get("outcome") == "found"
+    vx, vy = mission.victim_xy()
+    radius = float(mission.search.found_radius_m)
+    verdict = judge(flight, (vx, vy), radius)
+    if verdict.outcome == "false_find":
+        code = 1
+    shortest = _shortest_m(mission, unknown=stack.victim is not None or
+                           stack.searcher is not None)
+    success = verdict.success
     path_m = float(flight.get("path_m", 0.0))
     est = flight.get("estimate_xy")
-    vx, vy = mission.victim_xy()
-    err = None if not est else math.hypot(est[0] - vx, est[1] - vy)
+    err = verdict.error_m
     lat = flight.get("latency_ms") or {}
+    dec = flight.get("decide_ms") or {}
+    outcome = f"{flight.get('outcome')} ({flight.get('reason', '')})"
+    if verdict.outcome == "false_find":
+        outcome = (f"false_find: declared {err:.2f} m from the victim (found radius "
+                   f"{radius:g} m)" if err is not None else "false_find: no position declared")
     ap_stats = _autopilot_stats(stack.run_dir / "autopilot.log")
     rows = [
         ("mission", f"{mission.name} ({args.mission})"),
         ("autopilot x backend", f"{stack.personality} x {stack.backend}, speed {stack.speed:g}"),
-        ("outcome", f"{flight.get('outcome')} ({flight.get('reason', '')})"),
+        ("outcome", outcome),
         ("steps", flight.get("steps")),
         ("path flown", f"{path_m:.2f} m (shortest {shortest:.2f} m, "
                        f"ratio {path_m / shortest:.3f})" if success and shortest > 0 else
@@ -47,7 +80,7 @@ def print_summary(args: argparse.Namespace, mission: Any, stack: Stack, watcher:
         ("SPL", f"{spl(success, shortest, path_m):.3f}"),
         ("victim estimate", "-" if not est else
          f"({est[0]:.2f}, {est[1]:.2f}) m, {err:.2f} m from the victim at ({vx:g}, {vy:g})"),
-        ("RSS at the end", "-" if flight.get("rss_dbm") is None else
+        ("RSS at the end", "no signal" if flight.get("rss_dbm") is None else
          f"{flight['rss_dbm']:.2f} dBm (threshold {flight.get('threshold_dbm', math.nan):.2f})"),
         ("wall blocks", flight.get("wall_blocks")),
         ("wall penetrations", f"{pen} (checked on {len(xy)} ground-truth poses)"),
@@ -57,10 +90,12 @@ def print_summary(args: argparse.Namespace, mission: Any, stack: Stack, watcher:
         ("control latency", "-" if not lat else
          f"median {lat['median']:.2f} ms, p99 {lat['p99']:.2f} ms (RSS sample in -> "
          f"setpoint on the wire, n={lat['n']})"),
+        ("decision time", "-" if not dec else
+         f"median {dec['median']:.3f} ms, max {dec['max']:.3f} ms per step (n={dec['n']})"),
         ("failsafes", ", ".join(flight.get("failsafes") or []) or "none"),
         ("autopilot", "-" if not ap_stats else
          f"wall hits {ap_stats.get('wall_hits')}, sim {ap_stats.get('sim_s')} s"),
-        ("policy", str(stack.policy_path)),
+        ("flown", _flown(stack)),
         ("logs", str(stack.run_dir)),
     ]
     width = max(len(k) for k, _ in rows)
@@ -71,26 +106,59 @@ def print_summary(args: argparse.Namespace, mission: Any, stack: Stack, watcher:
     print(f"companion sil: exit {code}")
     if args.json:
         per_start = {
-            "method": "q_policy_sil", "start_xy": list(mission.uav.start),
-            "success": success, "outcome": flight.get("outcome"),
+            "method": "q_policy_sil" if stack.searcher is None else f"{stack.searcher}_sil",
+            "start_xy": list(mission.uav.start), "victim_xy": [vx, vy],
+            "success": success, "outcome": verdict.outcome,
+            "false_find": verdict.outcome == "false_find",
             "steps": flight.get("steps"), "path_m": path_m, "shortest_m": shortest,
             "ratio": path_m / shortest if success and shortest > 0 else None,
             "spl": spl(success, shortest, path_m), "wall_blocks": flight.get("wall_blocks"),
             "wall_penetrations": pen, "flight_time_s": flight.get("search_sim_s"),
             "compute_s": _decide_s(stack.run_dir), "wall_s": flight.get("search_wall_s"),
             "estimate_xy": est, "estimate_error_m": err, "latency_ms": lat,
-            "cells": flight.get("cells"), "failsafes": flight.get("failsafes"),
+            "decide_ms": dec, "cells": flight.get("cells"), "path_xy": flight.get("path_xy"),
+            "failsafes": flight.get("failsafes"),
         }
         out = {"mission": {"name": mission.name, "sha256": mission.sha256},
                "personality": stack.personality, "backend": stack.backend,
                "speed": stack.speed, "per_start": [per_start],
                "summary": {"success_rate": 1.0 if success else 0.0,
+                           "false_find_rate": 1.0 if per_start["false_find"] else 0.0,
                            "mean_ratio": per_start["ratio"], "spl": per_start["spl"],
                            "wall_penetrations": pen},
                "run_dir": str(stack.run_dir), "exit_code": code}
         if stack.secure is not None:
             out["secure"] = stack.secure.ground_info()
         Path(args.json).write_text(json.dumps(out, indent=2))
+    return code
+
+
+def _flown(stack: Stack) -> str:
+    what = []
+    if stack.searcher is not None:
+        what.append(f"searcher {stack.searcher}")
+    if stack.policy_path is not None:
+        what.append(f"policy {stack.policy_path}")
+    return ", ".join(what) or "-"
+
+
+def _shortest_m(mission: Any, *, unknown: bool) -> float:
+    """The shortest collision-free path from the start (m): to the nearest cell that counts as
+    found (the paper's cell policies), or, for a victim the search does not know, to the
+    nearest free cell within `found_radius_m` of the true victim (success is judged there)."""
+    if not unknown:
+        from companion.training.world import SimWorld
+
+        world = SimWorld.build(mission)
+        return float(world.shortest_m[world.mission_start])
+    import numpy as np
+
+    from companion.search.plan import KnownPlan
+
+    plan = KnownPlan.of(mission)
+    vx, vy = mission.victim_xy()
+    near = np.hypot(plan.xy[:, 0] - vx, plan.xy[:, 1] - vy) <= mission.search.found_radius_m
+    return float(plan.path_m(near)[plan.start_cell])
 
 
 def _decide_s(run_dir: Path) -> float:

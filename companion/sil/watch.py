@@ -16,7 +16,7 @@ from typing import Any, TextIO
 
 import numpy as np
 
-__all__ = ["FlightProgress", "PoseWatcher", "wall_penetrations"]
+__all__ = ["FlightProgress", "PoseWatcher", "step_line", "wall_penetrations"]
 
 
 def wall_penetrations(mission: Any, xy: np.ndarray) -> int:
@@ -83,6 +83,16 @@ class PoseWatcher:
             self.session.close()
 
 
+def step_line(rec: dict[str, Any]) -> str:
+    """One step of the flight log as a progress line, plan coordinates in metres."""
+    xy = rec.get("xy")
+    where = f"at ({xy[0]:5.1f}, {xy[1]:5.1f}) m" if xy else f"cell {tuple(rec['cell'])}"
+    rss = rec.get("rss_dbm")
+    level = "no signal " if rss is None else f"{rss:7.2f} dBm"
+    return (f"step {rec['step']:4d}  {where}  {rec['action']:>2}  RSS {level}  "
+            f"{rec['outcome']}")
+
+
 class FlightProgress:
     """Live progress from the companion's flight log (JSON lines)."""
 
@@ -120,10 +130,7 @@ class FlightProgress:
         kind = rec.get("kind")
         if kind == "step":
             self.last_step = rec
-            rss = rec.get("rss_dbm")
-            level = "no signal " if rss is None else f"{rss:7.2f} dBm"
-            text = (f"[{t:6.1f} s] step {rec['step']:4d}  cell {tuple(rec['cell'])}  "
-                    f"{rec['action']:>2}  RSS {level}  {rec['outcome']}")
+            text = f"[{t:6.1f} s] {step_line(rec)}"
             if self.tty:
                 self.out.write("\r" + text.ljust(78))
             elif rec["step"] % 10 == 0 or rec["outcome"] != "arrived":
