@@ -202,10 +202,14 @@ class FlightStack:
     test can inject samples to it; a `PoseWatcher` follows the ground truth.
     """
 
-    def __init__(self, tmp: Path, *, mission: Path, policy: Path, personality: str,
+    def __init__(self, tmp: Path, *, mission: Path, policy: Path | None, personality: str,
                  backend: str, speed: float = 20.0, fly_args: tuple[str, ...] = (),
                  uav: str | None = None, ap_args: tuple[str, ...] = (),
-                 signing_key: Path | None = None) -> None:
+                 signing_key: Path | None = None, rf_args: tuple[str, ...] = (),
+                 fly_env: dict[str, str] | None = None) -> None:
+        """`policy` None: `fly_args` name a searcher (`--searcher ...`), and companion fly runs
+        with rf_world importable (a searcher knows the plan); `fly_env` is added to its
+        environment, `rf_args` to rf-world serve's command line (`--victim X,Y`)."""
         import uuid
         self.tmp = tmp
         self.mission = mission
@@ -215,6 +219,8 @@ class FlightStack:
         self.speed = speed
         self.fly_args = list(fly_args)
         self.ap_args = list(ap_args)
+        self.rf_args = list(rf_args)
+        self.fly_env = fly_env
         self.signing = ["--signing-key", str(signing_key)] if signing_key else []
         self.uav = uav or f"u{uuid.uuid4().hex[:6]}"
         self.z_rf = free_port()
@@ -241,7 +247,7 @@ class FlightStack:
     def start_rf(self) -> Proc:
         self.rf = Proc([console_script("rf-world"), "serve", str(self.mission),
                         "--uav", self.uav, "--zenoh-listen", f"tcp/127.0.0.1:{self.z_rf}",
-                        "--silence-s", "60"], self._log("rf-world"))
+                        "--silence-s", "60", *self.rf_args], self._log("rf-world"))
         return self.rf
 
     def start_ap(self) -> Proc:
@@ -256,7 +262,9 @@ class FlightStack:
         return self.ap
 
     def fly_cmd(self, *extra: str) -> list[str]:
-        return [*FLY_NO_RF_WORLD, "--policy", str(self.policy), "--mission", str(self.mission),
+        what = [*FLY_NO_RF_WORLD, "--policy", str(self.policy)] if self.policy is not None \
+            else [console_script("companion"), "fly"]
+        return [*what, "--mission", str(self.mission),
                 "--link", f"udpin://127.0.0.1:{self.mav}", "--backend", self.backend,
                 "--uav", self.uav, "--mqtt", self.broker.url,
                 "--zenoh-connect", f"tcp/127.0.0.1:{self.z_rf}",
@@ -274,7 +282,7 @@ class FlightStack:
         wait_until(lambda: "rf-world" in self.watcher.alive, 60, "rf-world's token")
         self.start_ap()
         wait_until(lambda: "fake-autopilot" in self.watcher.alive, 30, "the autopilot's token")
-        self.fly = Proc(self.fly_cmd(), self._log("fly"))
+        self.fly = Proc(self.fly_cmd(), self._log("fly"), env=self.fly_env)
         return self
 
     def __exit__(self, *exc: object) -> None:
