@@ -118,11 +118,27 @@ def test_the_autopilot_imports_nothing_of_the_companion() -> None:
     assert offenders("fake_autopilot", ("companion",)) == []
 
 
+SEARCHER_PLAN = "companion.flight.searchers"
+"""The one flight module that may import rf_world: a searcher flies on the building's plan and
+may use rf_world's geometry and radio model on it (DESIGN section 1); it reads the mission with
+`victim.position` removed. The cell policies' flight never imports it (test_fly_cli runs it
+with rf_world unimportable)."""
+
+
 def test_the_flight_path_imports_nothing_of_the_simulation() -> None:
     for part in ("companion.flight", "companion.policy"):
-        assert offenders(part, ("rf_world", "fake_autopilot", "companion.training",
-                                "companion.evaluation", "companion.sil",
-                                "companion.reproduce")) == [], part
+        found = offenders(part, ("rf_world", "fake_autopilot", "companion.training",
+                                 "companion.evaluation", "companion.sil",
+                                 "companion.reproduce"))
+        found = [f for f in found if not (f.startswith(SEARCHER_PLAN + " -> rf_world.") or
+                                          f == f"{SEARCHER_PLAN} -> rf_world")]
+        assert found == [], part
+
+
+def test_only_the_searchers_plan_reaches_the_simulation_from_the_flight() -> None:
+    """What the searcher module imports of rf_world: the mission schema and its error only."""
+    reached = {f.split(" -> ")[1] for f in offenders(SEARCHER_PLAN, ("rf_world",))}
+    assert reached <= {"rf_world.mission", "rf_world.errors"}, reached
 
 
 def test_no_import_cycle() -> None:
