@@ -32,3 +32,28 @@ class EngineError(RfWorldError):
         self.engine = engine
         self.problem = problem
         super().__init__(f"engine {engine!r}: {problem}")
+
+
+class NoFoundCellError(RfWorldError):
+    """No free cell of a mission's map reaches the found threshold at any heading.
+
+    Carries the threshold, the best reading (None when no free cell has any signal) and where
+    it is: plan metres `x_m`, `y_m` and the receiver `heading` ("N".."NW", or "omni").
+    """
+
+    def __init__(self, mission: str, threshold_dbm: float, best_dbm: float | None,
+                 x_m: float | None, y_m: float | None, heading: str | None) -> None:
+        self.mission = mission
+        self.threshold_dbm = threshold_dbm
+        self.best_dbm = best_dbm
+        self.x_m = x_m
+        self.y_m = y_m
+        self.heading = heading
+        if best_dbm is None:
+            best = "no free cell has any signal (every reading is below the sensitivity)"
+        else:
+            best = (f"the best reading is {best_dbm:.2f} dBm at x = {x_m:.2f} m, "
+                    f"y = {y_m:.2f} m, heading {heading}")
+        super().__init__(f"mission {mission!r}: no free cell reaches the found threshold "
+                         f"{threshold_dbm:.2f} dBm; {best} (lower search.found_threshold_dbm, "
+                         "or move the victim)")

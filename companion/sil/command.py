@@ -49,6 +49,20 @@ def configure(parser: argparse.ArgumentParser) -> None:
                              "--fly-arg=--samples=3")
 
 
+def found_refusal(mission: Any) -> str | None:
+    """Why the search of `mission`'s victim cannot end (no position, or no free cell reaching
+    the found threshold: `rf_world.require_found`), or None when it can."""
+    from rf_world.errors import RfWorldError
+    from rf_world.found import require_found
+    from rf_world.maps import map_for
+
+    try:
+        require_found(mission, map_for(mission))
+    except RfWorldError as exc:
+        return str(exc)
+    return None
+
+
 def run(args: argparse.Namespace) -> int:
     from companion.policy import PolicyError
     from rf_world.errors import MissionError
@@ -58,6 +72,10 @@ def run(args: argparse.Namespace) -> int:
         mission = load_mission(args.mission)
     except MissionError as exc:
         print(f"companion sil: {exc}", file=sys.stderr)
+        return 2
+    refusal = found_refusal(mission)
+    if refusal is not None:
+        print(f"companion sil: {refusal}", file=sys.stderr)
         return 2
     if not (math.isfinite(args.speed) and args.speed > 0):
         print("companion sil: --speed must be > 0", file=sys.stderr)

@@ -23,6 +23,7 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from rf_world.found import require_found
 from rf_world.grid import ACTIONS, SearchGrid
 from rf_world.mission import Mission
 
@@ -76,6 +77,8 @@ class SimWorld:
         rss = np.where(np.isnan(rss), float(mission.uav.receiver.sensitivity_dbm), rss)
         free = grid.free.reshape(-1)
         found = np.asarray(rss_map.found, dtype=bool).reshape(-1) & free
+        if not found.any():  # a search that cannot end: refused (NoFoundCellError)
+            require_found(mission, rss_map)
         step = np.array([grid.step_length_m(a) for a in range(len(ACTIONS))], dtype=np.float64)
         shortest = grid.shortest_path_m(found.reshape(ny, nx)).reshape(-1)
         start = grid.spec.state(*grid.spec.cell_of(*mission.uav.start))

@@ -175,13 +175,13 @@ def test_no_cell_behind_a_wall_counts_as_found(paper_mission: Mission) -> None:
     victim = np.asarray(paper_mission.victim.position, float)
     for m in _variants(paper_mission):
         r = compute_map(m)
-        best = r.rss_dbm.max(axis=0)
+        best = r.best_dbm()  # NaN: no signal, below any threshold
         behind = 0
         for iy, ix in zip(*np.nonzero(r.free), strict=True):
             cell = np.array([r.x_m[ix], r.y_m[iy]])
             if _crosses_a_panel(geo, victim, cell):
                 behind += 1
-                assert best[iy, ix] < r.threshold_dbm, (m.name, cell)
+                assert not best[iy, ix] >= r.threshold_dbm, (m.name, cell)
         assert behind > r.free.sum() / 2  # most of the building is behind some wall
 
 
@@ -235,7 +235,7 @@ def test_parallel_kernel_matches_serial() -> None:
         f"m = load_mission({str(MISSIONS / 'floorplan2.yaml')!r})\n"
         "a = compute_map(m).rss_dbm\n"
         "b = compute_map(m, parallel=True).rss_dbm\n"
-        "print(float(np.abs(a - b).max()))\n")
+        "print(np.array_equal(a, b, equal_nan=True))\n")  # NaN: no signal, in both
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           timeout=300, check=True)
-    assert float(proc.stdout.strip()) == 0.0
+    assert proc.stdout.strip() == "True"
