@@ -63,7 +63,10 @@ def test_rss_at_the_exact_pose_and_bad_poses_dropped(tmp_path: Path) -> None:
         for seq, (x, y, hd) in enumerate([(5.3, 5.7, 33.0), (5.3, 5.7, 213.0), (40.2, 30.9, 0)]):
             got = h.pose(seq, x, y, hd)
             want = float(scene.rss_dbm([[x, y, 1.5]], [hd])[0])
-            assert got.rss_dbm == pytest.approx(want, abs=1e-9)
+            if want < scene.mission.uav.receiver.sensitivity_dbm:
+                assert got.rss_dbm is None  # no signal
+            else:
+                assert got.rss_dbm == pytest.approx(want, abs=1e-9)
             assert (got.heading_deg, got.antenna, got.frequency_hz) == (hd, "directional", 2.4e9)
             assert got.t == pytest.approx(seq * 0.05)
         # Malformed poses are dropped and the service carries on: the next good pose (after
