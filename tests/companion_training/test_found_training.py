@@ -55,3 +55,14 @@ def test_paper_cases_keep_the_old_threshold_and_found_cells(plan: str) -> None:
     assert not np.isnan(r.rss_dbm).any()  # no sensitivity: a reading everywhere
     np.testing.assert_array_equal(r.found, (r.rss_dbm.max(axis=0) >= old) & r.free)
     assert r.found.any()
+
+
+def test_sil_refuses_before_starting_anything(tmp_path: Path,
+                                              monkeypatch: pytest.MonkeyPatch) -> None:
+    from companion.sil.command import found_refusal
+
+    monkeypatch.setenv("SAR_CACHE_DIR", str(tmp_path / "cache"))
+    m = make_mission(walls=[WALL], victim=(6, 2))
+    assert found_refusal(m) is None
+    why = found_refusal(m.with_changes(search={"found_threshold_dbm": -5.0}))
+    assert why is not None and "-5.00 dBm" in why and "the best reading is" in why
