@@ -1,0 +1,163 @@
+"""The belief: a posterior over candidate victim cells from the readings so far (numba).
+
+Each reading z at cell d, heading h is compared with the plan model's prediction mu_v for every
+candidate victim v. What the model leaves out is split in two (DESIGN section 4's world has
+both): a spatially correlated part, shadowing and the model's own error, which is the same for
+readings taken close together, and a fast part, fading and receiver noise, new at each reading.
+For every hypothesis v one scalar Kalman filter tracks the correlated residual along the flown
+path (an AR(1) with correlation exp(-step / corr_m)), so twenty readings in one corridor count
+as the evidence of one corridor, not of twenty independent looks. The log-likelihood of each
+reading is the innovation's Gaussian density; a reading of "no signal" (below the receiver's
+sensitivity) is censored: log Phi((sensitivity - mean) / sd).
+
+Everything here works on plain arrays so that the training kernel (numba) and the searchers
+(Python) run the very same functions.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+__all__ = ["BeliefParams", "belief_update", "mass_near", "neighbour_table", "normalise",
+           "target_mass"]
+
+
+class BeliefParams:
+    """Model-error settings of the likelihood (dB, metres) and the stop rule.
+
+    The stop rule: the posterior mass within the found radius of the drone reaches `p_stop`
+    and the last reading is within `near_db` of the found threshold (a confident belief far
+    from any strong reading is a model error, not a find)."""
+
+    def __init__(self, *, shadow_db: float = 8.0, corr_m: float = 6.0, fast_db: float = 5.0,
+                 p_stop: float = 0.7, switch: float = 1.3, near_db: float = 10.0) -> None:
+        if min(shadow_db, fast_db, corr_m) <= 0 or not 0 < p_stop < 1 or switch < 1:
+            raise ValueError("belief parameters: sigmas and corr_m > 0, 0 < p_stop < 1, "
+                             "switch >= 1")
+        self.shadow_db = shadow_db
+        self.corr_m = corr_m
+        self.fast_db = fast_db
+        self.p_stop = p_stop
+        self.switch = switch
+        self.near_db = near_db
+
+    def as_array(self) -> np.ndarray:
+        return np.array([self.shadow_db, self.corr_m, self.fast_db, self.p_stop, self.switch,
+                         self.near_db])
+
+    def to_meta(self) -> dict[str, float]:
+        return {"shadow_db": self.shadow_db, "corr_m": self.corr_m, "fast_db": self.fast_db,
+                "p_stop": self.p_stop, "switch": self.switch, "near_db": self.near_db}
+
+
+@numba.njit(cache=True)
+def _log_phi(x: float) -> float:
+    """log of the standard normal CDF, stable for very negative x."""
+    if x > -5.0:
+        return math.log(max(0.5 * math.erfc(-x / math.sqrt(2.0)), 1e-300))
+    return -0.5 * x * x - math.log(-x) - 0.5 * math.log(2.0 * math.pi)
+
+
+@numba.njit(cache=True)
+def belief_update(logw: np.ndarray, shadow: np.ndarray, var: float, pred_row: np.ndarray,
+                  floor_dbm: float, step_db: float, bias_db: float, z: float, rho: float,
+                  sens_dbm: float, params: np.ndarray) -> float:
+    """Fold one reading into the belief in place; returns the new correlated variance.
+
+    logw [V] log posterior; shadow [V] each hypothesis's correlated-residual mean; var its
+    variance (the same for all); pred_row [V] uint8 codes of the plan model at the reading's
+    cell and heading; z the reading (NaN: no signal); rho the correlation with the previous
+    reading (0 for the first).
+    """
+    s2 = params[0] * params[0]
+    f2 = params[2] * params[2]
+    var = rho * rho * var + s2 * (1.0 - rho * rho)
+    total = var + f2
+    sd = math.sqrt(total)
+    gain = var / total
+    best = -np.inf
+    for v in range(logw.shape[0]):
+        mu = floor_dbm + pred_row[v] * step_db + bias_db + rho * shadow[v]
+        if math.isnan(z):
+            logw[v] += _log_phi((sens_dbm - mu) / sd)
+            shadow[v] = rho * shadow[v]
+        else:
+            y = z - mu
+            logw[v] += -0.5 * y * y / total
+            shadow[v] = rho * shadow[v] + gain * y
+        if logw[v] > best:
+            best = logw[v]
+    for v in range(logw.shape[0]):
+        logw[v] -= best
+    if math.isnan(z):
+        return var
+    return (1.0 - gain) * var
+
+
+@numba.njit(cache=True)
+def normalise(logw: np.ndarray, out: np.ndarray) -> None:
+    """out = exp(logw) / sum (the posterior)."""
+    total = 0.0
+    for v in range(logw.shape[0]):
+        out[v] = math.exp(logw[v]) if logw[v] > -700.0 else 0.0
+        total += out[v]
+    for v in range(logw.shape[0]):
+        out[v] /= total
+
+
+@numba.njit(cache=True)
+def mass_near(p: np.ndarray, cand_xy: np.ndarray, x: float, y: float, radius_m: float) -> float:
+    """Posterior mass of the candidates within `radius_m` (horizontal) of (x, y)."""
+    r2 = (radius_m + 1e-9) ** 2
+    m = 0.0
+    for v in range(p.shape[0]):
+        dx = cand_xy[v, 0] - x
+        dy = cand_xy[v, 1] - y
+        if dx * dx + dy * dy <= r2:
+            m += p[v]
+    return m
+
+
+@numba.njit(cache=True)
+def target_mass(p: np.ndarray, nbr: np.ndarray, current: int, switch: float) -> tuple:
+    """The candidate whose found-radius disc holds the most mass, and that mass.
+
+    The current target is kept unless another disc holds `switch` times its mass (hysteresis:
+    the drone does not turn back and forth between two near-equal hypotheses).
+    """
+    best = -1.0
+    best_v = 0
+    cur_mass = -1.0
+    for v in range(nbr.shape[0]):
+        m = 0.0
+        for k in range(nbr.shape[1]):
+            j = nbr[v, k]
+            if j < 0:
+                break
+            m += p[j]
+        if m > best:
+            best = m
+            best_v = v
+        if v == current:
+            cur_mass = m
+    if current >= 0 and cur_mass * switch >= best:
+        return current, cur_mass
+    return best_v, best
+
+
+def neighbour_table(cand_xy: np.ndarray, radius_m: float) -> np.ndarray:
+    """[V, K] indices of the candidates within `radius_m` of each candidate, -1 padded."""
+    lists = []
+    r2 = (radius_m + 1e-9) ** 2
+    for start in range(0, len(cand_xy), 512):
+        block = cand_xy[start:start + 512]
+        d2 = ((block[:, None, :] - cand_xy[None, :, :]) ** 2).sum(axis=2)
+        lists.extend(np.flatnonzero(row <= r2) for row in d2)
+    k = max(len(x) for x in lists)
+    out = np.full((len(lists), k), -1, dtype=np.int64)
+    for i, x in enumerate(lists):
+        out[i, :len(x)] = x
+    return out

@@ -1,0 +1,203 @@
+"""The plan model: what rf_world's radio model predicts for every victim cell, from every cell.
+
+A rescue team has the building's drawings and knows the phone's band and power, not where it
+lies. The plan model is the prediction a searcher compares its readings with: for every
+candidate victim cell v (the free cells reachable from the start) and every drone cell d and
+receiver heading h, the mean RSS `pred[d, h, v]` of rf_world's fast engine at order 1
+(walls, antennas, one bounce), shifted by a calibrated `bias_db`, the median difference between
+the mission's own reflection order and order 1 on a few victims. Shadowing, fading and noise
+are not in it: the belief treats them as model error (`companion.search.belief`).
+
+Readings are stored as uint8 in `STEP_DB` steps above `floor_dbm` (the receiver's sensitivity
+minus a margin; "no signal" is 0), so a 2,700-cell plan takes 60 MB. It also keeps the
+8-connected shortest path length between every candidate and every cell (`dist_m`), which the
+searchers use to steer and the training uses to draw victims. Built once per plan and cached
+under `<cache>/plan-models/` (the map cache: `$SAR_CACHE_DIR` or ~/.cache/uav-rf-sar/maps),
+keyed by the plan's geometry and radio settings, never by the victim.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import json
+import os
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from functools import cached_property
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from companion.search.paths import all_path_lengths
+from companion.search.plan import KnownPlan
+from rf_world.geometry import FloorPlanGeometry
+from rf_world.maps import default_cache_dir
+from rf_world.mission import Mission
+from rf_world.radio.scene import RadioScene
+
+__all__ = ["MODEL_VERSION", "STEP_DB", "PlanModel", "plan_model_for", "sensitivity_of"]
+
+MODEL_VERSION = 1
+STEP_DB = 0.5
+_CALIBRATION_VICTIMS = 6
+
+
+def sensitivity_of(mission: Mission) -> float:
+    """The receiver's sensitivity (dBm, DESIGN section 4; -95 dBm when the mission has none)."""
+    return float(getattr(mission.uav.receiver, "sensitivity_dbm", -95.0))
+
+
+@dataclass(frozen=True, eq=False)
+class PlanModel:
+    """Predicted mean RSS for every (drone cell, heading, candidate victim) of one plan."""
+
+    pred_u8: NDArray[np.uint8]        # [S, H, V]
+    floor_dbm: float                  # value of code 0 ("no signal")
+    bias_db: float
+    cand: NDArray[np.int64]           # [V] candidate victim cells
+    dist_m: NDArray[np.float32]       # [V, S] path length candidate -> cell (inf: unreachable)
+    meta: dict[str, Any]
+
+    @property
+    def n_headings(self) -> int:
+        return int(self.pred_u8.shape[1])
+
+    @property
+    def n_cand(self) -> int:
+        return int(self.cand.shape[0])
+
+    def pred_dbm(self, cell: int, heading: int) -> NDArray[np.float64]:
+        """[V] predicted mean RSS (dBm, bias included) at `cell` facing `heading` (action)."""
+        code = self.pred_u8[cell, heading % self.n_headings].astype(np.float64)
+        return self.floor_dbm + code * STEP_DB + self.bias_db
+
+    @cached_property
+    def cand_index(self) -> NDArray[np.int64]:
+        """[S] index of each cell among the candidates, -1 where it is none."""
+        out = np.full(self.pred_u8.shape[0], -1, dtype=np.int64)
+        out[self.cand] = np.arange(self.n_cand)
+        return out
+
+
+def _fingerprint(mission: Mission) -> str:
+    """What the model depends on: plan, grid, start, heights, transmitter, receiver, band."""
+    d = mission.model_dump(mode="json")
+    keep = {"floorplan": d["floorplan"], "grid": d["grid"], "uav": d["uav"],
+            "victim": {k: v for k, v in d["victim"].items() if k != "position"},
+            "reflections": d["radio"]["reflections"], "combine": d["radio"]["combine"],
+            "version": MODEL_VERSION}
+    return hashlib.sha256(json.dumps(keep, sort_keys=True).encode()).hexdigest()[:20]
+
+
+def _model_mission(mission: Mission, xy: tuple[float, float], reflections: int) -> Mission:
+    return mission.with_changes(victim={"position": [float(xy[0]), float(xy[1])]},
+                                radio={"reflections": reflections,
+                                       "shadowing": {"sigma_db": 0.0}})
+
+
+def _predict(args: tuple[Mission, NDArray[np.float64], NDArray[np.float64], int, float]
+             ) -> NDArray[np.uint8]:
+    """Worker: uint8 codes [len(victims), S, H] for victims at `victims_xy`."""
+    mission, victims_xy, points, reflections, floor = args
+    geometry = FloorPlanGeometry(mission.floorplan)
+    headings = _headings(mission)
+    out = np.empty((len(victims_xy), points.shape[0], len(headings)), dtype=np.uint8)
+    for i, xy in enumerate(victims_xy):
+        scene = RadioScene(_model_mission(mission, (xy[0], xy[1]), reflections),
+                           geometry=geometry)
+        out[i] = _encode(scene.mean_rss_dbm(points, headings[None, :]), floor)
+    return out
+
+
+def _encode(rss: NDArray[np.float64], floor: float) -> NDArray[np.uint8]:
+    code = np.rint((np.nan_to_num(rss, nan=floor) - floor) / STEP_DB)
+    return np.clip(code, 0, 255).astype(np.uint8)
+
+
+def _headings(mission: Mission) -> NDArray[np.float64]:
+    directional = mission.uav.receiver.antenna.pattern == "directional"
+    return np.arange(8) * 45.0 if directional else np.zeros(1)
+
+
+def _build(mission: Mission, plan: KnownPlan, *, workers: int, progress: bool) -> PlanModel:
+    reach = plan.reachable_from(plan.start_cell) & plan.free
+    cand = np.flatnonzero(reach)
+    floor = sensitivity_of(mission) - 10.0
+    points = np.column_stack([plan.xy, np.full(plan.n_cells, mission.uav.altitude_m)])
+    order = mission.radio.reflections
+    chunks = np.array_split(cand, max(1, min(len(cand), workers * 8)))
+    pred = np.empty((plan.n_cells, len(_headings(mission)), len(cand)), dtype=np.uint8)
+    jobs = [(mission, plan.xy[c], points, 1, floor) for c in chunks]
+    bar = None
+    if progress:
+        from tqdm import tqdm
+        bar = tqdm(total=len(cand), desc=f"plan model {mission.name}", unit="victim",
+                   leave=False)
+    at = 0
+    if workers > 1:
+        with ProcessPoolExecutor(workers, mp_context=get_context("fork")) as pool:
+            results = pool.map(_predict, jobs)
+            for c, res in zip(chunks, results, strict=True):
+                pred[:, :, at:at + len(c)] = res.transpose(1, 2, 0)
+                at += len(c)
+                if bar is not None:
+                    bar.update(len(c))
+    else:
+        for c, job in zip(chunks, jobs, strict=True):
+            pred[:, :, at:at + len(c)] = _predict(job).transpose(1, 2, 0)
+            at += len(c)
+            if bar is not None:
+                bar.update(len(c))
+    if bar is not None:
+        bar.close()
+    bias = 0.0
+    if order != 1:
+        rng = np.random.default_rng(0)
+        pick = rng.choice(len(cand), size=min(_CALIBRATION_VICTIMS, len(cand)), replace=False)
+        full = _predict((mission, plan.xy[cand[pick]], points, order, floor))
+        diffs = [(full[i].astype(float) - pred[:, :, j].astype(float))[
+            (full[i] > 0) & (pred[:, :, j] > 0)] for i, j in enumerate(pick)]
+        both = np.concatenate(diffs)
+        bias = float(np.median(both) * STEP_DB) if both.size else 0.0
+    dist = all_path_lengths(plan.next_state, plan.step_m, cand)
+    meta = {"version": MODEL_VERSION, "mission": mission.name, "key": _fingerprint(mission),
+            "reflections_model": 1, "reflections_mission": order, "bias_db": bias,
+            "floor_dbm": floor, "step_db": STEP_DB, "n_cand": int(len(cand))}
+    return PlanModel(pred_u8=pred, floor_dbm=floor, bias_db=bias, cand=cand,
+                     dist_m=dist, meta=meta)
+
+
+def _cache_file(mission: Mission, cache_dir: str | os.PathLike[str] | None) -> Path:
+    base = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+    return base / "plan-models" / f"{mission.name}-{_fingerprint(mission)}.npz"
+
+
+def plan_model_for(mission: Mission, *, cache_dir: str | os.PathLike[str] | None = None,
+                   plan: KnownPlan | None = None, workers: int | None = None,
+                   progress: bool = False) -> PlanModel:
+    """The mission's plan model, from the cache when there, else built and cached."""
+    path = _cache_file(mission, cache_dir)
+    if path.exists():
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                meta = json.loads(str(z["meta"]))
+                if meta.get("key") == _fingerprint(mission):
+                    return PlanModel(pred_u8=z["pred_u8"], floor_dbm=float(meta["floor_dbm"]),
+                                     bias_db=float(meta["bias_db"]), cand=z["cand"],
+                                     dist_m=z["dist_m"], meta=meta)
+        except (OSError, ValueError, KeyError):
+            pass
+    plan = plan or KnownPlan.of(mission)
+    workers = workers or min(2, os.cpu_count() or 1)
+    model = _build(mission, plan, workers=workers, progress=progress)
+    with contextlib.suppress(OSError):
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(f".tmp{os.getpid()}.npz")
+        np.savez(tmp, pred_u8=model.pred_u8, cand=model.cand, dist_m=model.dist_m,
+                 meta=np.array(json.dumps(model.meta)))
+        tmp.replace(path)
+    return model

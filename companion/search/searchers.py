@@ -1,0 +1,210 @@
+"""Searchers over a belief: the Q-policy trained over random victims, and infotaxis.
+
+Both keep the posterior of `companion.search.belief` over the plan model's candidates, and both
+stop by the same rule: the victim is declared found when the posterior mass within the found
+radius of the drone reaches `p_stop`. They differ in how they move:
+
+- `QSearcher` reads its state from the belief (`companion.search.features`) and takes the
+  greedy action of a Q-table trained by `companion.search.training` (the same numba functions);
+- `InfotaxisSearcher` takes the move whose expected reading leaves the least posterior entropy
+  (Vergassola et al. 2007), sampled from the belief's own predictive distribution; with
+  `space_aware` it minimises log2(expected distance + 2^(H - 1)) instead (Loisy and Eloy 2022),
+  which keeps it from dithering where the entropy is flat.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from numpy.typing import NDArray
+
+from companion.search.api import Choice, Observed
+from companion.search.belief import BeliefParams, belief_update, neighbour_table, normalise
+from companion.search.features import declares, encode_reactive, observe_step
+from companion.search.model import STEP_DB, PlanModel
+from companion.search.plan import KnownPlan
+
+__all__ = ["BeliefCore", "InfotaxisSearcher", "QSearcher"]
+
+
+class BeliefCore:
+    """The posterior of one search and the bookkeeping around it."""
+
+    def __init__(self, *, plan: KnownPlan, model: PlanModel, params: BeliefParams,
+                 sensitivity_dbm: float, threshold_dbm: float) -> None:
+        self.plan = plan
+        self.threshold = threshold_dbm
+        self.model = model
+        self.params = params
+        self.p_arr = params.as_array()
+        self.sens = sensitivity_dbm
+        self.radius = plan.mission.search.found_radius_m
+        self.cand_xy = np.ascontiguousarray(plan.xy[model.cand])
+        self.nbr = neighbour_table(self.cand_xy, self.radius)
+        self.step_m = np.ascontiguousarray(plan.step_m)
+        self.next_state = np.ascontiguousarray(plan.next_state)
+        self.reset()
+
+    def reset(self) -> None:
+        v = self.model.n_cand
+        self.logw = np.zeros(v)
+        self.shadow = np.zeros(v)
+        self.p = np.full(v, 1.0 / v)
+        self.var = 0.0
+        self.last_xy: NDArray[np.float64] | None = None
+        self.prev_z = math.nan
+        self.target = -1
+        self.here = 0.0
+        self.state = 0
+
+    def heading_index(self, heading_deg: float) -> int:
+        return int(round(heading_deg / 45.0)) % 8 % self.model.n_headings
+
+    def rho_to(self, cell: int) -> float:
+        if self.last_xy is None:
+            return 0.0
+        d = float(np.hypot(*(self.plan.xy[cell] - self.last_xy)))
+        return math.exp(-d / self.params.corr_m)
+
+    def observe(self, obs: Observed) -> None:
+        z = math.nan if obs.rss_dbm is None else float(obs.rss_dbm)
+        level = self.sens if math.isnan(z) else z
+        prev = self.sens if math.isnan(self.prev_z) else self.prev_z
+        rising = level > prev
+        x, y = self.plan.xy[obs.cell]
+        row = self.model.pred_u8[obs.cell, self.heading_index(obs.heading_deg)]
+        self.var, self.here, self.target, self.state = observe_step(
+            self.logw, self.shadow, self.var, self.p, row, self.model.floor_dbm, STEP_DB,
+            self.model.bias_db, z, self.rho_to(obs.cell), self.sens, self.p_arr, self.cand_xy,
+            self.nbr, float(x), float(y), self.radius, self.target, self.next_state,
+            self.step_m, self.model.dist_m, obs.cell, rising, obs.blocked)
+        self.last_xy = self.plan.xy[obs.cell].copy()
+        self.prev_z = z
+        self.rising = rising
+
+    @property
+    def declares(self) -> bool:
+        return declares(self.here, self.prev_z, self.threshold, self.p_arr)
+
+    def found_choice(self) -> Choice:
+        return Choice("found", reason=f"posterior mass {self.here:.2f} within "
+                                      f"{self.radius:g} m")
+
+
+class QSearcher:
+    """The Q-policy over the belief (or reactive) state: a `Searcher`."""
+
+    def __init__(self, *, plan: KnownPlan, model: PlanModel, q: NDArray[np.floating],
+                 encoder: str, params: BeliefParams, sensitivity_dbm: float,
+                 threshold_dbm: float) -> None:
+        self.name = f"q_{encoder}"
+        self.core = BeliefCore(plan=plan, model=model, params=params,
+                               sensitivity_dbm=sensitivity_dbm, threshold_dbm=threshold_dbm)
+        self.q = np.asarray(q, dtype=np.float64)
+        self.encoder = encoder
+        self.threshold = threshold_dbm
+        self.decision_s: list[float] = []
+
+    def reset(self, cell: int, heading_deg: float, rng: np.random.Generator) -> None:
+        self.core.reset()
+        self.decision_s = []
+
+    def decide(self, obs: Observed) -> Choice:
+        t0 = time.perf_counter()
+        core = self.core
+        core.observe(obs)
+        if core.declares:
+            choice = core.found_choice()
+        else:
+            state = core.state
+            if self.encoder == "reactive":
+                z = math.nan if obs.rss_dbm is None else obs.rss_dbm
+                state = encode_reactive(z, self.threshold, core.rising,
+                                        core.heading_index(obs.heading_deg), obs.blocked)
+            allowed = core.plan.allowed(obs.cell)
+            if not allowed:
+                choice = Choice("give_up", reason="no move allowed from this cell")
+            else:
+                row = self.q[state]
+                choice = Choice("move", max(allowed, key=lambda a: (row[a], -a)))
+        self.decision_s.append(time.perf_counter() - t0)
+        return choice
+
+
+class InfotaxisSearcher:
+    """Infotaxis on the belief (a `Searcher`): the most informative next move."""
+
+    def __init__(self, *, plan: KnownPlan, model: PlanModel, params: BeliefParams,
+                 sensitivity_dbm: float, threshold_dbm: float, space_aware: bool = True,
+                 samples: int = 8) -> None:
+        self.name = "sa_infotaxis" if space_aware else "infotaxis"
+        self.core = BeliefCore(plan=plan, model=model, params=params,
+                               sensitivity_dbm=sensitivity_dbm, threshold_dbm=threshold_dbm)
+        self.space_aware = space_aware
+        self.samples = samples
+        self._rng = np.random.default_rng(0)
+        self.decision_s: list[float] = []
+
+    def reset(self, cell: int, heading_deg: float, rng: np.random.Generator) -> None:
+        self.core.reset()
+        self._rng = rng
+        self.decision_s = []
+
+    def decide(self, obs: Observed) -> Choice:
+        t0 = time.perf_counter()
+        core = self.core
+        core.observe(obs)
+        if core.declares:
+            choice = core.found_choice()
+        else:
+            allowed = core.plan.allowed(obs.cell)
+            if not allowed:
+                choice = Choice("give_up", reason="no move allowed from this cell")
+            else:
+                scores = [self._score(obs.cell, a) for a in allowed]
+                choice = Choice("move", allowed[int(np.argmin(scores))])
+        self.decision_s.append(time.perf_counter() - t0)
+        return choice
+
+    def _score(self, cell: int, action: int) -> float:
+        core = self.core
+        target = int(core.plan.next_state[cell, action])
+        row = core.model.pred_u8[target, action % core.model.n_headings]
+        rho = core.rho_to(target)
+        p = core.p
+        h_now = _entropy_bits(p)
+        p_find = _mass(core, p, target)
+        picks = self._rng.choice(len(p), size=self.samples, p=p)
+        s2 = core.params.shadow_db ** 2
+        var = rho * rho * core.var + s2 * (1 - rho * rho)
+        sd = math.sqrt(var + core.params.fast_db ** 2)
+        mu = (core.model.floor_dbm + row[picks].astype(float) * STEP_DB + core.model.bias_db
+              + rho * core.shadow[picks])
+        zs = mu + sd * self._rng.standard_normal(self.samples)
+        after = 0.0
+        for z in zs:
+            logw = core.logw.copy()
+            shadow = core.shadow.copy()
+            zz = math.nan if z < core.sens else float(z)
+            belief_update(logw, shadow, core.var, row, core.model.floor_dbm, STEP_DB,
+                          core.model.bias_db, zz, rho, core.sens, core.p_arr)
+            q = np.empty_like(p)
+            normalise(logw, q)
+            after += _entropy_bits(q)
+        after /= self.samples
+        if not self.space_aware:
+            return p_find * (-h_now) + (1 - p_find) * (after - h_now)
+        d = np.minimum(core.model.dist_m[:, target], 1e4) / core.plan.spacing_m
+        return math.log2(float(p @ d) + 2.0 ** (after - 1.0))
+
+
+def _mass(core: BeliefCore, p: NDArray[np.float64], cell: int) -> float:
+    d2 = ((core.cand_xy - core.plan.xy[cell]) ** 2).sum(axis=1)
+    return float(p[d2 <= (core.radius + 1e-9) ** 2].sum())
+
+
+def _entropy_bits(p: NDArray[np.float64]) -> float:
+    nz = p[p > 0]
+    return float(-(nz * np.log2(nz)).sum())
