@@ -136,12 +136,6 @@ def run(args: argparse.Namespace) -> int:
     except (PolicyError, MissionFileError, SigningKeyError, ValueError) as exc:
         print(f"companion fly: {exc}", file=sys.stderr)
         return 2
-    except Exception as exc:
-        # rf_world's MissionError (a searcher's plan), without importing rf_world for policies.
-        if type(exc).__name__ != "MissionError":
-            raise
-        print(f"companion fly: {exc}", file=sys.stderr)
-        return 2
     log.debug("flight options: %s", options)
     stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
     out = Path(args.out) / f"{args.uav}-{stamp}"

@@ -86,11 +86,15 @@ def build_searcher(kind: str, mission_path: str | Path, *, policy: str | Path | 
                    expect_grid: GridMeta | None = None) -> FlownSearcher:
     """The searcher `kind` for the plan of the mission at `mission_path`.
 
-    ValueError (naming `--searcher` or the policy) or `MissionError` on bad input."""
+    ValueError on bad input, naming `--searcher`, the policy, or the mission's file and key."""
     from companion.search.factory import SEARCHER_KINDS, found_threshold, make_searcher
     from companion.search.plan import KnownPlan
+    from rf_world.errors import RfWorldError
 
-    mission = plan_mission(mission_path)
+    try:
+        mission = plan_mission(mission_path)
+    except RfWorldError as exc:
+        raise ValueError(str(exc)) from exc
     plan = KnownPlan.of(mission)
     if expect_grid is not None and plan.grid.differences(expect_grid):
         raise ValueError(f"{mission_path}: the plan's grid and the flight mission's differ: "
@@ -104,7 +108,7 @@ def build_searcher(kind: str, mission_path: str | Path, *, policy: str | Path | 
         try:
             searcher = make_searcher(kind, mission, policy=None if policy is None
                                      else Path(policy), plan=plan)
-        except ValueError as exc:
+        except (ValueError, RfWorldError) as exc:
             where = f"--policy {policy}" if policy is not None else f"--searcher {kind}"
             raise ValueError(f"{where}: {exc}") from exc
     try:
