@@ -43,6 +43,8 @@ def test_e2e_floorplan2(tmp_path: Path, policies: dict[str, Path],
     flown = [mission.uav.start] + [grid.center_plan(grid.state(iy, ix))
                                    for iy, ix in summary["cells"]]
     assert flown == predicted
+    # The summary gives the same path in plan metres, from the take-off cell.
+    assert summary["path_xy"] == [list(p) for p in predicted]
     assert summary["steps"] == predicted_fp2["steps"]
     assert math.isclose(summary["path_m"], predicted_fp2["path_m"], rel_tol=1e-9)
     # No wall crossed, on the ground truth the autopilot published.
