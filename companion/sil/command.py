@@ -85,7 +85,7 @@ def run(args: argparse.Namespace) -> int:
     except (MissionError, ValueError) as exc:
         print(f"companion sil: {exc}", file=sys.stderr)
         return 2
-    refusal = found_refusal(mission)
+    refusal = found_refusal(truth)
     if refusal is not None:
         print(f"companion sil: {refusal}", file=sys.stderr)
         return 2

@@ -202,3 +202,18 @@ def test_policy_victims_reads_the_meta(tmp_path: Path) -> None:
     bad = tmp_path / "bad.npz"
     bad.write_text("not a zip")
     assert policy_victims(bad) == "mission"
+
+
+@pytest.mark.parametrize(("args", "needle"), [
+    (("--victim", "55,38"), "pass --policy g.npz (trained with --victims random) or --searcher"),
+    (("--victim", "30,25", "--searcher", "greedy"), "--victim 30,25: inside a wall"),
+    ((), "pass --victim X,Y"),
+])
+def test_sil_bad_victim_input_is_exit_2(tmp_path: Path, args: tuple[str, ...],
+                                        needle: str) -> None:
+    out = subprocess.run([console_script("companion"), "sil", str(no_victim_mission(tmp_path)),
+                          *args, "--out", str(tmp_path / "runs")],
+                         capture_output=True, text=True, cwd=REPO, timeout=60)
+    assert out.returncode == 2, out.stdout + out.stderr
+    assert needle in out.stderr and "Traceback" not in out.stderr
+    assert not (tmp_path / "runs").exists()
