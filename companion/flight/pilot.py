@@ -90,12 +90,18 @@ class Pilot:
         judge = MoveMonitor(north_m, east_m, yaw_deg, arrival_tol_m=o.arrival_tol_m,
                             yaw_tol_deg=o.yaw_tol_deg)
         grid = self._grid
+        late = LinkError(purpose, f"no arrival at N {north_m:.2f} E {east_m:.2f} within "
+                                  f"{o.move_timeout_s:g} s")
         while True:
             remaining = deadline - time.monotonic()
             if remaining <= 0:
-                raise LinkError(purpose, f"no arrival at N {north_m:.2f} E {east_m:.2f} "
-                                         f"within {o.move_timeout_s:g} s")
-            p = await self._link.next_position(time.monotonic(), remaining)
+                raise late
+            try:
+                p = await self._link.next_position(time.monotonic(), remaining)
+            except TimeoutError:
+                # No position at all until the deadline (a vehicle that landed on its own,
+                # say): the same failure as no arrival, not an internal error.
+                raise late from None
             self.trace_xy.append(grid.plan_of_ned(p.north_m, p.east_m))
             verdict = judge.update(p, self._link.state.yaw_deg)
             if verdict == "arrived":
