@@ -2,7 +2,8 @@
 
 `companion fly --searcher oracle_searcher:make` (with tests/flight on PYTHONPATH) builds it from
 the plan; the target comes from the environment, `ORACLE_VICTIM=X,Y` (plan metres). It flies a
-shortest path on the `KnownPlan` to the target's cell and declares found there. With
+shortest path on the `KnownPlan` to the target's cell (planned again from wherever it finds
+itself off that path) and declares found there. With
 `ORACLE_BUMP=1` it first tries, once, a move the plan forbids (into a wall) at the first cell of
 its path that has one, and expects to be told `blocked=True` at the same cell. Every observation
 and choice goes to the JSON-lines file `ORACLE_LOG`, if set, so a test can compare what the
@@ -95,7 +96,11 @@ class OracleSearcher:
         if obs.cell == self._target:
             return Choice("found", reason="the oracle's target cell")
         if self._i >= len(self._path) or self._path[self._i][0] != obs.cell:
-            return Choice("give_up", reason=f"off the planned path at cell {obs.cell}")
+            # Somewhere else (a restarted autopilot puts the drone back at the take-off
+            # point): plan again from here, as a searcher keeps what it knows.
+            self._path = planned_path(self._plan, obs.cell, self._target)
+            self._i = 0
+            self._write({"replan": obs.cell})
         if self._bump_at is not None and self._bump_at[0] == self._i:
             action = self._bump_at[1]
             self._bump_at = None

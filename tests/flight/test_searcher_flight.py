@@ -217,3 +217,35 @@ def test_sil_bad_victim_input_is_exit_2(tmp_path: Path, args: tuple[str, ...],
     assert out.returncode == 2, out.stdout + out.stderr
     assert needle in out.stderr and "Traceback" not in out.stderr
     assert not (tmp_path / "runs").exists()
+
+
+def test_searcher_resumes_after_an_autopilot_restart(tmp_path: Path) -> None:
+    """The supervisor interrupts the searcher loop (link lost) and resumes it (link back, the
+    restarted vehicle at the take-off point): the searcher is not reset, it is told where the
+    drone now is, and the flight ends found."""
+    mission_path = no_victim_mission(tmp_path)
+    log = tmp_path / "oracle.jsonl"
+    with FlightStack(tmp_path, mission=mission_path, policy=None, personality="px4",
+                     backend="mavsdk", rf_args=("--victim", "55,38"),
+                     fly_args=("--searcher", "oracle_searcher:make"),
+                     fly_env=oracle_env(VICTIM, log)) as stack:
+        stack.wait_steps(10)
+        assert stack.ap is not None
+        stack.ap.stop()
+        stack.wait_event("failsafe", 20, reason="link_lost")
+        stack.start_ap()
+        back = stack.wait_event("failsafe", 60, reason="link_restored")
+        code, summary = stack.result(180)
+    assert back["restarted"] is True
+    assert stack.fly is not None
+    assert code == 0, stack.fly.text()[-3000:]
+    records = [json.loads(line) for line in log.read_text().splitlines()]
+    plan = KnownPlan.of(plan_mission(mission_path))
+    assert sum("reset" in r for r in records) == 1
+    replans = [r["replan"] for r in records if "replan" in r]
+    assert replans == [plan.start_cell]
+    assert summary["outcome"] == "found" and "link_lost" in summary["failsafes"]
+    assert math.dist(summary["estimate_xy"], VICTIM) <= 2.0
+    # The path in metres shows the jump back to the take-off point.
+    start = list(plan.xy[plan.start_cell])
+    assert summary["path_xy"][0] == start and summary["path_xy"].count(start) == 2
