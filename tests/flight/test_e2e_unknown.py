@@ -94,7 +94,7 @@ def test_e2e_unknown_victim(tmp_path: Path, request: pytest.FixtureRequest, meth
     mission = load_mission(mission_path)
     radius = mission.search.found_radius_m
     assert code == 0 and summary["outcome"] == "found", log
-    assert summary["searcher"] == ("infotaxis" if method == "infotaxis" else "q")
+    assert summary["searcher"].startswith(method)  # infotaxis, q_<encoder>
     # Judged on the truth: declared within the found radius of the victim.
     assert math.dist(summary["estimate_xy"], VICTIM) <= radius, summary["estimate_xy"]
     assert found is not None
