@@ -32,8 +32,8 @@ class BeliefParams:
     and the last reading is within `near_db` of the found threshold (a confident belief far
     from any strong reading is a model error, not a find)."""
 
-    def __init__(self, *, shadow_db: float = 8.0, corr_m: float = 6.0, fast_db: float = 5.0,
-                 p_stop: float = 0.7, switch: float = 1.3, near_db: float = 10.0) -> None:
+    def __init__(self, *, shadow_db: float = 10.0, corr_m: float = 6.0, fast_db: float = 6.0,
+                 p_stop: float = 0.6, switch: float = 1.3, near_db: float = 6.0) -> None:
         if min(shadow_db, fast_db, corr_m) <= 0 or not 0 < p_stop < 1 or switch < 1:
             raise ValueError("belief parameters: sigmas and corr_m > 0, 0 < p_stop < 1, "
                              "switch >= 1")

@@ -1,8 +1,9 @@
 """Searchers by name, for the evaluation, the benchmark and the flight.
 
 `make_searcher(kind, mission, policy=...)` builds one for a mission's plan and receiver (the
-mission's victim, if it has one, is never read). Kinds: `greedy` (RSS ascent), and, as they
-land, `q` (a Q-policy trained over random victims, from `policy`) and `infotaxis`.
+mission's victim, if it has one, is never read). Kinds: `q` (a Q-policy trained over random
+victims, from `policy`), `sa_infotaxis` (space-aware infotaxis), `infotaxis` and `greedy` (RSS
+ascent). The belief searchers build (or load from the cache) the plan's model first.
 """
 
 from __future__ import annotations
@@ -13,28 +14,48 @@ from companion.search.api import Searcher
 from companion.search.greedy import GreedyAscent
 from companion.search.plan import KnownPlan
 from rf_world.mission import Mission
+from rf_world.radio.threshold import found_threshold_dbm
 
 __all__ = ["SEARCHER_KINDS", "found_threshold", "make_searcher"]
 
-SEARCHER_KINDS = ("greedy",)
+SEARCHER_KINDS = ("q", "sa_infotaxis", "infotaxis", "greedy")
 
 
 def found_threshold(mission: Mission) -> float:
-    """The mission's found threshold (dBm, DESIGN section 4)."""
-    import importlib
-    try:
-        rule = importlib.import_module("rf_world.radio.threshold")
-        return float(rule.found_threshold_dbm(mission))
-    except ImportError:  # until the found contract lands
-        from rf_world.radio.freespace import found_threshold_dbm as paper
-        v = mission.victim
-        return float(paper(v.tx_power_dbm, v.frequency_hz, mission.search.found_radius_m))
+    """The found threshold an unknown-victim searcher uses (dBm, DESIGN section 4).
+
+    `search.found_threshold_dbm` when the mission sets it, else the ring rule, even where the
+    mission keeps the paper's rule for the reproduction of its cell policy (the paper's -21 dBm
+    is not reached behind a directional phone)."""
+    if mission.search.found_threshold_dbm is None:
+        mission = mission.with_changes(search={"found_rule": "ring"})
+    return float(found_threshold_dbm(mission))
 
 
 def make_searcher(kind: str, mission: Mission, *, policy: Path | None = None,
-                  plan: KnownPlan | None = None) -> Searcher:
+                  plan: KnownPlan | None = None, cache_dir: str | None = None) -> Searcher:
     """A searcher of `kind` for `mission`'s plan; ValueError names an unknown kind."""
     plan = plan or KnownPlan.of(mission)
+    threshold = found_threshold(mission)
     if kind == "greedy":
-        return GreedyAscent(plan=plan, threshold_dbm=found_threshold(mission))
+        return GreedyAscent(plan=plan, threshold_dbm=threshold)
+    if kind in ("q", "infotaxis", "sa_infotaxis"):
+        from companion.search.belief import BeliefParams
+        from companion.search.model import plan_model_for, sensitivity_of
+        from companion.search.searchers import InfotaxisSearcher, QSearcher
+
+        model = plan_model_for(mission, plan=plan, cache_dir=cache_dir)
+        sens = sensitivity_of(mission)
+        if kind == "q":
+            if policy is None:
+                raise ValueError("the q searcher needs a policy file (--policy g.npz)")
+            from companion.search.training import load_random_policy
+
+            q, meta = load_random_policy(policy, mission)
+            return QSearcher(plan=plan, model=model, q=q, encoder=meta["encoder"],
+                             params=BeliefParams(**meta["belief"]), sensitivity_dbm=sens,
+                             threshold_dbm=threshold, tabu=float(meta["hyper"]["tabu"]))
+        return InfotaxisSearcher(plan=plan, model=model, params=BeliefParams(),
+                                 sensitivity_dbm=sens, threshold_dbm=threshold,
+                                 space_aware=kind == "sa_infotaxis")
     raise ValueError(f"unknown searcher {kind!r} (known: {', '.join(SEARCHER_KINDS)})")

@@ -60,14 +60,14 @@ def observe_step(logw: np.ndarray, shadow: np.ndarray, var: float, p: np.ndarray
                  pred_row: np.ndarray, floor_dbm: float, step_db: float, bias_db: float,
                  z: float, rho: float, sens_dbm: float, params: np.ndarray,
                  cand_xy: np.ndarray, nbr: np.ndarray, x: float, y: float, radius_m: float,
-                 target: int, next_state: np.ndarray, step_m: np.ndarray,
+                 declare_m: float, target: int, next_state: np.ndarray, step_m: np.ndarray,
                  dist_m: np.ndarray, cell: int, rising: bool, wall: bool) -> tuple:
-    """Fold a reading in, then: (new var, mass within the found radius of the drone,
-    target candidate, belief state)."""
+    """Fold a reading in, then: (new var, mass within `declare_m` of the drone, target
+    candidate, belief state)."""
     var = belief_update(logw, shadow, var, pred_row, floor_dbm, step_db, bias_db, z, rho,
                         sens_dbm, params)
     normalise(logw, p)
-    here = mass_near(p, cand_xy, x, y, radius_m)
+    here = mass_near(p, cand_xy, x, y, declare_m)
     target, conf = target_mass(p, nbr, target, params[4])
     tx = cand_xy[target, 0] - x
     ty = cand_xy[target, 1] - y

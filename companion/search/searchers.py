@@ -22,6 +22,7 @@ from numpy.typing import NDArray
 
 from companion.search.api import Choice, Observed
 from companion.search.belief import BeliefParams, belief_update, neighbour_table, normalise
+from companion.search.kernel import choose
 from companion.search.features import declares, encode_reactive, observe_step
 from companion.search.model import STEP_DB, PlanModel
 from companion.search.plan import KnownPlan
@@ -41,6 +42,8 @@ class BeliefCore:
         self.p_arr = params.as_array()
         self.sens = sensitivity_dbm
         self.radius = plan.mission.search.found_radius_m
+        # Declare on the mass close to the drone, so that a find at the disc's edge is rare.
+        self.declare_m = max(self.radius - plan.spacing_m, min(self.radius, plan.spacing_m))
         self.cand_xy = np.ascontiguousarray(plan.xy[model.cand])
         self.nbr = neighbour_table(self.cand_xy, self.radius)
         self.step_m = np.ascontiguousarray(plan.step_m)
@@ -78,7 +81,7 @@ class BeliefCore:
         self.var, self.here, self.target, self.state = observe_step(
             self.logw, self.shadow, self.var, self.p, row, self.model.floor_dbm, STEP_DB,
             self.model.bias_db, z, self.rho_to(obs.cell), self.sens, self.p_arr, self.cand_xy,
-            self.nbr, float(x), float(y), self.radius, self.target, self.next_state,
+            self.nbr, float(x), float(y), self.radius, self.declare_m, self.target, self.next_state,
             self.step_m, self.model.dist_m, obs.cell, rising, obs.blocked)
         self.last_xy = self.plan.xy[obs.cell].copy()
         self.prev_z = z
@@ -90,7 +93,7 @@ class BeliefCore:
 
     def found_choice(self) -> Choice:
         return Choice("found", reason=f"posterior mass {self.here:.2f} within "
-                                      f"{self.radius:g} m")
+                                      f"{self.declare_m:g} m")
 
 
 class QSearcher:
@@ -98,8 +101,9 @@ class QSearcher:
 
     def __init__(self, *, plan: KnownPlan, model: PlanModel, q: NDArray[np.floating],
                  encoder: str, params: BeliefParams, sensitivity_dbm: float,
-                 threshold_dbm: float) -> None:
+                 threshold_dbm: float, tabu: float = 0.5) -> None:
         self.name = f"q_{encoder}"
+        self.tabu = tabu
         self.core = BeliefCore(plan=plan, model=model, params=params,
                                sensitivity_dbm=sensitivity_dbm, threshold_dbm=threshold_dbm)
         self.q = np.asarray(q, dtype=np.float64)
@@ -110,10 +114,13 @@ class QSearcher:
     def reset(self, cell: int, heading_deg: float, rng: np.random.Generator) -> None:
         self.core.reset()
         self.decision_s = []
+        self.visits = np.zeros(self.core.plan.n_cells, dtype=np.int64)
 
     def decide(self, obs: Observed) -> Choice:
         t0 = time.perf_counter()
         core = self.core
+        if not obs.blocked:
+            self.visits[obs.cell] += 1
         core.observe(obs)
         if core.declares:
             choice = core.found_choice()
@@ -123,12 +130,9 @@ class QSearcher:
                 z = math.nan if obs.rss_dbm is None else obs.rss_dbm
                 state = encode_reactive(z, self.threshold, core.rising,
                                         core.heading_index(obs.heading_deg), obs.blocked)
-            allowed = core.plan.allowed(obs.cell)
-            if not allowed:
-                choice = Choice("give_up", reason="no move allowed from this cell")
-            else:
-                row = self.q[state]
-                choice = Choice("move", max(allowed, key=lambda a: (row[a], -a)))
+            a = choose(self.q, state, core.next_state, obs.cell, self.visits, self.tabu)
+            choice = (Choice("move", a) if a >= 0 else
+                      Choice("give_up", reason="no move allowed from this cell"))
         self.decision_s.append(time.perf_counter() - t0)
         return choice
 
