@@ -37,7 +37,11 @@ def add_world_flags(parser: argparse.ArgumentParser) -> None:
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("mission", metavar="MISSION", help="mission YAML file")
+    parser.add_argument("mission", metavar="MISSION_OR_DIR",
+                        help="mission YAML file (with --victims random also a directory of them)")
+    parser.add_argument("--victims", choices=("mission", "random"), default="mission",
+                        help="mission: the paper's setting, the mission's one victim (cell "
+                             "policy); random: a victim drawn per episode (belief policy)")
     parser.add_argument("--out", default="q.npz", metavar="Q_NPZ",
                         help="policy file to write (default: q.npz)")
     parser.add_argument("--curve", default=None, metavar="PNG",
@@ -80,6 +84,11 @@ def load_world_mission(args: argparse.Namespace) -> Any:
 
 def run(args: argparse.Namespace) -> int:
     from rf_world.errors import RfWorldError
+
+    if args.victims == "random":
+        from companion.search.train_cli import run_random_victims
+
+        return run_random_victims(args)
 
     try:
         mission = load_world_mission(args)
