@@ -53,9 +53,10 @@ def _cold_compile_s() -> float:
     nxt[0, 0], nxt[1, 4] = 1, 0
     rss = np.zeros((1, 2))
     t0 = time.perf_counter()
-    fresh(q, nxt, rss, rss, np.zeros(2), 1.0, np.ones(8), np.zeros(1, np.int64), False, 0, 0,
-          1, 0.1, 0.9, 1.0, 0.0, 1, 0.0, 0.0, 0.0, False, False, np.zeros(1, np.uint64),
-          np.zeros(1, np.int32), np.zeros(1), np.zeros(1, np.bool_), np.zeros(2, np.int64))
+    fresh(q, nxt, np.arange(2), rss, rss, np.zeros(2), 1.0, np.ones(8), np.zeros(1, np.int64),
+          False, 0, 0, 1, 0.1, 0.9, 1.0, 0.0, 1, 0.0, 0.0, 0.0, False, False,
+          np.zeros(1, np.uint64), np.zeros(1, np.int32), np.zeros(1), np.zeros(1, np.bool_),
+          np.zeros(2, np.int64))
     return time.perf_counter() - t0
 
 

@@ -1,12 +1,13 @@
 """Flying a search in the simulated world: the Q-policy and the two baselines.
 
 All three use `SimWorld`'s transition table (the one wall rule) and the flight's found rule: the
-search ends when the reading at the heading flown, rss[a % H, cell], reaches the threshold.
-The Q-policy is flown the way `companion fly` flies it (companion.flight.search): the greedy
-action at the current cell; a move the wall rule refuses counts as a wall block (not as a step)
-and is replaced by a random action not yet refused at this cell (seeded generator). A return to
-a cell with no random decision since the last visit repeats forever: it ends the search early
-as a `loop` (it would otherwise spend the budget).
+search ends when the reading at the heading flown, rss[a % H, cell], reaches the threshold; the
+step rules are `companion.world.transition`'s. The Q-policy is flown the way `companion fly`
+flies it (companion.flight.search): the greedy action at the policy's state of the current cell;
+a move the wall rule refuses counts as a wall block (not as a step) and is replaced by a random
+action not yet refused at this cell among those that stay on the grid (seeded generator). A
+return to a cell with no random decision since the last visit repeats forever: it ends the
+search early as a `loop` (it would otherwise spend the budget).
 """
 
 from __future__ import annotations
@@ -17,8 +18,17 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from companion.policy import Policy
+from companion.policy import Observation, Policy
 from companion.training.world import SimWorld
+from companion.world.transition import (
+    action_count,
+    is_found,
+    move,
+    on_grid_actions,
+    reading,
+    replacement,
+)
+from sar_common.actions import HEADINGS_DEG
 
 __all__ = ["Flight", "fly_greedy_rss", "fly_policy", "fly_shortest", "segments_clear"]
 
@@ -50,15 +60,13 @@ class Flight:
         return float(sum(world.step_len_m[a] for a in self.actions))
 
 
-def _found(world: SimWorld, action: int, state: int) -> bool:
-    return bool(world.rss[action % world.n_headings, state] >= world.threshold_dbm)
-
-
 def fly_policy(world: SimWorld, policy: Policy, start: int, rng: np.random.Generator,
                max_steps: int | None = None) -> Flight:
-    """Fly `policy` greedily from state `start` (see the module docstring for the rules)."""
+    """Fly `policy` greedily from cell `start` (see the module docstring for the rules)."""
     max_steps = max_steps or world.mission.search.max_steps
     nxt = world.next_state
+    grid = policy.grid
+    encoder = policy.encoder
     states: list[int] = [start]
     actions: list[int] = []
     s = start
@@ -69,25 +77,31 @@ def fly_policy(world: SimWorld, policy: Policy, start: int, rng: np.random.Gener
     compute = 0.0
     if world.start_rss[s] >= world.threshold_dbm:
         return Flight(start, (start,), (), "found", 0, 0.0)
+    encoder.reset()
+    state = encoder.update(Observation(*grid.center_ned(s), rss_dbm=float(world.start_rss[s])))
     outcome = "budget"
     while len(actions) < max_steps:
         t0 = time.perf_counter()
-        a = policy.act(s)
+        a = policy.act(state)
         compute += time.perf_counter() - t0
-        refused: set[int] = set()
-        while nxt[s, a] < 0:
+        refused = 0
+        while move(nxt, s, a) < 0:
             blocks += 1
-            refused.add(a)
-            left = [b for b in range(8) if b not in refused
-                    and policy.grid.neighbour(s, b) is not None]
+            refused |= 1 << a
+            options = on_grid_actions(grid.nx, grid.ny, s)
+            left = action_count(options & ~refused)
             if not left:
                 return Flight(start, tuple(states), tuple(actions), "stuck", blocks, compute)
-            a = left[int(rng.integers(len(left)))]
+            a = replacement(options, refused, int(rng.integers(left)))
             random_count += 1
-        s = int(nxt[s, a])
+        s = move(nxt, s, a)
         states.append(s)
         actions.append(a)
-        if _found(world, a, s):
+        t0 = time.perf_counter()
+        state = encoder.update(Observation(*grid.center_ned(s), rss_dbm=reading(world.rss, a, s),
+                                           heading_deg=HEADINGS_DEG[a]))
+        compute += time.perf_counter() - t0
+        if is_found(world.rss, a, s, world.threshold_dbm):
             outcome = "found"
             break
         if s in last_visit and random_at_visit[s] == random_count:

@@ -2,11 +2,13 @@
 
 After every arrival the flight loop takes a fresh RSS reading and asks `next_decision` what to do:
 stop because the victim is found (the reading is at or above the policy's found threshold), stop
-because the step budget is spent, or fly one grid step. The step is the policy's greedy action
-at the cell the drone is in; when a move from this cell was just stopped by a wall, it is, as in
-the paper, another action drawn at random (from the actions not yet refused here, with the
-generator passed in). The setpoint is the neighbouring cell's centre in MAVLink local NED with
-the yaw of the action's heading (a directional receiver looks where the drone flies).
+because the step budget is spent, or fly one grid step. The drone is in a navigation cell of the
+policy's grid; the step is the policy's greedy action at its encoder's state; when a move from
+this cell was just stopped by a wall, it is, as in the paper, another action drawn at random
+(from the actions not yet refused here that stay on the grid, with the generator passed in: the
+rule of `companion.world.transition`, which training and the evaluation use too; in flight the
+walls are found by flying into them). The setpoint is the neighbouring cell's centre in MAVLink
+local NED with the yaw of the action's heading (a directional receiver looks where it flies).
 """
 
 from __future__ import annotations
@@ -18,10 +20,19 @@ from typing import Literal
 import numpy as np
 
 from companion.policy import Observation, Policy
-from sar_common.actions import ACTION_DXDY, ACTION_NAMES, HEADINGS_DEG, step_length_m
+from companion.world import transition
+from sar_common.actions import ACTION_NAMES, HEADINGS_DEG, step_length_m
 
 __all__ = ["Decision", "LoopDetector", "SearchLimits", "SearchProgress", "next_decision",
            "step_length_m"]
+
+
+# The step rules' interpreted form (the same source; a test checks it equals the compiled one):
+# a decision needs microseconds of them, and the compiled form's first call would load numba
+# (a few tenths of a second) in the middle of a flight.
+_on_grid_actions = transition.on_grid_actions.py_func
+_action_count = transition.action_count.py_func
+_replacement = transition.replacement.py_func
 
 
 @dataclass(frozen=True)
@@ -60,19 +71,23 @@ class SearchProgress:
 class Decision:
     """`kind` says what to do; for a `move`, the action, the target cell and its setpoint.
 
-    `north_m`/`east_m` are the target's local NED position (m), `yaw_deg` the heading to hold
-    (degrees clockwise from north), `random` whether the action replaced a refused one.
+    `cell` is the navigation cell the drone is in (`GridMeta.state(iy, ix)`), `target_cell` the
+    one the move goes to; `state` is the policy's state there (the encoder's; for `cell`, the
+    cell itself; -1 when not encoded). `north_m`/`east_m` are the target's local NED position
+    (m), `yaw_deg` the heading to hold (degrees clockwise from north), `random` whether the
+    action replaced a refused one.
     """
 
     kind: Literal["found", "budget", "stuck", "loop", "move"]
-    state: int
+    cell: int
     rss_dbm: float
     action: int = -1
-    target_state: int = -1
+    target_cell: int = -1
     north_m: float = math.nan
     east_m: float = math.nan
     yaw_deg: float = math.nan
     random: bool = False
+    state: int = -1
 
     @property
     def action_name(self) -> str:
@@ -82,31 +97,36 @@ class Decision:
 def next_decision(policy: Policy, obs: Observation, rss_dbm: float, progress: SearchProgress,
                   limits: SearchLimits, rng: np.random.Generator) -> Decision:
     """The next thing the search does, from the drone's position and a fresh reading (dBm)."""
+    grid = policy.grid
+    cell = grid.cell_at_ned(obs.north_m, obs.east_m)
     state = policy.encoder.encode(obs)
     if rss_dbm >= limits.threshold_dbm:
-        return Decision("found", state, rss_dbm)
+        return Decision("found", cell, rss_dbm, state=state)
     if progress.steps >= limits.max_steps:
-        return Decision("budget", state, rss_dbm)
-    grid = policy.grid
-    on_grid = [a for a in range(len(ACTION_DXDY)) if grid.neighbour(state, a) is not None]
-    if not progress.blocked_here:
+        return Decision("budget", cell, rss_dbm, state=state)
+    on_grid = _on_grid_actions(grid.nx, grid.ny, cell)
+    refused = 0
+    for a in progress.blocked_here:
+        refused |= 1 << a
+    if not refused:
         action = policy.act(state)
-        if action in on_grid:
-            return _move(policy, state, rss_dbm, action, random=False)
-    candidates = [a for a in on_grid if a not in progress.blocked_here]
-    if not candidates:
-        return Decision("stuck", state, rss_dbm)
-    action = int(candidates[int(rng.integers(len(candidates)))])
-    return _move(policy, state, rss_dbm, action, random=True)
+        if (on_grid >> action) & 1:
+            return _move(policy, cell, state, rss_dbm, action, random=False)
+    left = _action_count(on_grid & ~refused)
+    if not left:
+        return Decision("stuck", cell, rss_dbm, state=state)
+    action = _replacement(on_grid, refused, int(rng.integers(left)))
+    return _move(policy, cell, state, rss_dbm, action, random=True)
 
 
-def _move(policy: Policy, state: int, rss_dbm: float, action: int, *, random: bool) -> Decision:
-    target = policy.grid.neighbour(state, action)
+def _move(policy: Policy, cell: int, state: int, rss_dbm: float, action: int, *,
+          random: bool) -> Decision:
+    target = policy.grid.neighbour(cell, action)
     if target is None:
-        raise ValueError(f"action {ACTION_NAMES[action]} leaves the grid at state {state}")
-    north, east = policy.grid.target_ned(state, action)
-    return Decision("move", state, rss_dbm, action=action, target_state=target, north_m=north,
-                    east_m=east, yaw_deg=HEADINGS_DEG[action], random=random)
+        raise ValueError(f"action {ACTION_NAMES[action]} leaves the grid at cell {cell}")
+    north, east = policy.grid.target_ned(cell, action)
+    return Decision("move", cell, rss_dbm, action=action, target_cell=target, north_m=north,
+                    east_m=east, yaw_deg=HEADINGS_DEG[action], random=random, state=state)
 
 
 class LoopDetector:

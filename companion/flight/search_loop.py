@@ -90,7 +90,7 @@ class SearchLoop:
             # the take-off point), which is no loop of the policy's; and the arrival time of a
             # previous autopilot's clock means nothing now.
             self._loops = LoopDetector()
-            self._loops.start(self._policy.encoder.encode(Observation(p0.north_m, p0.east_m)))
+            self._loops.start(self._policy.grid.cell_at_ned(p0.north_m, p0.east_m))
             pilot.arrival_boot_s = p0.boot_s
 
     async def _step(self, rss_dbm: float, last: RssReading) -> FlightResult | None:
@@ -106,7 +106,7 @@ class SearchLoop:
         if d.kind != "move":
             return await self._conclude(d)
         await self._link.move_to(d.north_m, d.east_m, -o.altitude_m, d.yaw_deg)
-        cell = grid.cell(d.state)
+        cell = grid.cell(d.cell)
         step: dict[str, Any] = {
             "step": tally.progress.steps + 1, "cell": list(cell), "action": d.action_name,
             "random": d.random, "rss_dbm": round(rss_dbm, 3), "rss_seq": last.sample.seq,
@@ -123,14 +123,14 @@ class SearchLoop:
         step["latency_ms"] = None if latency is None else round(latency, 4)
         if verdict == "arrived":
             tally.progress = tally.progress.arrived(d.action, grid.spacing_m)
-            tally.cells.append(grid.cell(d.target_state))
-            looped = self._loops.arrive(d.target_state)
+            tally.cells.append(grid.cell(d.target_cell))
+            looped = self._loops.arrive(d.target_cell)
             self._recorder.record("step", **step, outcome="arrived",
                                   path_m=round(tally.progress.path_m, 3))
             self._recorder.report_status()
             if looped:
                 # The cell policy is deterministic: the same cells again, for ever.
-                return await self._conclude(Decision("loop", d.target_state, rss_dbm))
+                return await self._conclude(Decision("loop", d.target_cell, rss_dbm))
             return None
         tally.progress = tally.progress.blocked(d.action)
         self._loops.random_move()
@@ -139,7 +139,7 @@ class SearchLoop:
         self._recorder.record("step", **step, outcome="wall_blocked", stopped_at=stopped_at)
         self._recorder.event("wall_blocked", action=d.action_name, cell=list(cell),
                              stopped_at=stopped_at, steps=tally.progress.steps)
-        cn, ce = grid.center_ned(d.state)
+        cn, ce = grid.center_ned(d.cell)
         back = await self._pilot.fly_to(cn, ce, d.yaw_deg, purpose="back")
         if back != "arrived":
             raise LinkError("search", "could not return to the cell after a wall block")
@@ -159,7 +159,7 @@ class SearchLoop:
                               progress.steps, progress.path_m)
             sim = tally.search_sim_s()
             rec.event("victim_found", position=None if fix is None else fix.xy_json(),
-                      cell=list(self._policy.grid.cell(d.state)), rss_dbm=round(d.rss_dbm, 3),
+                      cell=list(self._policy.grid.cell(d.cell)), rss_dbm=round(d.rss_dbm, 3),
                       threshold_dbm=round(self.limits.threshold_dbm, 3),
                       steps=progress.steps, path_m=round(progress.path_m, 3),
                       wall_blocks=progress.wall_blocks,

@@ -59,6 +59,10 @@ class GridMeta:
     def plan_of_ned(self, north_m: float, east_m: float) -> tuple[float, float]:
         return (self.takeoff_x + east_m, self.takeoff_y + north_m)
 
+    def cell_at_ned(self, north_m: float, east_m: float) -> int:
+        """The navigation cell (iy*nx + ix) nearest to a local NED point, clipped to the grid."""
+        return self.state(*self.cell_of_plan(*self.plan_of_ned(north_m, east_m)))
+
     def ned_of_plan(self, x: float, y: float) -> tuple[float, float]:
         """(north_m, east_m) of a plan point."""
         return (y - self.takeoff_y, x - self.takeoff_x)

@@ -2,7 +2,8 @@
 
 It exists for two reasons: the differential test (the JIT loop must equal this one bit for bit
 on the same random stream) and the speed benchmark's baseline (`bench/bench_train.py`). It is
-written the way a Q-learning tutorial would write it, one Python statement per idea.
+written the way a Q-learning tutorial would write it, one Python statement per idea; the step
+rules are the same functions as the kernel's (`companion.world.transition`), called from Python.
 """
 
 from __future__ import annotations
@@ -12,6 +13,14 @@ from collections.abc import Callable
 import numpy as np
 
 from companion.training.rng import SplitMix64
+from companion.world.transition import (
+    action_count,
+    allowed_actions,
+    is_found,
+    move,
+    reading,
+    replacement,
+)
 
 __all__ = ["run_episodes_python"]
 
@@ -24,13 +33,16 @@ def run_episodes_python(q: np.ndarray, next_state: np.ndarray, rss: np.ndarray,
                         step_cost_per_m: float, wall_penalty: float, learn_blocked: bool,
                         bootstrap_timeout: bool, rng: SplitMix64,
                         on_step: Callable[[int, int, int, int], None] | None = None,
+                        cell_state: np.ndarray | None = None,
                         ) -> tuple[list[int], list[float], list[bool], int]:
     """Train `q` (float64 [S, 8]) in place; return steps, returns, found per episode, updates.
 
-    `on_step(s, chosen, a, s2)`, if given, sees every move: the action chosen, the action
+    `on_step(c, chosen, a, c2)`, if given, sees every move: the action chosen, the action
     flown (different when the chosen one was blocked) and the cells before and after.
+    `cell_state` [C] is the policy state of each navigation cell (default: the cell itself).
     """
-    n_headings = rss.shape[0]
+    if cell_state is None:
+        cell_state = np.arange(next_state.shape[0])
     all_steps, all_returns, all_found = [], [], []
     updates = 0
     for episode in range(episodes):
@@ -38,8 +50,9 @@ def run_episodes_python(q: np.ndarray, next_state: np.ndarray, rss: np.ndarray,
             epsilon = eps_end
         else:
             epsilon = eps_start + (eps_end - eps_start) * (episode / decay_episodes)
-        s = int(starts[rng.below(len(starts))]) if random_starts else int(starts[0])
-        prev = float(start_rss[s])
+        c = int(starts[rng.below(len(starts))]) if random_starts else int(starts[0])
+        s = int(cell_state[c])
+        prev = float(start_rss[c])
         found = prev >= threshold_dbm
         ret, steps = 0.0, 0
         while not found and steps < max_steps:
@@ -47,22 +60,23 @@ def run_episodes_python(q: np.ndarray, next_state: np.ndarray, rss: np.ndarray,
             a = rng.below(8) if rng.uniform() < epsilon else int(np.argmax(q[s]))
             # Take it; a move into a wall is replaced by a random other allowed action.
             chosen = a
-            s2 = int(next_state[s, a])
-            if s2 < 0:
+            c2 = move(next_state, c, a)
+            if c2 < 0:
                 if learn_blocked:
                     q[s, a] = (1.0 - alpha) * q[s, a] + alpha * (-wall_penalty
                                                                  + gamma * float(np.max(q[s])))
                     updates += 1
-                others = [b for b in range(8) if b != a and next_state[s, b] >= 0]
-                a = others[rng.below(len(others))]
-                s2 = int(next_state[s, a])
+                options, refused = allowed_actions(next_state, c), 1 << a
+                a = replacement(options, refused, rng.below(action_count(options & ~refused)))
+                c2 = move(next_state, c, a)
             if on_step is not None:
-                on_step(s, chosen, a, s2)
+                on_step(c, chosen, a, c2)
             # Reward: the change of the reading, plus the options.
-            reading = float(rss[a % n_headings, s2])
-            r = reading - prev - step_cost_per_m * float(step_len_m[a])
+            now = reading(rss, a, c2)
+            r = now - prev - step_cost_per_m * float(step_len_m[a])
             steps += 1
-            found = bool(rss_found[a % rss_found.shape[0], s2] >= threshold_dbm)
+            found = is_found(rss_found, a, c2, threshold_dbm)
+            s2 = int(cell_state[c2])
             if found:
                 r += found_bonus
                 target = r
@@ -73,8 +87,8 @@ def run_episodes_python(q: np.ndarray, next_state: np.ndarray, rss: np.ndarray,
             q[s, a] = (1.0 - alpha) * q[s, a] + alpha * target
             updates += 1
             ret += r
-            prev = reading
-            s = s2
+            prev = now
+            c, s = c2, s2
         all_steps.append(steps)
         all_returns.append(ret)
         all_found.append(found)

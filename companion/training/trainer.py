@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from companion.policy import GridMeta, Policy, PolicyExpectation, PolicyMeta
+from companion.policy import CellEncoder, GridMeta, Policy, PolicyExpectation, PolicyMeta
 from companion.training.config import TrainConfig
 from companion.training.kernel import run_episodes
 from companion.training.rng import seed_state
@@ -77,7 +77,13 @@ def train(config: TrainConfig, mission: Mission, *, rss_map: RssMapLike | None =
         raise ValueError(f"mission {mission.name!r}: no start cell from which the victim "
                          "can be reached")
     n = config.episodes
-    q = np.full((world.n_states, 8), config.q_init, dtype=np.float64)
+    # The policy state of each navigation cell; the table is sized by the encoder.
+    encoder = CellEncoder(grid_meta(mission))
+    cell_state = encoder.cell_states()
+    if cell_state.shape != (world.n_states,):
+        raise ValueError(f"encoder {encoder.name!r} has {cell_state.shape} cell states, the "
+                         f"world {world.n_states} cells")
+    q = np.full((encoder.n_states, 8), config.q_init, dtype=np.float64)
     rng_state = np.array([seed_state(config.seed)], dtype=np.uint64)
     steps = np.zeros(n, dtype=np.int32)
     returns = np.zeros(n, dtype=np.float64)
@@ -87,12 +93,13 @@ def train(config: TrainConfig, mission: Mission, *, rss_map: RssMapLike | None =
     rss = world.rss if config.reading == "flown_heading" else world.start_rss[None, :]
 
     def run(ep_from: int, ep_to: int) -> None:
-        run_episodes(q, world.next_state, rss, world.rss, world.start_rss, world.threshold_dbm,
-                     world.step_len_m, starts, config.starts == "random", ep_from, ep_to,
-                     config.max_steps, config.alpha, config.gamma, config.epsilon_start,
-                     config.epsilon_end, config.epsilon_decay_episodes, config.found_bonus,
-                     config.step_cost_per_m, config.wall_penalty, config.learn_blocked,
-                     config.bootstrap_timeout, rng_state, steps, returns, found, counters)
+        run_episodes(q, world.next_state, cell_state, rss, world.rss, world.start_rss,
+                     world.threshold_dbm, world.step_len_m, starts, config.starts == "random",
+                     ep_from, ep_to, config.max_steps, config.alpha, config.gamma,
+                     config.epsilon_start, config.epsilon_end, config.epsilon_decay_episodes,
+                     config.found_bonus, config.step_cost_per_m, config.wall_penalty,
+                     config.learn_blocked, config.bootstrap_timeout, rng_state, steps, returns,
+                     found, counters)
 
     t0 = time.perf_counter()
     run(0, 0)  # compile (or load the cache) without touching the state

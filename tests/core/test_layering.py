@@ -119,7 +119,7 @@ def test_the_autopilot_imports_nothing_of_the_companion() -> None:
 
 
 def test_the_flight_path_imports_nothing_of_the_simulation() -> None:
-    for part in ("companion.flight", "companion.policy"):
+    for part in ("companion.flight", "companion.policy", "companion.world"):
         assert offenders(part, ("rf_world", "fake_autopilot", "companion.training",
                                 "companion.evaluation", "companion.sil",
                                 "companion.reproduce")) == [], part

@@ -39,7 +39,8 @@ def test_greedy_move_setpoint_in_local_ned() -> None:
     d = next_decision(p, Observation(0.04, -0.03), -60.0, SearchProgress(), LIMITS, rng)
     assert d.kind == "move" and d.action_name == "NE" and not d.random
     assert (d.north_m, d.east_m, d.yaw_deg) == (1.0, 1.0, 45.0)
-    assert d.state == p.grid.state(1, 1) and d.target_state == p.grid.state(2, 2)
+    assert d.cell == p.grid.state(1, 1) and d.target_cell == p.grid.state(2, 2)
+    assert d.state == d.cell  # the cell encoder's state is the navigation cell
 
 
 def test_blocked_move_is_replaced_at_random_seeded() -> None:
