@@ -80,7 +80,7 @@ class Decision:
 
     kind: Literal["found", "budget", "stuck", "loop", "move"]
     cell: int
-    rss_dbm: float
+    rss_dbm: float | None  # None: no signal (below the receiver's sensitivity)
     action: int = -1
     target_cell: int = -1
     north_m: float = math.nan
@@ -94,13 +94,15 @@ class Decision:
         return ACTION_NAMES[self.action] if self.action >= 0 else "-"
 
 
-def next_decision(policy: Policy, obs: Observation, rss_dbm: float, progress: SearchProgress,
-                  limits: SearchLimits, rng: np.random.Generator) -> Decision:
-    """The next thing the search does, from the drone's position and a fresh reading (dBm)."""
+def next_decision(policy: Policy, obs: Observation, rss_dbm: float | None,
+                  progress: SearchProgress, limits: SearchLimits,
+                  rng: np.random.Generator) -> Decision:
+    """The next thing the search does, from the drone's position and a fresh reading (dBm;
+    None, no signal, is below any threshold)."""
     grid = policy.grid
     cell = grid.cell_at_ned(obs.north_m, obs.east_m)
     state = policy.encoder.encode(obs)
-    if rss_dbm >= limits.threshold_dbm:
+    if rss_dbm is not None and rss_dbm >= limits.threshold_dbm:
         return Decision("found", cell, rss_dbm, state=state)
     if progress.steps >= limits.max_steps:
         return Decision("budget", cell, rss_dbm, state=state)
@@ -119,7 +121,7 @@ def next_decision(policy: Policy, obs: Observation, rss_dbm: float, progress: Se
     return _move(policy, cell, state, rss_dbm, action, random=True)
 
 
-def _move(policy: Policy, cell: int, state: int, rss_dbm: float, action: int, *,
+def _move(policy: Policy, cell: int, state: int, rss_dbm: float | None, action: int, *,
           random: bool) -> Decision:
     target = policy.grid.neighbour(cell, action)
     if target is None:

@@ -16,7 +16,8 @@ from rf_world.geometry import FloorPlanGeometry
 from rf_world.grid import SearchGrid
 from rf_world.maps import RssMap, cache_path, compute_map, load_map, map_for, plot_heatmap, save_map
 from rf_world.mission import Mission
-from rf_world.radio import RadioScene, found_threshold_dbm, fspl_db
+from rf_world.radio import RadioScene, fspl_db
+from rf_world.radio.freespace import found_threshold_dbm
 
 
 def test_found_threshold_is_derived_from_free_space() -> None:
@@ -49,8 +50,9 @@ def test_map_cells_equal_friis_in_an_empty_room() -> None:
     xx, yy = np.meshgrid(r.x_m, r.y_m)
     d = np.sqrt((xx - 14.0) ** 2 + (yy - 11.0) ** 2 + 0.5 ** 2)
     np.testing.assert_allclose(r.rss_dbm[0], 25.0 - fspl_db(d, 2.4e9), atol=0.01)
-    # Found exactly within the found radius (3-D distance), as the threshold was derived.
-    np.testing.assert_array_equal(r.found, (d <= 2.0 + 1e-4) & r.free)
+    # Found exactly within the found radius (horizontal distance: the ring rule's circle).
+    horizontal = np.hypot(xx - 14.0, yy - 11.0)
+    np.testing.assert_array_equal(r.found, (horizontal <= 2.0 + 1e-4) & r.free)
 
 
 def test_map_holds_the_missions_shadowing_field() -> None:
@@ -173,13 +175,13 @@ def test_no_cell_behind_a_wall_counts_as_found(paper_mission: Mission) -> None:
     victim = np.asarray(paper_mission.victim.position, float)
     for m in _variants(paper_mission):
         r = compute_map(m)
-        best = r.rss_dbm.max(axis=0)
+        best = r.best_dbm()  # NaN: no signal, below any threshold
         behind = 0
         for iy, ix in zip(*np.nonzero(r.free), strict=True):
             cell = np.array([r.x_m[ix], r.y_m[iy]])
             if _crosses_a_panel(geo, victim, cell):
                 behind += 1
-                assert best[iy, ix] < r.threshold_dbm, (m.name, cell)
+                assert not best[iy, ix] >= r.threshold_dbm, (m.name, cell)
         assert behind > r.free.sum() / 2  # most of the building is behind some wall
 
 
@@ -233,7 +235,7 @@ def test_parallel_kernel_matches_serial() -> None:
         f"m = load_mission({str(MISSIONS / 'floorplan2.yaml')!r})\n"
         "a = compute_map(m).rss_dbm\n"
         "b = compute_map(m, parallel=True).rss_dbm\n"
-        "print(float(np.abs(a - b).max()))\n")
+        "print(np.array_equal(a, b, equal_nan=True))\n")  # NaN: no signal, in both
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           timeout=300, check=True)
-    assert float(proc.stdout.strip()) == 0.0
+    assert proc.stdout.strip() == "True"
