@@ -1,4 +1,4 @@
-"""The search, one decision at a time: a pure function of (policy, observation, history, rng).
+"""The search, one decision at a time: a function of (policy, observation, history, rng) alone.
 
 After every arrival the flight loop takes a fresh RSS reading and asks `next_decision` what to do:
 stop because the victim is found (the reading is at or above the policy's found threshold), stop
@@ -9,6 +9,8 @@ this cell was just stopped by a wall, it is, as in the paper, another action dra
 rule of `companion.world.transition`, which training and the evaluation use too; in flight the
 walls are found by flying into them). The setpoint is the neighbouring cell's centre in MAVLink
 local NED with the yaw of the action's heading (a directional receiver looks where it flies).
+Each decision folds its observation into the policy encoder's history (`update`; the flight
+loop `reset`s it when a search begins); the `cell` encoder keeps none, so its decisions are pure.
 """
 
 from __future__ import annotations
@@ -101,7 +103,7 @@ def next_decision(policy: Policy, obs: Observation, rss_dbm: float | None,
     None, no signal, is below any threshold)."""
     grid = policy.grid
     cell = grid.cell_at_ned(obs.north_m, obs.east_m)
-    state = policy.encoder.encode(obs)
+    state = policy.encoder.update(obs)  # each observation once (`cell`: no history, its cell)
     if rss_dbm is not None and rss_dbm >= limits.threshold_dbm:
         return Decision("found", cell, rss_dbm, state=state)
     if progress.steps >= limits.max_steps:

@@ -63,6 +63,7 @@ class SearchLoop:
         self._rng = rng
         self._decide = decide
         self.limits = SearchLimits(policy.meta.threshold_dbm, options.max_steps)
+        policy.encoder.reset()  # a new search: an encoder's history starts here
         self._loops = LoopDetector()
 
     async def run(self) -> FlightResult:
