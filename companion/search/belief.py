@@ -150,7 +150,7 @@ def target_mass(p: np.ndarray, nbr: np.ndarray, current: int, switch: float) -> 
 
 def neighbour_table(cand_xy: np.ndarray, radius_m: float) -> np.ndarray:
     """[V, K] indices of the candidates within `radius_m` of each candidate, -1 padded."""
-    lists = []
+    lists: list[np.ndarray] = []
     r2 = (radius_m + 1e-9) ** 2
     for start in range(0, len(cand_xy), 512):
         block = cand_xy[start:start + 512]

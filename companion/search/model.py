@@ -120,7 +120,7 @@ def _encode(rss: NDArray[np.float64], floor: float) -> NDArray[np.uint8]:
 
 def _headings(mission: Mission) -> NDArray[np.float64]:
     directional = mission.uav.receiver.antenna.pattern == "directional"
-    return np.arange(8) * 45.0 if directional else np.zeros(1)
+    return np.arange(8, dtype=np.float64) * 45.0 if directional else np.zeros(1)
 
 
 def _build(mission: Mission, plan: KnownPlan, *, workers: int, progress: bool) -> PlanModel:

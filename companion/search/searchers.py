@@ -22,8 +22,8 @@ from numpy.typing import NDArray
 
 from companion.search.api import Choice, Observed
 from companion.search.belief import BeliefParams, belief_update, neighbour_table, normalise
-from companion.search.kernel import choose
 from companion.search.features import declares, encode_reactive, observe_step
+from companion.search.kernel import choose
 from companion.search.model import STEP_DB, PlanModel
 from companion.search.plan import KnownPlan
 

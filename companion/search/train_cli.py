@@ -32,13 +32,12 @@ def _missions(path: Path) -> list:
 
 
 def run_random_victims(args: argparse.Namespace) -> int:
-    from rf_world.errors import RfWorldError
-
     from companion.search.training import (
         RandomVictimsConfig,
         save_random_policy,
         train_random_victims,
     )
+    from rf_world.errors import RfWorldError
 
     given = {k[4:]: v for k, v in vars(args).items() if k.startswith("cfg_") and v is not None}
     extra = sorted(set(given) - _ALLOWED)

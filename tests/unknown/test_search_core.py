@@ -1,0 +1,179 @@
+"""The unknown-victim search core: plan model, paths, belief, training, policy file, CLI."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from companion.search.api import Observed
+from companion.search.factory import found_threshold, make_searcher
+from companion.search.model import STEP_DB, plan_model_for
+from companion.search.paths import all_path_lengths
+from companion.search.plan import KnownPlan
+from companion.search.training import (
+    RandomVictimsConfig,
+    load_random_policy,
+    save_random_policy,
+    train_random_victims,
+)
+from rf_world.maps import compute_map
+from rf_world.mission import Mission, load_mission
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def small_mission() -> Mission:
+    """16 m x 12 m: two rooms, a brick wall at x = 8 with a door; omni phone, directional
+    receiver."""
+    data = yaml.safe_load((ROOT / "missions" / "floorplan2.yaml").read_text())
+    data["name"] = "two-rooms"
+    data["floorplan"] = {
+        "size_m": [16, 12], "wall_height_m": 3.0,
+        "outer_walls": {"thickness_m": 0.3, "material": "concrete"},
+        "walls": [{"from": [8, 0], "to": [8, 12], "thickness_m": 0.2, "material": "brick"}],
+        "openings": [{"kind": "door", "center": [8, 6], "width_m": 1.2}],
+    }
+    data["victim"]["position"] = [13, 9]
+    data["victim"]["antenna"] = {"pattern": "omni"}
+    data["uav"]["start"] = [2, 2]
+    data["search"] = {"found_radius_m": 2.0, "max_steps": 150}
+    data["search"].pop("found_rule", None)
+    data["radio"] = {"reflections": 2}
+    data.pop("training", None)
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "two-rooms.yaml"
+        path.write_text(yaml.safe_dump(data))
+        return load_mission(path)
+
+
+@pytest.fixture(scope="module")
+def world(tmp_path_factory: pytest.TempPathFactory):
+    cache = tmp_path_factory.mktemp("cache")
+    mission = small_mission()
+    plan = KnownPlan.of(mission)
+    model = plan_model_for(mission, cache_dir=cache, plan=plan, workers=1)
+    return mission, plan, model, cache
+
+
+def test_paths_equal_the_plans_dijkstra(world) -> None:
+    _m, plan, model, _c = world
+    src = model.cand[:5]
+    fast = all_path_lengths(plan.next_state, plan.step_m, src)
+    for k, s in enumerate(src):
+        ref = plan.path_m(np.arange(plan.n_cells) == s)
+        both = np.isfinite(ref)
+        assert np.array_equal(np.isfinite(fast[k]), both)
+        assert np.allclose(fast[k][both], ref[both], atol=1e-4)
+
+
+def test_plan_model_is_rf_worlds_order_one_map(world) -> None:
+    mission, plan, model, cache = world
+    j = model.n_cand // 2
+    xy = plan.xy[model.cand[j]]
+    ref = compute_map(mission.with_changes(victim={"position": [float(xy[0]), float(xy[1])]},
+                                           radio={"reflections": 1}))
+    want = ref.rss_dbm.reshape(ref.rss_dbm.shape[0], -1)
+    got = np.stack([model.pred_dbm(c, h) for c in range(plan.n_cells)
+                    for h in range(model.n_headings)]).reshape(plan.n_cells, -1, model.n_cand)
+    got = got[:, :, j].T - model.bias_db
+    ok = np.isfinite(want) & (want > model.floor_dbm + 1)
+    assert ok.sum() > 100
+    assert np.max(np.abs(got[ok] - want[ok])) <= STEP_DB / 2 + 1e-4
+    # cached: a second call loads the same arrays
+    again = plan_model_for(mission, cache_dir=cache)
+    assert np.array_equal(again.pred_u8, model.pred_u8) and again.bias_db == model.bias_db
+
+
+def test_the_belief_concentrates_on_the_victim_it_hears(world) -> None:
+    mission, plan, model, _c = world
+    s = make_searcher("sa_infotaxis", mission, plan=plan, cache_dir=str(world[3]))
+    v = model.n_cand - 3
+    cell = plan.start_cell
+    s.reset(cell, 0.0, np.random.default_rng(0))
+    heading = 0
+    for _ in range(80):
+        z = float(model.pred_dbm(cell, heading)[v])
+        ch = s.decide(Observed(cell, heading * 45.0, z))
+        if ch.kind != "move":
+            break
+        cell = int(plan.next_state[cell, ch.action])
+        heading = ch.action
+    assert ch.kind == "found"
+    d = np.hypot(*(plan.xy[cell] - plan.xy[model.cand[v]]))
+    assert d <= mission.search.found_radius_m
+
+
+def test_training_is_deterministic_and_the_policy_finds_victims(world, tmp_path: Path) -> None:
+    mission, plan, model, cache = world
+    cfg = RandomVictimsConfig(episodes=400, seed=3)
+    a = train_random_victims([mission], cfg, cache_dir=str(cache), progress=False)
+    b = train_random_victims([mission], cfg, cache_dir=str(cache), progress=False)
+    assert np.array_equal(a.q, b.q) and np.array_equal(a.outcomes, b.outcomes)
+    assert a.meta["victims"] == "random" and a.q.shape == (108, 8)
+    path = save_random_policy(a, tmp_path / "g.npz")
+    searcher = make_searcher("q", mission, policy=path, plan=plan, cache_dir=str(cache))
+    found = 0
+    rng = np.random.default_rng(7)
+    victims = model.cand[model.dist_m[:, plan.start_cell] >= 10]
+    for v in rng.choice(victims, size=6, replace=False):
+        j = model.cand_index[v]
+        cell = plan.start_cell
+        searcher.reset(cell, 0.0, rng)
+        obs = Observed(cell, 0.0, float(model.pred_dbm(cell, 0)[j]))
+        for _ in range(mission.search.max_steps):
+            ch = searcher.decide(obs)
+            if ch.kind != "move":
+                break
+            cell = int(plan.next_state[cell, ch.action])
+            obs = Observed(cell, ch.action * 45.0, float(model.pred_dbm(cell, ch.action)[j]))
+        near = np.hypot(*(plan.xy[cell] - plan.xy[v])) <= mission.search.found_radius_m
+        found += ch.kind == "found" and near
+    assert found >= 5
+
+
+def test_a_random_victims_policy_is_refused_for_another_band(world, tmp_path: Path) -> None:
+    mission, _plan, _model, cache = world
+    pol = train_random_victims([mission], RandomVictimsConfig(episodes=50),
+                               cache_dir=str(cache), progress=False)
+    path = save_random_policy(pol, tmp_path / "g.npz")
+    load_random_policy(path, mission)  # the same receiver: fine
+    other = mission.with_changes(victim={"frequency_hz": 5e9})
+    with pytest.raises(ValueError, match="frequency_hz"):
+        load_random_policy(path, other)
+    # another victim position is not a reason to refuse
+    load_random_policy(path, mission.with_changes(victim={"position": [3.0, 9.0]}))
+
+
+def test_threshold_of_the_searchers_is_the_ring_rule() -> None:
+    m = small_mission()
+    assert found_threshold(m) < -20
+    assert found_threshold(m.with_changes(search={"found_threshold_dbm": -30.0})) == -30.0
+
+
+def test_train_cli_random_victims(tmp_path: Path) -> None:
+    mpath = tmp_path / "two-rooms.yaml"
+    mpath.write_text(yaml.safe_dump(small_mission().model_dump(mode="json", exclude_none=True)))
+    env = {"SAR_CACHE_DIR": str(tmp_path / "cache"), "PATH": str(Path(sys.executable).parent)}
+    exe = str(Path(sys.executable).parent / "companion")
+    out = tmp_path / "g.npz"
+    r = subprocess.run([exe, "train", str(mpath), "--victims", "random", "--episodes", "60",
+                        "--out", str(out), "--no-progress"], capture_output=True, text=True,
+                       env={**env, "HOME": str(tmp_path)}, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert out.exists() and out.with_suffix(".curve.png").read_bytes()[:4] == b"\x89PNG"
+    bad = subprocess.run([exe, "train", str(mpath), "--victims", "random", "--alpha", "0.3"],
+                         capture_output=True, text=True, env={**env, "HOME": str(tmp_path)},
+                         timeout=120)
+    assert bad.returncode == 2 and "--alpha" in bad.stderr
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    none = subprocess.run([exe, "train", str(empty), "--victims", "random"],
+                          capture_output=True, text=True, env={**env, "HOME": str(tmp_path)},
+                          timeout=120)
+    assert none.returncode == 2 and "no *.yaml" in none.stderr
