@@ -1,4 +1,5 @@
-"""`rf-world`: RSS maps and heat maps of a mission; `serve` runs the emulated receiver.
+"""`rf-world`: RSS maps and heat maps of a mission; `serve` runs the emulated receiver;
+`generate` writes missions of generated buildings.
 
 Exit status: 0 done, 2 bad input (the message names the file, key or flag).
 """
@@ -34,11 +35,24 @@ def _map_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
     add_engine_args(p)
 
 
+def _generate_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    kinds = ("office", "hospital", "warehouse")  # rf_world.generate.KINDS (imported lazily)
+    p = sub.add_parser("generate", help="mission files of generated buildings, with PNGs",
+                       description="Write buildings of KIND as mission YAML files with a PNG "
+                                   "of each plan: seeds N .. N+K-1, files <kind>-s<seed>.yaml "
+                                   "and .png. The same seed gives the same file.")
+    p.add_argument("kind", metavar="KIND", choices=kinds, help=f"one of {', '.join(kinds)}")
+    p.add_argument("--seed", type=int, required=True, help="seed of the first building (>= 0)")
+    p.add_argument("--count", type=int, default=1, help="how many buildings (default: 1)")
+    p.add_argument("--out", type=Path, required=True, help="output directory")
+
+
 def _build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="rf-world", description="RSS maps and heat maps of a mission; the emulated receiver.")
     sub = parser.add_subparsers(dest="command", required=True)
     _map_parser(sub)
+    _generate_parser(sub)
     # Listed for --help only; `serve` is dispatched before this parser runs (lazy import).
     sub.add_parser("serve", help="the emulated RF receiver over Zenoh "
                                  "(see rf-world serve --help)", add_help=False)
@@ -105,6 +119,17 @@ def main(argv: Sequence[str] | None = None) -> int:
                 print(f)
             print(f"rf-world: {len(files)} files in {time.monotonic() - t0:.1f} s",
                   file=sys.stderr)
+            return 0
+        if args.command == "generate":
+            from rf_world.generate import GenerateError, write_buildings
+
+            try:
+                files = write_buildings(args.kind, args.seed, args.count, args.out)
+            except GenerateError as exc:
+                print(f"rf-world generate: {exc}", file=sys.stderr)
+                return 2
+            for f in files:
+                print(f)
             return 0
         return 2  # pragma: no cover - argparse requires a command
     except (MissionError, MapError, EngineError) as exc:
