@@ -19,18 +19,20 @@ from pathlib import Path
 import numpy as np
 
 from rf_world.errors import RfWorldError
-from rf_world.generate import hospital, office, warehouse
 from rf_world.generate.common import Building, mission_data, mission_yaml
+from rf_world.generate.hospital import build as build_hospital
 from rf_world.generate.layout import LayoutError
+from rf_world.generate.office import build as build_office
+from rf_world.generate.warehouse import build as build_warehouse
 from rf_world.grid import SearchGrid
 from rf_world.mission import Mission, load_mission, parse_mission
 
 __all__ = ["KINDS", "GenerateError", "Generated", "generate", "write_buildings"]
 
 KINDS: dict[str, Callable[[np.random.Generator], Building]] = {
-    "office": office.build,
-    "hospital": hospital.build,
-    "warehouse": warehouse.build,
+    "office": build_office,
+    "hospital": build_hospital,
+    "warehouse": build_warehouse,
 }
 _KIND_NUMBER = {"office": 1, "hospital": 2, "warehouse": 3}  # fixed: part of every seed
 MAX_FREE_CELLS = 1500
