@@ -63,6 +63,7 @@ class SearchLoop:
         self._rng = rng
         self._decide = decide
         self.limits = SearchLimits(policy.meta.threshold_dbm, options.max_steps)
+        policy.encoder.reset()  # a new search: an encoder's history starts here
         self._loops = LoopDetector()
 
     async def run(self) -> FlightResult:
@@ -91,9 +92,13 @@ class SearchLoop:
             # the take-off point), which is no loop of the policy's; and the arrival time of a
             # previous autopilot's clock means nothing now.
             self._loops = LoopDetector()
+<<<<<<< HEAD
             here = self._policy.encoder.encode(Observation(p0.north_m, p0.east_m))
             self._loops.start(here)
             self._tally.at(self._policy.grid.center_plan(here))
+=======
+            self._loops.start(self._policy.grid.cell_at_ned(p0.north_m, p0.east_m))
+>>>>>>> main
             pilot.arrival_boot_s = p0.boot_s
 
     async def _step(self, rss_dbm: float | None, last: RssReading) -> FlightResult | None:
@@ -110,7 +115,7 @@ class SearchLoop:
         if d.kind != "move":
             return await self._conclude(d)
         await self._link.move_to(d.north_m, d.east_m, -o.altitude_m, d.yaw_deg)
-        cell = grid.cell(d.state)
+        cell = grid.cell(d.cell)
         step: dict[str, Any] = {
             "step": tally.progress.steps + 1, "cell": list(cell),
             "xy": _xy(grid.center_plan(d.state)), "action": d.action_name,
@@ -129,15 +134,20 @@ class SearchLoop:
         step["latency_ms"] = None if latency is None else round(latency, 4)
         if verdict == "arrived":
             tally.progress = tally.progress.arrived(d.action, grid.spacing_m)
+<<<<<<< HEAD
             tally.cells.append(grid.cell(d.target_state))
             tally.at(grid.center_plan(d.target_state))
             looped = self._loops.arrive(d.target_state)
+=======
+            tally.cells.append(grid.cell(d.target_cell))
+            looped = self._loops.arrive(d.target_cell)
+>>>>>>> main
             self._recorder.record("step", **step, outcome="arrived",
                                   path_m=round(tally.progress.path_m, 3))
             self._recorder.report_status()
             if looped:
                 # The cell policy is deterministic: the same cells again, for ever.
-                return await self._conclude(Decision("loop", d.target_state, rss_dbm))
+                return await self._conclude(Decision("loop", d.target_cell, rss_dbm))
             return None
         tally.progress = tally.progress.blocked(d.action)
         self._loops.random_move()
@@ -145,8 +155,13 @@ class SearchLoop:
         stopped_at = None if fix is None else fix.xy_list()
         self._recorder.record("step", **step, outcome="wall_blocked", stopped_at=stopped_at)
         self._recorder.event("wall_blocked", action=d.action_name, cell=list(cell),
+<<<<<<< HEAD
                              xy=step["xy"], stopped_at=stopped_at, steps=tally.progress.steps)
         cn, ce = grid.center_ned(d.state)
+=======
+                             stopped_at=stopped_at, steps=tally.progress.steps)
+        cn, ce = grid.center_ned(d.cell)
+>>>>>>> main
         back = await self._pilot.fly_to(cn, ce, d.yaw_deg, purpose="back")
         if back != "arrived":
             raise LinkError("search", "could not return to the cell after a wall block")
@@ -167,7 +182,11 @@ class SearchLoop:
             sim = tally.search_sim_s()
             grid = self._policy.grid
             rec.event("victim_found", position=None if fix is None else fix.xy_json(),
+<<<<<<< HEAD
                       cell=list(grid.cell(d.state)), xy=_xy(grid.center_plan(d.state)),
+=======
+                      cell=list(self._policy.grid.cell(d.cell)),
+>>>>>>> main
                       rss_dbm=None if d.rss_dbm is None else round(d.rss_dbm, 3),
                       threshold_dbm=round(self.limits.threshold_dbm, 3),
                       steps=progress.steps, path_m=round(progress.path_m, 3),

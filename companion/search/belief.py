@@ -32,8 +32,8 @@ class BeliefParams:
     and the last reading is within `near_db` of the found threshold (a confident belief far
     from any strong reading is a model error, not a find)."""
 
-    def __init__(self, *, shadow_db: float = 8.0, corr_m: float = 6.0, fast_db: float = 5.0,
-                 p_stop: float = 0.7, switch: float = 1.3, near_db: float = 10.0) -> None:
+    def __init__(self, *, shadow_db: float = 10.0, corr_m: float = 6.0, fast_db: float = 6.0,
+                 p_stop: float = 0.6, switch: float = 1.3, near_db: float = 6.0) -> None:
         if min(shadow_db, fast_db, corr_m) <= 0 or not 0 < p_stop < 1 or switch < 1:
             raise ValueError("belief parameters: sigmas and corr_m > 0, 0 < p_stop < 1, "
                              "switch >= 1")
@@ -150,7 +150,7 @@ def target_mass(p: np.ndarray, nbr: np.ndarray, current: int, switch: float) -> 
 
 def neighbour_table(cand_xy: np.ndarray, radius_m: float) -> np.ndarray:
     """[V, K] indices of the candidates within `radius_m` of each candidate, -1 padded."""
-    lists = []
+    lists: list[np.ndarray] = []
     r2 = (radius_m + 1e-9) ** 2
     for start in range(0, len(cand_xy), 512):
         block = cand_xy[start:start + 512]
