@@ -92,13 +92,9 @@ class SearchLoop:
             # the take-off point), which is no loop of the policy's; and the arrival time of a
             # previous autopilot's clock means nothing now.
             self._loops = LoopDetector()
-<<<<<<< HEAD
-            here = self._policy.encoder.encode(Observation(p0.north_m, p0.east_m))
+            here = self._policy.grid.cell_at_ned(p0.north_m, p0.east_m)
             self._loops.start(here)
             self._tally.at(self._policy.grid.center_plan(here))
-=======
-            self._loops.start(self._policy.grid.cell_at_ned(p0.north_m, p0.east_m))
->>>>>>> main
             pilot.arrival_boot_s = p0.boot_s
 
     async def _step(self, rss_dbm: float | None, last: RssReading) -> FlightResult | None:
@@ -118,8 +114,8 @@ class SearchLoop:
         cell = grid.cell(d.cell)
         step: dict[str, Any] = {
             "step": tally.progress.steps + 1, "cell": list(cell),
-            "xy": _xy(grid.center_plan(d.state)), "action": d.action_name,
-            "target_xy": _xy(grid.center_plan(d.target_state)),
+            "xy": _xy(grid.center_plan(d.cell)), "action": d.action_name,
+            "target_xy": _xy(grid.center_plan(d.target_cell)),
             "random": d.random, "rss_dbm": None if rss_dbm is None else round(rss_dbm, 3),
             "rss_seq": last.sample.seq, "rss_t": last.sample.t,
             "target_ned": [d.north_m, d.east_m], "decide_ms": round(decide_ms, 4)}
@@ -134,14 +130,9 @@ class SearchLoop:
         step["latency_ms"] = None if latency is None else round(latency, 4)
         if verdict == "arrived":
             tally.progress = tally.progress.arrived(d.action, grid.spacing_m)
-<<<<<<< HEAD
-            tally.cells.append(grid.cell(d.target_state))
-            tally.at(grid.center_plan(d.target_state))
-            looped = self._loops.arrive(d.target_state)
-=======
             tally.cells.append(grid.cell(d.target_cell))
+            tally.at(grid.center_plan(d.target_cell))
             looped = self._loops.arrive(d.target_cell)
->>>>>>> main
             self._recorder.record("step", **step, outcome="arrived",
                                   path_m=round(tally.progress.path_m, 3))
             self._recorder.report_status()
@@ -155,13 +146,8 @@ class SearchLoop:
         stopped_at = None if fix is None else fix.xy_list()
         self._recorder.record("step", **step, outcome="wall_blocked", stopped_at=stopped_at)
         self._recorder.event("wall_blocked", action=d.action_name, cell=list(cell),
-<<<<<<< HEAD
                              xy=step["xy"], stopped_at=stopped_at, steps=tally.progress.steps)
-        cn, ce = grid.center_ned(d.state)
-=======
-                             stopped_at=stopped_at, steps=tally.progress.steps)
         cn, ce = grid.center_ned(d.cell)
->>>>>>> main
         back = await self._pilot.fly_to(cn, ce, d.yaw_deg, purpose="back")
         if back != "arrived":
             raise LinkError("search", "could not return to the cell after a wall block")
@@ -182,11 +168,7 @@ class SearchLoop:
             sim = tally.search_sim_s()
             grid = self._policy.grid
             rec.event("victim_found", position=None if fix is None else fix.xy_json(),
-<<<<<<< HEAD
-                      cell=list(grid.cell(d.state)), xy=_xy(grid.center_plan(d.state)),
-=======
-                      cell=list(self._policy.grid.cell(d.cell)),
->>>>>>> main
+                      cell=list(grid.cell(d.cell)), xy=_xy(grid.center_plan(d.cell)),
                       rss_dbm=None if d.rss_dbm is None else round(d.rss_dbm, 3),
                       threshold_dbm=round(self.limits.threshold_dbm, 3),
                       steps=progress.steps, path_m=round(progress.path_m, 3),
@@ -198,7 +180,7 @@ class SearchLoop:
                                 None if fix is None else fix.xy, d.rss_dbm)
         reason = _FAILED.get(d.kind, "every move refused here")
         self._log.error("search ended without the victim at (%.2f, %.2f): %s",
-                        *self._policy.grid.center_plan(d.state), reason)
+                        *self._policy.grid.center_plan(d.cell), reason)
         rec.event("search_failed", reason=reason, steps=progress.steps,
                   path_m=round(progress.path_m, 3))
         await self._finishers.land()
