@@ -111,6 +111,7 @@ def build_searcher(kind: str, mission_path: str | Path, *, policy: str | Path | 
         except (ValueError, RfWorldError) as exc:
             where = f"--policy {policy}" if policy is not None else f"--searcher {kind}"
             raise ValueError(f"{where}: {exc}") from exc
+    _warm_up(searcher, plan.start_cell)
     try:
         threshold = float(found_threshold(mission))
     except Exception:  # noqa: BLE001 - only reported; a searcher decides by its own rule
@@ -118,6 +119,17 @@ def build_searcher(kind: str, mission_path: str | Path, *, policy: str | Path | 
     label = kind if policy is None else f"{kind} ({policy})"
     return FlownSearcher(searcher=searcher, grid=plan.grid, threshold_dbm=threshold,
                          label=label, n_cells=int(plan.free.sum()))
+
+
+def _warm_up(searcher: Searcher, cell: int) -> None:
+    """Two decisions at the take-off cell before the flight (no signal, then a reading), so
+    that compiling (numba) or caching is not paid at the first decision in flight. The flight
+    resets the searcher when its search begins, which forgets them (the `Searcher` contract)."""
+    from companion.search.api import Observed
+
+    searcher.reset(cell, 0.0, np.random.default_rng(0))
+    searcher.decide(Observed(cell, 0.0, None))
+    searcher.decide(Observed(cell, 0.0, -80.0))
 
 
 def _custom(spec: str, mission: Mission) -> Searcher:

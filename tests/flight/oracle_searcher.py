@@ -6,8 +6,8 @@ shortest path on the `KnownPlan` to the target's cell (planned again from wherev
 itself off that path) and declares found there. With
 `ORACLE_BUMP=1` it first tries, once, a move the plan forbids (into a wall) at the first cell of
 its path that has one, and expects to be told `blocked=True` at the same cell. Every observation
-and choice goes to the JSON-lines file `ORACLE_LOG`, if set, so a test can compare what the
-searcher decided with what was flown.
+and choice of the last search (since the last reset) goes to the JSON-lines file `ORACLE_LOG`,
+if set, so a test can compare what the searcher decided with what was flown.
 """
 
 from __future__ import annotations
@@ -75,6 +75,8 @@ class OracleSearcher:
         self._path = planned_path(self._plan, cell, self._target)
         self._i = 0
         self._bump_at = bump_at(self._plan, self._path) if self._bump else None
+        if self._log is not None:
+            self._log.write_text("")  # a reset begins a search: the log holds the last one
         self._write({"reset": cell, "heading_deg": heading_deg,
                      "path": [list(p) for p in self._path], "bump_at": self._bump_at})
 
