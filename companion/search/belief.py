@@ -56,9 +56,11 @@ class BeliefParams:
 @numba.njit(cache=True)
 def _log_phi(x: float) -> float:
     """log of the standard normal CDF, stable for very negative x."""
-    if x > -5.0:
+    if x > -30.0:
         return math.log(max(0.5 * math.erfc(-x / math.sqrt(2.0)), 1e-300))
-    return -0.5 * x * x - math.log(-x) - 0.5 * math.log(2.0 * math.pi)
+    inv2 = 1.0 / (x * x)
+    return (-0.5 * x * x - math.log(-x) - 0.5 * math.log(2.0 * math.pi)
+            + math.log(1.0 - inv2 + 3.0 * inv2 * inv2))
 
 
 @numba.njit(cache=True)

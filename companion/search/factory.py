@@ -12,24 +12,13 @@ from pathlib import Path
 
 from companion.search.api import Searcher
 from companion.search.greedy import GreedyAscent
+from companion.search.levels import found_threshold
 from companion.search.plan import KnownPlan
 from rf_world.mission import Mission
-from rf_world.radio.threshold import found_threshold_dbm
 
 __all__ = ["SEARCHER_KINDS", "found_threshold", "make_searcher"]
 
 SEARCHER_KINDS = ("q", "sa_infotaxis", "infotaxis", "greedy")
-
-
-def found_threshold(mission: Mission) -> float:
-    """The found threshold an unknown-victim searcher uses (dBm, DESIGN section 4).
-
-    `search.found_threshold_dbm` when the mission sets it, else the ring rule, even where the
-    mission keeps the paper's rule for the reproduction of its cell policy (the paper's -21 dBm
-    is not reached behind a directional phone)."""
-    if mission.search.found_threshold_dbm is None:
-        mission = mission.with_changes(search={"found_rule": "ring"})
-    return float(found_threshold_dbm(mission))
 
 
 def make_searcher(kind: str, mission: Mission, *, policy: Path | None = None,

@@ -19,9 +19,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from companion.search.belief import BeliefParams
-from companion.search.factory import found_threshold
 from companion.search.features import ENCODERS, N_STATES
 from companion.search.kernel import run_unknown_episodes
+from companion.search.levels import found_threshold
 from companion.search.model import STEP_DB, plan_model_for, sensitivity_of
 from companion.search.plan import KnownPlan
 from companion.search.searchers import BeliefCore

@@ -12,7 +12,8 @@ import pytest
 import yaml
 
 from companion.search.api import Observed
-from companion.search.factory import found_threshold, make_searcher
+from companion.search.factory import make_searcher
+from companion.search.levels import found_threshold
 from companion.search.model import STEP_DB, plan_model_for
 from companion.search.paths import all_path_lengths
 from companion.search.plan import KnownPlan

@@ -1,0 +1,19 @@
+"""The found threshold the unknown-victim searchers stop at (DESIGN section 4)."""
+
+from __future__ import annotations
+
+from rf_world.mission import Mission
+from rf_world.radio.threshold import found_threshold_dbm
+
+__all__ = ["found_threshold"]
+
+
+def found_threshold(mission: Mission) -> float:
+    """The found threshold an unknown-victim searcher uses (dBm, DESIGN section 4).
+
+    `search.found_threshold_dbm` when the mission sets it, else the ring rule, even where the
+    mission keeps the paper's rule for the reproduction of its cell policy (the paper's -21 dBm
+    is not reached behind a directional phone)."""
+    if mission.search.found_threshold_dbm is None:
+        mission = mission.with_changes(search={"found_rule": "ring"})
+    return float(found_threshold_dbm(mission))
