@@ -47,7 +47,8 @@ def test_every_free_cell_is_reachable_from_the_start(
         built: dict[tuple[str, int], Generated], kind: str) -> None:
     for seed in SEEDS:
         m = built[kind, seed].mission
-        grid = SearchGrid(m)
+        grid = built[kind, seed].grid  # built for the mission as written (start, walls)
+        assert grid.mission.floorplan == m.floorplan and grid.mission.uav == m.uav
         free = grid.free
         assert 200 < free.sum() <= MAX_FREE_CELLS, (kind, seed)
         seen = _reachable(grid, grid.spec.cell_of(*m.uav.start))
@@ -55,14 +56,11 @@ def test_every_free_cell_is_reachable_from_the_start(
         assert free[grid.spec.cell_of(*m.victim.position)]
 
 
-def test_the_same_seed_gives_the_same_bytes_and_seeds_vary_the_layout(tmp_path: Path) -> None:
-    a = write_buildings("office", 7, 1, tmp_path / "a")
-    b = write_buildings("office", 7, 1, tmp_path / "b", pictures=True)
-    for pa, pb in zip(a, b, strict=True):
-        assert pa.name == pb.name
-        assert pa.read_bytes() == pb.read_bytes(), pa.name
-    texts = {generate(k, s).text for k in ("office", "warehouse") for s in (7, 8, 9)}
-    assert len(texts) == 6
+def test_seeds_vary_the_layout(built: dict[tuple[str, int], Generated]) -> None:
+    texts = {g.text for g in built.values()}
+    assert len(texts) == len(built)
+    sizes = {g.mission.floorplan.size_m for g in built.values()}
+    assert len(sizes) > 3
 
 
 @pytest.mark.parametrize("kind", sorted(KINDS))
@@ -109,7 +107,7 @@ def test_some_cell_reaches_the_found_threshold(built: dict[tuple[str, int], Gene
                                                kind: str) -> None:
     """The cells around the victim, with the full model (order 2), as `rf-world map` sees them."""
     m: Mission = built[kind, 0].mission
-    grid = SearchGrid(m)
+    grid = built[kind, 0].grid
     c = grid.spec.centers()
     near = grid.free & (np.hypot(c[..., 0] - m.victim.position[0],
                                  c[..., 1] - m.victim.position[1]) <= 2.5)
@@ -120,20 +118,25 @@ def test_some_cell_reaches_the_found_threshold(built: dict[tuple[str, int], Gene
     assert rss.max() >= scene.threshold_dbm
 
 
-def test_written_files_load_and_carry_kind_and_seed(tmp_path: Path,
-                                                    capsys: pytest.CaptureFixture[str]) -> None:
+def test_the_cli_writes_count_buildings_and_the_same_seed_gives_the_same_bytes(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "gen"
     assert main(["generate", "warehouse", "--seed", "40", "--count", "2", "--out",
                  str(out)]) == 0
     names = sorted(p.name for p in out.iterdir())
     assert names == ["warehouse-s40.png", "warehouse-s40.yaml", "warehouse-s41.png",
                      "warehouse-s41.yaml"]
-    assert load_mission(out / "warehouse-s41.yaml").name == "warehouse-s41"
-    assert (out / "warehouse-s40.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert str(out / "warehouse-s40.yaml") in capsys.readouterr().out
-    # The geometry the radio sees: racks are panels of wood.
-    geo = FloorPlanGeometry(load_mission(out / "warehouse-s40.yaml").floorplan)
-    assert (geo.panels().thickness_m > 1.0).any()
+    m = load_mission(out / "warehouse-s41.yaml")
+    assert m.name == "warehouse-s41"
+    assert (out / "warehouse-s40.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    again = write_buildings("warehouse", 41, 1, tmp_path / "again")
+    assert [p.name for p in again] == ["warehouse-s41.yaml", "warehouse-s41.png"]
+    for p in again:  # mission and picture, byte for byte
+        assert p.read_bytes() == (out / p.name).read_bytes(), p.name
+    # The racks are slabs of wood the radio sees.
+    panels = FloorPlanGeometry(m.floorplan).panels()
+    assert (panels.thickness_m > 1.0).any()
 
 
 def test_an_unknown_kind_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
