@@ -88,8 +88,7 @@ def build(rng: np.random.Generator) -> Building:
                 lay.add(Region(f"ward {n_wards}", "ward", door_m=ward_door), x, y0, x + rw, y1)
                 x += rw
     door = lay.outer_door(rng, hall, 1.8, side="S")
-    cx = door.center[0]
-    start = (int(round(cx - 0.5)), 0)
+    start = lay.inside(door)
     lay.connect(rng, main)
     lay.add_windows(rng, width_m=(1.2, 2.0))
     rooms = frozenset(i for i, r in enumerate(lay.regions) if not r.open)

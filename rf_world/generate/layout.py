@@ -120,8 +120,11 @@ class Layout:
     def is_open(self, rid: int) -> bool:
         return rid >= 0 and self.regions[rid].open
 
-    def squares(self, rid: int) -> list[tuple[int, int]]:
-        return [(int(i), int(j)) for i, j in zip(*np.nonzero(self.labels == rid), strict=True)]
+    def inside(self, door: Door) -> tuple[int, int]:
+        """The square just inside an outer door (a cell centre line through its gap)."""
+        x, y = door.center
+        return (min(max(int(round(x - 0.5)), 0), self.width - 1),
+                min(max(int(round(y - 0.5)), 0), self.height - 1))
 
     # ---- boundaries --------------------------------------------------------------------
     def runs(self) -> list[Run]:

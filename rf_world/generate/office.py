@@ -27,14 +27,15 @@ def build(rng: np.random.Generator) -> Building:
     corridor_wall = (WallSpec("brick", 0.15) if rng.random() < 0.6 else WallSpec("concrete", 0.2))
     partition = (WallSpec("plasterboard", 0.1) if rng.random() < 0.7 else WallSpec("brick", 0.1))
     cw = int(rng.choice([2, 3]))
-    cy = (h - cw) // 2 + int(rng.integers(-2, 3))  # near the middle: strips 7-15 m deep
+    cy = (h - cw) // 2 + int(rng.integers(-2, 3))  # near the middle: strips about 7-15 m deep
     door_m = float(rng.choice([0.9, 1.0]))
     corridor = Region("corridor", "corridor", open=True, windows=True)
 
     def spec(a: Region, b: Region) -> WallSpec:
         return corridor_wall if a.open or b.open else partition
 
-    # Bands across the building, west to east: what stands where the main corridor runs.
+    # West to east: a lobby or end rooms across the whole depth, and between them the stretch
+    # with rooms on both sides of the main corridor.
     lobby_variant = rng.random() < 0.5
     x_lo, x_hi = 0, w  # the part with rooms on both sides of the corridor
     if lobby_variant:
@@ -76,7 +77,7 @@ def build(rng: np.random.Generator) -> Building:
                 lay.add(Region(f"room {n_rooms}", "room", door_m=door_m), x, y0, x + rw, y1)
                 x += rw
     door = lay.outer_door(rng, entrance_region, 1.8, side=entrance_side)
-    start = _inside(door.center, w, h)
+    start = lay.inside(door)
     lay.connect(rng, main)
     # Now and then a door between two neighbouring rooms (a suite).
     rooms = [i for i, r in enumerate(lay.regions) if not r.open]
@@ -97,10 +98,3 @@ def build(rng: np.random.Generator) -> Building:
     return Building(kind="office", layout=lay, outer=outer, spec=spec, start=start,
                     victim_regions=frozenset(rooms), summary=summary)
 
-
-def _inside(center: tuple[float, float], w: int, h: int) -> tuple[int, int]:
-    """The square just inside an outer door centred at `center`."""
-    x, y = center
-    i = min(max(int(round(x - 0.5)), 0), w - 1)
-    j = min(max(int(round(y - 0.5)), 0), h - 1)
-    return i, j

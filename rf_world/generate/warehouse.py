@@ -52,7 +52,7 @@ def build(rng: np.random.Generator) -> Building:
     for _ in range(n_docks):
         lay.outer_door(rng, hall, float(rng.choice([3.0, 3.5, 4.0])), side=dock_side,
                        material="wood", thickness_m=0.05)
-    start = (int(round(door.center[0] - 0.5)), 0 if south else h - 1)
+    start = lay.inside(door)
     # The rack zone: inside the perimeter aisle, clear of the office block's side.
     ylo, yhi = (ob_d + 3, h - 4) if south else (4, h - ob_d - 3)
     along_x = rng.random() < 0.5
