@@ -13,16 +13,32 @@ __all__ = ["policy_for", "random_victims_policy_for"]
 
 def random_victims_policy_for(mission: Any, cache_dir: Path, say: Any = print) -> Path:
     """The policy a `--victim` run flies when no `--policy` or `--searcher` is given: one
-    trained over random victims on `mission`'s plan (`companion train --victims random`),
-    cached like `policy_for`'s.
+    trained over random victims on `mission`'s plan (what `companion train MISSION --victims
+    random` trains, with its defaults), cached by the plan's model key and the settings, so a
+    victim placed anywhere on the same plan reuses it."""
+    from companion.search.model import plan_model_for
+    from companion.search.training import (
+        RandomVictimsConfig,
+        save_random_policy,
+        train_random_victims,
+    )
 
-    The one place where that training is to be wired in; until it is, a `PolicyError` that
-    says what to pass instead."""
-    from companion.policy import PolicyError
-
-    raise PolicyError(str(mission.name), "--victim: pass --policy g.npz (trained with "
-                                         "--victims random) or --searcher KIND; sil does not "
-                                         "train a random-victims policy yet")
+    config = RandomVictimsConfig()
+    model = plan_model_for(mission, progress=True)
+    key = hashlib.sha256(json.dumps(
+        {"plan": model.meta["key"], "config": repr(config)}, sort_keys=True).encode()
+    ).hexdigest()[:16]
+    path = cache_dir / f"{mission.name}-random-victims-{key}.npz"
+    if path.exists():
+        say(f"sil: random-victims policy from the cache: {path}")
+        return path
+    say(f"sil: training a random-victims policy for {mission.name} "
+        f"({config.episodes} episodes, once per plan) ...")
+    t0 = time.perf_counter()
+    policy = train_random_victims([mission], config)
+    save_random_policy(policy, path)
+    say(f"sil: trained in {time.perf_counter() - t0:.0f} s -> {path}")
+    return path
 
 
 def policy_for(mission: Any, policy_path: str | None, cache_dir: Path,
