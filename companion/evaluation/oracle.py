@@ -1,0 +1,116 @@
+"""The cell oracle: the paper's cell Q-policy trained on the true victim, flown as a `Searcher`.
+
+It knows the answer: it is trained (companion.training, the `default` algorithm, random starts)
+on the truth's local-mean map, the victim's mean map plus this world's shadowing field, so it
+shows the price of not knowing where the victim is. In flight it sees only its cell and the
+readings: it flies the greedy action of its cell; a move the plan refuses is replaced by a
+random action not yet refused at this cell; it declares the victim found when a reading reaches
+the found threshold (the flight's stop rule), so fading and noise can still fool it.
+
+Training takes a fraction of a second per victim (`DEFAULT_EPISODES` episodes), and the
+trained table is cached per victim and world in the `OracleTrainer`.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from companion.search.api import Choice, Observed
+from companion.search.plan import KnownPlan
+from companion.world.truth import TruthWorld
+
+__all__ = ["DEFAULT_EPISODES", "CellOracle", "OracleTrainer"]
+
+DEFAULT_EPISODES = 10000
+"""Training episodes per victim: on floorplan1 and floorplan2 the greedy policy then takes
+the shortest way from the start (measured: 1000 and 3000 episodes do not yet)."""
+
+
+class CellOracle:
+    """A cell Q-table (trained for one victim) as a `Searcher`; `q` None: it cannot search."""
+
+    name = "cell_oracle"
+
+    def __init__(self, *, plan: KnownPlan, q: NDArray[np.float32] | None,
+                 threshold_dbm: float, why_not: str = "") -> None:
+        self._plan = plan
+        self._q = q
+        self._threshold = threshold_dbm
+        self._why_not = why_not
+        self._rng = np.random.default_rng(0)
+        self._refused: set[int] = set()
+        self._at = -1
+
+    def reset(self, cell: int, heading_deg: float, rng: np.random.Generator) -> None:
+        self._rng = rng
+        self._refused = set()
+        self._at = cell
+
+    def decide(self, obs: Observed) -> Choice:
+        if self._q is None:
+            return Choice("give_up", reason=self._why_not)
+        if obs.cell != self._at:
+            self._refused = set()
+            self._at = obs.cell
+        if obs.blocked:
+            self._refused.add(int(round(obs.heading_deg / 45.0)) % 8)
+            left = [a for a in self._plan.allowed(obs.cell) if a not in self._refused]
+            if not left:
+                return Choice("give_up", reason="every move from this cell is refused")
+            return Choice("move", int(left[int(self._rng.integers(len(left)))]))
+        if obs.rss_dbm is not None and obs.rss_dbm >= self._threshold:
+            return Choice("found", reason=f"{obs.rss_dbm:.1f} dBm >= {self._threshold:.1f} dBm")
+        row = self._q[obs.cell].copy()
+        row[list(self._refused)] = -np.inf
+        return Choice("move", int(np.argmax(row)))
+
+
+class OracleTrainer:
+    """Trains (and caches) one cell policy per victim and world."""
+
+    def __init__(self, *, episodes: int = DEFAULT_EPISODES, seed: int = 0) -> None:
+        if episodes <= 0:
+            raise ValueError(f"oracle episodes must be > 0, got {episodes}")
+        self.episodes = episodes
+        self.seed = seed
+        self._cache: dict[tuple[Any, ...], tuple[NDArray[np.float32] | None, str]] = {}
+        self.train_s: list[float] = []
+
+    def _key(self, truth: TruthWorld) -> tuple[Any, ...]:
+        return (truth.mission.sha256, truth.world_seed, truth.draw, truth.engine)
+
+    def searcher(self, truth: TruthWorld) -> CellOracle:
+        key = self._key(truth)
+        if key not in self._cache:
+            self._cache[key] = self._train(truth)
+        q, why = self._cache[key]
+        return CellOracle(plan=truth.plan, q=q, threshold_dbm=truth.threshold_dbm, why_not=why)
+
+    def _train(self, truth: TruthWorld) -> tuple[NDArray[np.float32] | None, str]:
+        from companion.training import SimWorld, TrainConfig, train
+
+        mission = truth.mission
+        world = SimWorld.build(mission, truth.truth_map())
+        if not world.found.any():
+            return None, "no free cell of the truth's local-mean map reaches the threshold"
+        cfg = TrainConfig.from_mission(mission, starts="random", episodes=self.episodes,
+                                       epsilon_decay_episodes=int(0.8 * self.episodes),
+                                       seed=self.seed, algorithm="default")
+        t0 = time.perf_counter()
+        try:
+            result = train(cfg, mission, world=world, chunk_episodes=self.episodes)
+        except ValueError as exc:
+            return None, str(exc)
+        self.train_s.append(time.perf_counter() - t0)
+        return result.policy.q, ""
+
+    def describe(self) -> dict[str, Any]:
+        """What the notes of an evaluation say about the oracle."""
+        return {"algorithm": "default", "starts": "random", "episodes": self.episodes,
+                "seed": self.seed, "trained": len(self.train_s),
+                "train_s_median": float(np.median(self.train_s)) if self.train_s else None,
+                "map": "the victim's mean map plus the world's shadowing field"}
