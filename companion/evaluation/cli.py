@@ -2,6 +2,8 @@
 
 Exit status: 0 the victim was found (from every evaluated start, or from at least
 `--min-success-rate` of them), 1 the search failed, 2 bad input (mission, policy, mismatch).
+With `--victims random:N` it measures searches for victims at unknown positions instead
+(`unknown_cli`, DESIGN section 9).
 """
 
 from __future__ import annotations
@@ -16,10 +18,12 @@ __all__ = ["configure", "format_table", "run"]
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
+    from companion.evaluation.unknown_cli import add_flags as add_unknown_flags
     from companion.training.cli import add_world_flags
 
     parser.add_argument("mission", metavar="MISSION", help="mission YAML file")
-    parser.add_argument("--policy", required=True, metavar="Q_NPZ", help="policy file (q.npz)")
+    parser.add_argument("--policy", default=None, metavar="Q_NPZ",
+                        help="policy file (q.npz); with --victims, the q_policy method's")
     parser.add_argument("--starts", choices=("mission", "all"), default="mission",
                         help="mission: uav.start and search.eval_starts; all: every free cell "
                              "from which the victim can be reached")
@@ -27,12 +31,14 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--plot", default=None, metavar="PNG",
                         help="write the trajectories over the heat map")
     parser.add_argument("--seed", type=int, default=0,
-                        help="seed of the random replacement after a wall block")
+                        help="seed of the random replacement after a wall block; with "
+                             "--victims, also of the victims drawn and the searchers")
     parser.add_argument("--min-success-rate", type=float, default=1.0, metavar="R",
                         help="exit 0 when at least this fraction of starts found the victim")
     parser.add_argument("--no-baselines", action="store_true",
                         help="fly only the policy (not greedy RSS ascent and the shortest path)")
     add_world_flags(parser)
+    add_unknown_flags(parser)
 
 
 def _fmt(v: Any, spec: str = ".2f") -> str:
@@ -84,6 +90,14 @@ def run(args: argparse.Namespace) -> int:
     from companion.training.world import SimWorld
     from rf_world.errors import RfWorldError
 
+    if args.victims is not None:
+        from companion.evaluation.unknown_cli import run as run_unknown
+
+        return run_unknown(args)
+    if args.policy is None:
+        print("companion eval: --policy is required (unless --victims is given)",
+              file=sys.stderr)
+        return 2
     try:
         mission = load_world_mission(args)
         policy = load_policy(args.policy, expect=expectation_for(mission))

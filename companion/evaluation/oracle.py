@@ -13,6 +13,7 @@ trained table is cached per victim and world in the `OracleTrainer`.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from typing import Any
 
@@ -79,6 +80,7 @@ class OracleTrainer:
         self.seed = seed
         self._cache: dict[tuple[Any, ...], tuple[NDArray[np.float32] | None, str]] = {}
         self.train_s: list[float] = []
+        self._bases: dict[str, Any] = {}
 
     def _key(self, truth: TruthWorld) -> tuple[Any, ...]:
         return (truth.mission.sha256, truth.world_seed, truth.draw, truth.engine)
@@ -94,7 +96,7 @@ class OracleTrainer:
         from companion.training import SimWorld, TrainConfig, train
 
         mission = truth.mission
-        world = SimWorld.build(mission, truth.truth_map())
+        world = self._world(truth, SimWorld)
         if not world.found.any():
             return None, "no free cell of the truth's local-mean map reaches the threshold"
         cfg = TrainConfig.from_mission(mission, starts="random", episodes=self.episodes,
@@ -107,6 +109,23 @@ class OracleTrainer:
             return None, str(exc)
         self.train_s.append(time.perf_counter() - t0)
         return result.policy.q, ""
+
+    def _world(self, truth: TruthWorld, sim_world: Any) -> Any:
+        """The training world of `truth`: built once per plan, then only its readings, found
+        cells and distances replaced (the grid and its move table are the plan's)."""
+        rss_map = truth.truth_map()
+        base = self._bases.get(truth.plan.mission.sha256)
+        if base is None:
+            base = sim_world.build(truth.mission, rss_map)
+            self._bases[truth.plan.mission.sha256] = base
+            return base
+        rss = np.ascontiguousarray(rss_map.rss_dbm.reshape(rss_map.rss_dbm.shape[0], -1),
+                                   dtype=np.float64)
+        found = rss_map.found.reshape(-1) & truth.plan.free
+        return dataclasses.replace(base, mission=truth.mission, rss_map=rss_map, rss=rss,
+                                   start_rss=rss.max(axis=0),
+                                   threshold_dbm=float(rss_map.threshold_dbm), found=found,
+                                   shortest_m=truth.plan.path_m(found))
 
     def describe(self) -> dict[str, Any]:
         """What the notes of an evaluation say about the oracle."""

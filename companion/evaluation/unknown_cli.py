@@ -1,0 +1,215 @@
+"""`companion eval MISSION --victims random:N ...`: search for victims nobody knows the place of.
+
+    companion eval MISSION [--policy g.npz] --victims random:N [--seed S] [--world-seed W]
+                   [--methods q_policy,infotaxis,greedy,cell_oracle,shortest]
+                   [--world-engine fast|sionna] [--shadowing-db X] [--rician-k-db K]
+                   [--noise-db N] [--json J] [--plot PNG]
+
+`--seed` draws the victims and seeds the searchers; `--world-seed` the world's shadowing,
+fading and noise (never the training seed). Exit status: 0 when the first method's success
+rate reaches `--min-success-rate`, 1 when not, 2 bad input (the message names the flag).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+__all__ = ["UsageError", "add_flags", "format_summary", "parse_victims", "run"]
+
+
+class UsageError(ValueError):
+    """Bad command-line input; the message names the flag."""
+
+
+def add_flags(parser: argparse.ArgumentParser) -> None:
+    """The flags of the unknown-victim evaluation (added to `companion eval`)."""
+    g = parser.add_argument_group("unknown victims (DESIGN section 9; with --victims)")
+    g.add_argument("--victims", default=None, metavar="random:N",
+                   help="draw N victim positions (seeded by --seed) among the free cells from "
+                        "which the start is reachable and at least 10 m of path away, and "
+                        "search for each with every method")
+    g.add_argument("--world-seed", type=int, default=1, metavar="W",
+                   help="seed of the world's shadowing field, fading and noise (victim k's "
+                        "world: (W, k)); keep it apart from the training seed (default 1)")
+    g.add_argument("--methods", default=None, metavar="A,B,...",
+                   help="methods to run, comma-separated (default: q_policy when --policy "
+                        "is given, every other searcher kind, cell_oracle, shortest)")
+    g.add_argument("--world-engine", choices=("fast", "sionna"), default="fast",
+                   help="propagation engine of the truth's mean map (sionna: Sionna RT)")
+    g.add_argument("--shadowing-db", type=float, default=None, metavar="X",
+                   help="the world's shadowing sigma in dB (default: the mission's)")
+    g.add_argument("--shadowing-corr-m", type=float, default=None, metavar="M",
+                   help="the world's shadowing correlation length in m (default: the mission's)")
+    g.add_argument("--fading", choices=("none", "rician", "rayleigh"), default=None,
+                   help="the world's per-reading fading (default: the mission's; rician when "
+                        "--rician-k-db is given)")
+    g.add_argument("--rician-k-db", type=float, default=None, metavar="K",
+                   help="the world's Rician K factor in dB")
+    g.add_argument("--noise-db", type=float, default=None, metavar="N",
+                   help="the world's receiver noise std in dB (default: the mission's)")
+    g.add_argument("--oracle-episodes", type=int, default=None, metavar="N",
+                   help="training episodes of the cell oracle per victim (default 10000)")
+
+
+def parse_victims(text: str) -> int:
+    """`random:N` -> N (> 0); UsageError naming --victims otherwise."""
+    kind, _, count = text.partition(":")
+    if kind != "random" or not count:
+        raise UsageError(f"--victims: expected random:N, got {text!r}")
+    try:
+        n = int(count)
+    except ValueError:
+        raise UsageError(f"--victims: N must be a whole number, got {count!r}") from None
+    if n <= 0:
+        raise UsageError(f"--victims: N must be > 0, got {n}")
+    return n
+
+
+def _methods(args: argparse.Namespace, kinds: tuple[str, ...]) -> tuple[str, ...]:
+    from companion.evaluation.unknown import method_names
+
+    known = method_names(kinds)
+    if args.methods is None:
+        out = [m for m in known if m != "q_policy" or args.policy]
+    else:
+        out = [m.strip() for m in args.methods.split(",") if m.strip()]
+        bad = [m for m in out if m not in known]
+        if bad or not out:
+            raise UsageError(f"--methods: unknown method(s) {', '.join(bad) or '(none)'} "
+                             f"(known here: {', '.join(known)})")
+        if len(set(out)) != len(out):
+            raise UsageError(f"--methods: a method is named twice in {args.methods!r}")
+    if "q_policy" in out and not args.policy:
+        raise UsageError("--policy: method q_policy needs a policy (--policy g.npz)")
+    return tuple(out)
+
+
+def _fmt(v: Any, spec: str) -> str:
+    return "-" if v is None else format(v, spec)
+
+
+def format_summary(summaries: dict[str, dict[str, Any]]) -> str:
+    """The terminal table, one row per method."""
+    head = (f"{'method':12s} {'victims':>7s} {'success':>8s} {'false':>6s} {'no stop':>7s} "
+            f"{'SPL':>6s} {'ratio':>6s} {'med steps':>9s} {'med path m':>10s} {'blocks':>6s} "
+            f"{'pen':>3s} {'ms/dec':>7s}")
+    lines = [head, "-" * len(head)]
+    for m, s in summaries.items():
+        lines.append(
+            f"{m:12s} {s['n_searches']:7d} {s['success_rate']:8.1%} {s['false_find_rate']:6.1%} "
+            f"{s['no_stop_rate']:7.1%} {s['spl']:6.3f} {_fmt(s['mean_ratio'], '6.3f'):>6s} "
+            f"{s['median_steps']:9.1f} {s['median_path_m']:10.1f} {s['wall_blocks']:6d} "
+            f"{s['wall_penetrations']:3d} {s['median_decision_ms']:7.3f}")
+    return "\n".join(lines)
+
+
+def _world_settings(engine: str) -> Any:
+    from rf_world.engines import engine_settings
+    from rf_world.errors import EngineError
+
+    ns = argparse.Namespace(engine=engine, sionna_rays=None, sionna_depth=None,
+                            sionna_diffraction=False)
+    try:
+        return engine_settings(ns)
+    except EngineError as exc:
+        raise UsageError(f"--world-engine: {exc}") from exc
+
+
+def prepare(args: argparse.Namespace) -> dict[str, Any]:
+    """Everything the run needs, checked (UsageError / MissionError / PolicyError)."""
+    import numpy as np
+
+    from companion.evaluation.unknown import draw_victims
+    from companion.policy import PolicyError
+    from companion.search import factory
+    from companion.search.plan import KnownPlan
+    from companion.training.cli import load_world_mission
+    from companion.world.truth import WorldDraw
+
+    n = parse_victims(args.victims)
+    if args.oracle_episodes is not None and args.oracle_episodes <= 0:
+        raise UsageError(f"--oracle-episodes: must be > 0, got {args.oracle_episodes}")
+    kinds = tuple(factory.SEARCHER_KINDS)
+    methods = _methods(args, kinds)
+    settings = _world_settings(args.world_engine)
+    mission = load_world_mission(args)
+    try:
+        draw = WorldDraw.of(mission, sigma_db=args.shadowing_db, corr_m=args.shadowing_corr_m,
+                            fading=args.fading, rician_k_db=args.rician_k_db,
+                            noise_db=args.noise_db)
+    except ValueError as exc:
+        raise UsageError(f"--shadowing-db/--noise-db/--shadowing-corr-m: {exc}") from exc
+    plan = KnownPlan.of(mission)
+    try:
+        victims = draw_victims(plan, n, np.random.default_rng(args.seed))
+    except ValueError as exc:
+        raise UsageError(f"--victims: {exc}") from exc
+    # The searchers' model of the radio: the mission with the world's draw settings (what a
+    # team would assume), never the world's realisation (its seeds stay with the truth).
+    model = mission.with_changes(radio={
+        "shadowing": {"sigma_db": draw.sigma_db, "corr_m": draw.corr_m},
+        "fading": draw.fading, "rician_k_db": draw.rician_k_db, "noise_db": draw.noise_db})
+    searchers: dict[str, Any] = {}
+    for m in methods:
+        if m in ("cell_oracle", "shortest"):
+            continue
+        kind = "q" if m == "q_policy" else m
+        policy = Path(args.policy) if kind == "q" else None
+        try:
+            s = factory.make_searcher(kind, model, policy=policy, plan=plan)
+        except (OSError, ValueError, PolicyError) as exc:
+            flag = "--policy" if kind == "q" else "--methods"
+            raise UsageError(f"{flag}: {m}: {exc}") from exc
+        searchers[m] = (lambda s=s: s)
+    return {"mission": mission, "plan": plan, "victims": victims, "methods": methods,
+            "draw": draw, "settings": settings, "searchers": searchers}
+
+
+def run(args: argparse.Namespace) -> int:
+    from companion.evaluation.unknown import evaluate_unknown
+    from companion.evaluation.unknown_plot import plot_unknown
+    from companion.policy import PolicyError
+    from rf_world.errors import RfWorldError
+
+    try:
+        p = prepare(args)
+    except (UsageError, RfWorldError, PolicyError, ValueError) as exc:
+        print(f"companion eval: {exc}", file=sys.stderr)
+        return 2
+    mission, draw = p["mission"], p["draw"]
+    print(f"companion eval: {mission.name}, {len(p['victims'])} random victims (seed "
+          f"{args.seed}), world seed {args.world_seed}, engine {args.world_engine}, "
+          f"shadowing {draw.sigma_db:g} dB, fading {draw.fading}"
+          f"{f' (K {draw.rician_k_db:g} dB)' if draw.fading == 'rician' else ''}, "
+          f"noise {draw.noise_db:g} dB; methods {', '.join(p['methods'])}")
+    from tqdm import tqdm
+
+    with tqdm(total=len(p["victims"]), desc="victims", unit="victim", leave=False,
+              disable=not sys.stderr.isatty()) as bar:
+        try:
+            ev = evaluate_unknown(
+                mission, p["victims"], searchers=p["searchers"], methods=p["methods"],
+                seed=args.seed, world_seed=args.world_seed, draw=draw,
+                engine=args.world_engine, engine_settings=p["settings"], plan=p["plan"],
+                oracle_episodes=args.oracle_episodes, progress=bar.update)
+        except RfWorldError as exc:
+            print(f"companion eval: {exc}", file=sys.stderr)
+            return 2
+    summaries = ev.summaries()
+    print(format_summary(summaries))
+    print("success = declared within found_radius_m of the victim; false = declared "
+          "elsewhere; no stop = never declared within search.max_steps; ratio = path / "
+          "shortest path to the nearest truly-found cell, over successes")
+    if args.json:
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.json).write_text(json.dumps(ev.to_json(), indent=1), encoding="utf-8")
+        print(f"wrote {args.json}")
+    if args.plot:
+        plot_unknown(ev, args.plot)
+        print(f"wrote {args.plot}")
+    main = summaries[ev.methods[0]]
+    return 0 if main["success_rate"] >= args.min_success_rate else 1
