@@ -196,12 +196,11 @@ def run_shortest(truth: TruthWorld, *, victim: int, geometry: Any) -> SearchRun:
         return _run("shortest", victim, truth, [cell], outcome="give_up", declared=None,
                     path_m=0.0, blocks=0, times=[], geometry=geometry,
                     reason="no truly-found cell is reachable")
-    cells, path = [cell], 0.0
+    cells, path = [cell], float(dist[cell])  # the walk's length, without rounding apart
     while dist[cell] > 0:
-        _d, a, nxt = min((dist[t] + plan.step_m[a], a, int(t))
-                         for a, t in enumerate(plan.next_state[cell]) if t >= 0)
+        _d, _a, nxt = min((dist[t] + plan.step_m[a], a, int(t))
+                          for a, t in enumerate(plan.next_state[cell]) if t >= 0)
         cells.append(nxt)
-        path += float(plan.step_m[a])
         cell = nxt
     return _run("shortest", victim, truth, cells, outcome="found", declared=cell,
                 path_m=path, blocks=0, times=[], geometry=geometry)

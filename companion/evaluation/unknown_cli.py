@@ -73,6 +73,8 @@ def _methods(args: argparse.Namespace, kinds: tuple[str, ...]) -> tuple[str, ...
     from companion.evaluation.unknown import method_names
 
     known = method_names(kinds)
+    if "q_policy" not in known:
+        known = ("q_policy", *known)
     if args.methods is None:
         out = [m for m in known if m != "q_policy" or args.policy]
     else:
@@ -80,11 +82,14 @@ def _methods(args: argparse.Namespace, kinds: tuple[str, ...]) -> tuple[str, ...
         bad = [m for m in out if m not in known]
         if bad or not out:
             raise UsageError(f"--methods: unknown method(s) {', '.join(bad) or '(none)'} "
-                             f"(known here: {', '.join(known)})")
+                             f"(known: {', '.join(known)})")
         if len(set(out)) != len(out):
             raise UsageError(f"--methods: a method is named twice in {args.methods!r}")
     if "q_policy" in out and not args.policy:
         raise UsageError("--policy: method q_policy needs a policy (--policy g.npz)")
+    if "q_policy" in out and "q" not in kinds:
+        raise UsageError(f"--policy: the searcher factory has no q kind yet (kinds: "
+                         f"{', '.join(kinds)}), so q_policy cannot run")
     return tuple(out)
 
 
