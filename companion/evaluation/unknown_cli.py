@@ -18,7 +18,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
-__all__ = ["UsageError", "add_flags", "format_summary", "parse_victims", "run"]
+__all__ = ["UsageError", "add_flags", "format_summary", "make_searchers", "parse_victims",
+           "prepare", "resolve_methods", "run"]
 
 
 class UsageError(ValueError):
@@ -69,23 +70,25 @@ def parse_victims(text: str) -> int:
     return n
 
 
-def _methods(args: argparse.Namespace, kinds: tuple[str, ...]) -> tuple[str, ...]:
+def resolve_methods(text: str | None, policy: bool, kinds: tuple[str, ...]) -> tuple[str, ...]:
+    """The methods `--methods` names (default: all; q_policy only with a policy), checked
+    against the factory's searcher `kinds`; UsageError names the flag."""
     from companion.evaluation.unknown import method_names
 
     known = method_names(kinds)
     if "q_policy" not in known:
         known = ("q_policy", *known)
-    if args.methods is None:
-        out = [m for m in known if m != "q_policy" or args.policy]
+    if text is None:
+        out = [m for m in known if m != "q_policy" or policy]
     else:
-        out = [m.strip() for m in args.methods.split(",") if m.strip()]
+        out = [m.strip() for m in text.split(",") if m.strip()]
         bad = [m for m in out if m not in known]
         if bad or not out:
             raise UsageError(f"--methods: unknown method(s) {', '.join(bad) or '(none)'} "
                              f"(known: {', '.join(known)})")
         if len(set(out)) != len(out):
-            raise UsageError(f"--methods: a method is named twice in {args.methods!r}")
-    if "q_policy" in out and not args.policy:
+            raise UsageError(f"--methods: a method is named twice in {text!r}")
+    if "q_policy" in out and not policy:
         raise UsageError("--policy: method q_policy needs a policy (--policy g.npz)")
     if "q_policy" in out and "q" not in kinds:
         raise UsageError(f"--policy: the searcher factory has no q kind yet (kinds: "
@@ -124,12 +127,37 @@ def _world_settings(engine: str) -> Any:
         raise UsageError(f"--world-engine: {exc}") from exc
 
 
+def make_searchers(mission: Any, plan: Any, methods: tuple[str, ...], draw: Any,
+                   policy: Path | None) -> dict[str, Any]:
+    """One factory searcher per method (not the oracle or the shortest path), each built on
+    the mission with the world's draw settings as its radio model (what a team would assume),
+    never the world's realisation (its seeds stay with the truth). UsageError names the flag."""
+    from companion.policy import PolicyError
+    from companion.search import factory
+
+    model = mission.with_changes(radio={
+        "shadowing": {"sigma_db": draw.sigma_db, "corr_m": draw.corr_m},
+        "fading": draw.fading, "rician_k_db": draw.rician_k_db, "noise_db": draw.noise_db})
+    searchers: dict[str, Any] = {}
+    for m in methods:
+        if m in ("cell_oracle", "shortest"):
+            continue
+        kind = "q" if m == "q_policy" else m
+        try:
+            s = factory.make_searcher(kind, model, policy=policy if kind == "q" else None,
+                                      plan=plan)
+        except (OSError, ValueError, PolicyError) as exc:
+            flag = "--policy" if kind == "q" else "--methods"
+            raise UsageError(f"{flag}: {m}: {exc}") from exc
+        searchers[m] = (lambda s=s: s)
+    return searchers
+
+
 def prepare(args: argparse.Namespace) -> dict[str, Any]:
     """Everything the run needs, checked (UsageError / MissionError / PolicyError)."""
     import numpy as np
 
     from companion.evaluation.unknown import draw_victims
-    from companion.policy import PolicyError
     from companion.search import factory
     from companion.search.plan import KnownPlan
     from companion.training.cli import load_world_mission
@@ -139,7 +167,7 @@ def prepare(args: argparse.Namespace) -> dict[str, Any]:
     if args.oracle_episodes is not None and args.oracle_episodes <= 0:
         raise UsageError(f"--oracle-episodes: must be > 0, got {args.oracle_episodes}")
     kinds = tuple(factory.SEARCHER_KINDS)
-    methods = _methods(args, kinds)
+    methods = resolve_methods(args.methods, bool(args.policy), kinds)
     settings = _world_settings(args.world_engine)
     mission = load_world_mission(args)
     try:
@@ -153,23 +181,8 @@ def prepare(args: argparse.Namespace) -> dict[str, Any]:
         victims = draw_victims(plan, n, np.random.default_rng(args.seed))
     except ValueError as exc:
         raise UsageError(f"--victims: {exc}") from exc
-    # The searchers' model of the radio: the mission with the world's draw settings (what a
-    # team would assume), never the world's realisation (its seeds stay with the truth).
-    model = mission.with_changes(radio={
-        "shadowing": {"sigma_db": draw.sigma_db, "corr_m": draw.corr_m},
-        "fading": draw.fading, "rician_k_db": draw.rician_k_db, "noise_db": draw.noise_db})
-    searchers: dict[str, Any] = {}
-    for m in methods:
-        if m in ("cell_oracle", "shortest"):
-            continue
-        kind = "q" if m == "q_policy" else m
-        policy = Path(args.policy) if kind == "q" else None
-        try:
-            s = factory.make_searcher(kind, model, policy=policy, plan=plan)
-        except (OSError, ValueError, PolicyError) as exc:
-            flag = "--policy" if kind == "q" else "--methods"
-            raise UsageError(f"{flag}: {m}: {exc}") from exc
-        searchers[m] = (lambda s=s: s)
+    searchers = make_searchers(mission, plan, methods, draw,
+                               Path(args.policy) if args.policy else None)
     return {"mission": mission, "plan": plan, "victims": victims, "methods": methods,
             "draw": draw, "settings": settings, "searchers": searchers}
 
