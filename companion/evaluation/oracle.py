@@ -26,9 +26,13 @@ from companion.world.truth import TruthWorld
 
 __all__ = ["DEFAULT_EPISODES", "CellOracle", "OracleTrainer"]
 
-DEFAULT_EPISODES = 10000
-"""Training episodes per victim: on floorplan1 and floorplan2 the greedy policy then takes
-the shortest way from the start (measured: 1000 and 3000 episodes do not yet)."""
+DEFAULT_EPISODES = 30000
+"""Training episodes per victim (the paper's count; about 0.1 s on floorplan1). Measured on
+floorplan1: 10000 random-start episodes leave some far victims unlearnt from the start,
+30000 learn them. A table whose greedy flight from the start does not find the victim in
+its own training world is trained again with `RETRAIN_FACTOR` times the episodes."""
+
+RETRAIN_FACTOR = 4
 
 
 class CellOracle:
@@ -70,6 +74,21 @@ class CellOracle:
         return Choice("move", int(np.argmax(row)))
 
 
+def _finds(world: Any, q: NDArray[np.float32], start: int) -> bool:
+    """Whether the greedy flight of `q` from `start` finds the victim in its training world
+    (the reading at the heading flown reaches the threshold) within the step limit."""
+    s = start
+    for _ in range(world.mission.search.max_steps):
+        a = int(np.argmax(q[s]))
+        nxt = int(world.next_state[s, a])
+        if nxt < 0:
+            return False
+        s = nxt
+        if world.rss[a % world.n_headings, s] >= world.threshold_dbm:
+            return True
+    return False
+
+
 class OracleTrainer:
     """Trains (and caches) one cell policy per victim and world."""
 
@@ -81,6 +100,7 @@ class OracleTrainer:
         self._cache: dict[tuple[Any, ...], tuple[NDArray[np.float32] | None, str]] = {}
         self.train_s: list[float] = []
         self._bases: dict[str, Any] = {}
+        self.retrained = 0
 
     def _key(self, truth: TruthWorld) -> tuple[Any, ...]:
         return (truth.mission.sha256, truth.world_seed, truth.draw, truth.engine)
@@ -104,11 +124,17 @@ class OracleTrainer:
                                        seed=self.seed, algorithm="default")
         t0 = time.perf_counter()
         try:
-            result = train(cfg, mission, world=world, chunk_episodes=self.episodes)
+            q = train(cfg, mission, world=world, chunk_episodes=self.episodes).policy.q
+            if not _finds(world, q, truth.plan.start_cell):
+                self.retrained += 1
+                more = dataclasses.replace(cfg, episodes=RETRAIN_FACTOR * cfg.episodes,
+                                           epsilon_decay_episodes=RETRAIN_FACTOR
+                                           * cfg.epsilon_decay_episodes)
+                q = train(more, mission, world=world, chunk_episodes=more.episodes).policy.q
         except ValueError as exc:
             return None, str(exc)
         self.train_s.append(time.perf_counter() - t0)
-        return result.policy.q, ""
+        return q, ""
 
     def _world(self, truth: TruthWorld, sim_world: Any) -> Any:
         """The training world of `truth`: built once per plan, then only its readings, found
@@ -131,5 +157,6 @@ class OracleTrainer:
         """What the notes of an evaluation say about the oracle."""
         return {"algorithm": "default", "starts": "random", "episodes": self.episodes,
                 "seed": self.seed, "trained": len(self.train_s),
+                "retrained_x4": self.retrained,
                 "train_s_median": float(np.median(self.train_s)) if self.train_s else None,
                 "map": "the victim's mean map plus the world's shadowing field"}

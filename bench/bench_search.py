@@ -1,0 +1,248 @@
+"""Searching for victims nobody knows the place of: every method, known and unseen buildings.
+
+    python bench/bench_search.py [--part a|b|ab] [--victims N] [--buildings N]
+        [--methods q_policy,infotaxis,greedy,cell_oracle,shortest] [--worlds clean,noisy]
+        [--plans missions/floorplan1.yaml,missions/floorplan2.yaml] [--world-engine fast]
+        [--policy-a floorplan1=g1.npz --policy-a floorplan2=g2.npz] [--policy-b corpus.npz]
+        [--train] [--buildings-dir DIR] [--out DIR]
+
+Part (a): both paper plans x 50 random victims (issue 8's first bar: noisy, success >= 95 %,
+false finds <= 2 %, SPL >= 0.7). Part (b): generated buildings (office, hospital, warehouse)
+with seeds never used in training (`--held-out-seed` on, default 1000) x 25 victims each, the
+policy trained on a generated corpus (bar: noisy, success >= 85 %). Buildings come from
+`--buildings-dir` (mission files) or are generated with `rf_world.generate` into OUT.
+
+Each part runs clean and noisy (shadowing 6 dB, Rician K = 6 dB, noise 2 dB); the world's
+draws come from `--world-seed`, never the training seed. Without `--policy-*` and `--train`
+there is no q_policy row. `--train` trains the policies with `companion train ... --victims
+random` (a process per policy, timed: the training time reported). Decision time is the
+median over searches of each search's median decision (a flight step's compute).
+
+Writes OUT/bench_search.json (every summary and per-victim row) and a PNG per plan and world.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from companion.evaluation.unknown import (  # noqa: E402
+    SearchRun,
+    draw_victims,
+    evaluate_unknown,
+    summarise_runs,
+)
+from companion.evaluation.unknown_cli import (  # noqa: E402
+    UsageError,
+    format_summary,
+    make_searchers,
+    resolve_methods,
+)
+from companion.evaluation.unknown_plot import plot_unknown  # noqa: E402
+from companion.search import factory  # noqa: E402
+from companion.search.plan import KnownPlan  # noqa: E402
+from companion.world.truth import WorldDraw  # noqa: E402
+from rf_world.mission import Mission, load_mission  # noqa: E402
+
+WORLDS = {"clean": {"sigma_db": 0.0, "fading": "none", "noise_db": 0.0},
+          "noisy": {"sigma_db": 6.0, "fading": "rician", "rician_k_db": 6.0, "noise_db": 2.0}}
+KINDS = ("office", "hospital", "warehouse")
+BARS = {("a", "noisy"): {"success_rate": 0.95, "false_find_rate": 0.02, "spl": 0.7},
+        ("b", "noisy"): {"success_rate": 0.85}}
+
+
+def _companion() -> str:
+    here = Path(sys.executable).parent / "companion"
+    return str(here) if here.exists() else "companion"
+
+
+def train_policy(source: Path, out: Path, seed: int) -> float:
+    """`companion train SOURCE --victims random --out OUT`; wall seconds (a failure raises)."""
+    cmd = [_companion(), "train", str(source), "--victims", "random", "--out", str(out),
+           "--seed", str(seed), "--no-progress"]
+    t0 = time.perf_counter()
+    done = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    wall = time.perf_counter() - t0
+    if done.returncode != 0:
+        raise SystemExit(f"bench_search: {' '.join(cmd)} failed ({done.returncode}):\n"
+                         f"{done.stderr.strip()[-2000:]}")
+    return wall
+
+
+def buildings(args: argparse.Namespace, out: Path) -> list[Path]:
+    """Part (b)'s mission files: from --buildings-dir, else generated (held-out seeds)."""
+    if args.buildings_dir:
+        files = sorted(Path(args.buildings_dir).glob("*.yaml"))
+        if not files:
+            raise SystemExit(f"bench_search: --buildings-dir {args.buildings_dir}: no *.yaml")
+        return files[:args.buildings]
+    try:
+        from rf_world.generate import write_buildings  # type: ignore[import-not-found]
+    except ImportError:
+        raise SystemExit("bench_search: part b needs --buildings-dir or rf_world.generate "
+                         "(rf-world generate)") from None
+    target = out / "buildings"
+    per_kind = [args.buildings // len(KINDS) + (i < args.buildings % len(KINDS))
+                for i in range(len(KINDS))]
+    files: list[Path] = []
+    for kind, count in zip(KINDS, per_kind, strict=True):
+        if count:
+            files += [p for p in write_buildings(kind, args.held_out_seed, count, target)
+                      if p.suffix == ".yaml"]
+    return files
+
+
+def corpus(args: argparse.Namespace, out: Path) -> Path:
+    """The training corpus of part (b): generated with seeds below the held-out ones."""
+    from rf_world.generate import write_buildings
+
+    if args.corpus_per_kind > args.held_out_seed:
+        raise SystemExit("bench_search: the corpus seeds reach the held-out seeds")
+    target = out / "corpus"
+    for kind in KINDS:
+        write_buildings(kind, 0, args.corpus_per_kind, target)
+    return target
+
+
+def run_world(mission: Mission, n_victims: int, world: str, methods: tuple[str, ...],
+              policy: Path | None, args: argparse.Namespace, bar: Any) -> Any:
+    plan = KnownPlan.of(mission)
+    draw = WorldDraw(**WORLDS[world])  # type: ignore[arg-type]
+    victims = draw_victims(plan, n_victims, np.random.default_rng(args.seed))
+    here = tuple(m for m in methods if m != "q_policy" or policy is not None)
+    searchers = make_searchers(mission, plan, here, draw, policy)
+    settings = None
+    if args.world_engine != "fast":
+        from rf_world.engines import engine_settings
+
+        settings = engine_settings(argparse.Namespace(
+            engine=args.world_engine, sionna_rays=None, sionna_depth=None,
+            sionna_diffraction=False))
+    return evaluate_unknown(mission, victims, searchers=searchers, methods=here,
+                            seed=args.seed, world_seed=args.world_seed, draw=draw,
+                            engine=args.world_engine, engine_settings=settings, plan=plan,
+                            progress=bar.update)
+
+
+def bars_text(part: str, world: str, summaries: dict[str, dict[str, Any]]) -> list[str]:
+    bar = BARS.get((part, world))
+    if not bar:
+        return []
+    out = []
+    for m, s in summaries.items():
+        if m == "shortest":
+            continue
+        ok = all((s[k] <= v) if k == "false_find_rate" else (s[k] >= v) for k, v in bar.items())
+        need = ", ".join(f"{k} {'<=' if k == 'false_find_rate' else '>='} {v:g}"
+                         for k, v in bar.items())
+        out.append(f"  bar ({need}): {m} {'met' if ok else 'NOT met'}")
+    return out
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--part", choices=("a", "b", "ab"), default="ab")
+    p.add_argument("--victims", type=int, default=None,
+                   help="victims per plan (default: 50 in part a, 25 in part b)")
+    p.add_argument("--buildings", type=int, default=20, help="generated buildings in part b")
+    p.add_argument("--methods", default=None, help="comma-separated (default: all there are)")
+    p.add_argument("--plans", default="missions/floorplan1.yaml,missions/floorplan2.yaml")
+    p.add_argument("--worlds", default="clean,noisy")
+    p.add_argument("--world-engine", choices=("fast", "sionna"), default="fast")
+    p.add_argument("--policy-a", action="append", default=[], metavar="NAME=PATH",
+                   help="the q_policy of part a's plan NAME (mission name)")
+    p.add_argument("--policy-b", default=None, metavar="PATH",
+                   help="the q_policy of part b (trained on a generated corpus)")
+    p.add_argument("--train", action="store_true",
+                   help="train the missing policies with `companion train --victims random`")
+    p.add_argument("--corpus-per-kind", type=int, default=10,
+                   help="with --train: generated training buildings per kind (seeds 0..)")
+    p.add_argument("--held-out-seed", type=int, default=1000,
+                   help="first seed of part b's generated buildings (never used in training)")
+    p.add_argument("--buildings-dir", default=None, help="part b's mission files (*.yaml)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the victims and searchers")
+    p.add_argument("--world-seed", type=int, default=1, help="seed of the world's draws")
+    p.add_argument("--train-seed", type=int, default=0, help="seed of --train")
+    p.add_argument("--out", default="bench/out/search", help="JSON and PNGs go here")
+    args = p.parse_args()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    worlds = [w.strip() for w in args.worlds.split(",") if w.strip()]
+    if not worlds or any(w not in WORLDS for w in worlds):
+        p.error(f"--worlds: choose from {', '.join(WORLDS)}")
+    policies_a = dict(item.split("=", 1) for item in args.policy_a)
+    any_policy = bool(policies_a or args.policy_b or args.train)
+    try:
+        methods = resolve_methods(args.methods, any_policy, tuple(factory.SEARCHER_KINDS))
+    except UsageError as exc:
+        p.error(str(exc))
+    from tqdm import tqdm
+
+    report: dict[str, Any] = {"methods": methods, "seed": args.seed,
+                              "world_seed": args.world_seed, "engine": args.world_engine,
+                              "worlds": {w: WORLDS[w] for w in worlds}, "parts": {},
+                              "training_s": {}}
+    parts: list[tuple[str, list[Path], dict[str, Path | None], int]] = []
+    if "a" in args.part:
+        plans = [Path(x) for x in args.plans.split(",") if x]
+        pol = {}
+        for f in plans:
+            name = load_mission(f).name
+            path = policies_a.get(name)
+            if path is None and args.train and "q_policy" in methods:
+                path = str(out / f"{name}.npz")
+                report["training_s"][name] = train_policy(f, Path(path), args.train_seed)
+            pol[str(f)] = Path(path) if path else None
+        parts.append(("a", plans, pol, args.victims or 50))
+    if "b" in args.part:
+        files = buildings(args, out)
+        pb = Path(args.policy_b) if args.policy_b else None
+        if pb is None and args.train and "q_policy" in methods:
+            pb = out / "corpus.npz"
+            report["training_s"]["corpus"] = train_policy(corpus(args, out), pb,
+                                                          args.train_seed)
+        parts.append(("b", files, {str(f): pb for f in files}, args.victims or 25))
+    for name, wall in report["training_s"].items():
+        print(f"training {name}: {wall:.1f} s (companion train --victims random, wall)")
+    for part, files, pol, n in parts:
+        missions = [load_mission(f) for f in files]
+        for world in worlds:
+            runs: dict[str, list[SearchRun]] = {}
+            per_plan: dict[str, Any] = {}
+            t0 = time.perf_counter()
+            with tqdm(total=n * len(missions), desc=f"part {part} {world}", unit="victim",
+                      leave=False) as bar:
+                for f, m in zip(files, missions, strict=True):
+                    ev = run_world(m, n, world, methods, pol[str(f)], args, bar)
+                    for k, v in ev.runs.items():
+                        runs.setdefault(k, []).extend(v)
+                    per_plan[m.name] = ev.to_json()
+                    plot_unknown(ev, out / f"{part}-{world}-{m.name}.png")
+            summaries = {k: summarise_runs(v) for k, v in runs.items()}
+            decisions = {k: statistics.median([r.decision_ms_median for r in v])
+                         for k, v in runs.items() if any(r.decisions for r in v)}
+            print(f"\npart {part}, {world} ({WORLDS[world]}): {len(missions)} plans x {n} "
+                  f"victims, {time.perf_counter() - t0:.0f} s")
+            print(format_summary(summaries))
+            print("\n".join(bars_text(part, world, summaries)))
+            report["parts"][f"{part}-{world}"] = {
+                "plans": [m.name for m in missions], "victims_per_plan": n,
+                "summary": summaries, "median_decision_ms": decisions, "per_plan": per_plan}
+    js = out / "bench_search.json"
+    js.write_text(json.dumps(report, indent=1), encoding="utf-8")
+    print(f"\nwrote {js} and the PNGs in {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
