@@ -82,12 +82,12 @@ def train_policy(source: Path, out: Path, seed: int) -> float:
 def buildings(args: argparse.Namespace, out: Path) -> list[Path]:
     """Part (b)'s mission files: from --buildings-dir, else generated (held-out seeds)."""
     if args.buildings_dir:
-        files = sorted(Path(args.buildings_dir).glob("*.yaml"))
-        if not files:
+        given = sorted(Path(args.buildings_dir).glob("*.yaml"))
+        if not given:
             raise SystemExit(f"bench_search: --buildings-dir {args.buildings_dir}: no *.yaml")
-        return files[:args.buildings]
+        return given[:args.buildings]
     try:
-        from rf_world.generate import write_buildings  # type: ignore[import-not-found]
+        from rf_world.generate import write_buildings
     except ImportError:
         raise SystemExit("bench_search: part b needs --buildings-dir or rf_world.generate "
                          "(rf-world generate)") from None
@@ -234,6 +234,13 @@ def main() -> int:
             print(f"\npart {part}, {world} ({WORLDS[world]}): {len(missions)} plans x {n} "
                   f"victims, {time.perf_counter() - t0:.0f} s")
             print(format_summary(summaries))
+            oracle = [ev["notes"]["cell_oracle"]["train_s_median"] for ev in per_plan.values()
+                      if ev["notes"].get("cell_oracle", {}).get("train_s_median") is not None]
+            if oracle:
+                print(f"  cell_oracle training: median {statistics.median(oracle):.2f} s "
+                      "per victim")
+            print("  decision time per step, median (ms): " + ", ".join(
+                f"{k} {v:.3f}" for k, v in decisions.items()))
             print("\n".join(bars_text(part, world, summaries)))
             report["parts"][f"{part}-{world}"] = {
                 "plans": [m.name for m in missions], "victims_per_plan": n,
