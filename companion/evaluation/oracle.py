@@ -1,11 +1,14 @@
 """The cell oracle: the paper's cell Q-policy trained on the true victim, flown as a `Searcher`.
 
-It knows the answer: it is trained (companion.training, the `default` algorithm, random starts)
-on the truth's local-mean map, the victim's mean map plus this world's shadowing field, so it
-shows the price of not knowing where the victim is. In flight it sees only its cell and the
-readings: it flies the greedy action of its cell; a move the plan refuses is replaced by a
-random action not yet refused at this cell; it declares the victim found when a reading reaches
-the found threshold (the flight's stop rule), so fading and noise can still fool it.
+It knows the answer, so it shows the price of not knowing where the victim is. It is trained
+(companion.training, the `default` algorithm, random starts) on the truth's local-mean map (the
+victim's mean map plus this world's shadowing field) with the episodes ending exactly on the
+truly-found cells: there the readings are raised to the found threshold, everywhere else capped
+just below it. In flight it flies the greedy action of its cell; a move the plan refuses is
+replaced by a random action not yet refused at this cell; it declares the victim found on
+arrival at a truly-found cell. (Stopping on a single reading instead, the paper's rule, makes
+it a measure of that rule: under 6 dB shadowing, Rician fading and 2 dB noise such a stop fires
+metres away from the victim.)
 
 Training takes a fraction of a second per victim (`DEFAULT_EPISODES` episodes), and the
 trained table is cached per victim and world in the `OracleTrainer`.
@@ -22,7 +25,7 @@ from numpy.typing import NDArray
 
 from companion.search.api import Choice, Observed
 from companion.search.plan import KnownPlan
-from companion.world.truth import TruthWorld
+from companion.world.truth import TruthMap, TruthWorld
 
 __all__ = ["DEFAULT_EPISODES", "CellOracle", "OracleTrainer"]
 
@@ -41,10 +44,10 @@ class CellOracle:
     name = "cell_oracle"
 
     def __init__(self, *, plan: KnownPlan, q: NDArray[np.float32] | None,
-                 threshold_dbm: float, why_not: str = "") -> None:
+                 found: NDArray[np.bool_], why_not: str = "") -> None:
         self._plan = plan
         self._q = q
-        self._threshold = threshold_dbm
+        self._found = found
         self._why_not = why_not
         self._rng = np.random.default_rng(0)
         self._refused: set[int] = set()
@@ -67,11 +70,22 @@ class CellOracle:
             if not left:
                 return Choice("give_up", reason="every move from this cell is refused")
             return Choice("move", int(left[int(self._rng.integers(len(left)))]))
-        if obs.rss_dbm is not None and obs.rss_dbm >= self._threshold:
-            return Choice("found", reason=f"{obs.rss_dbm:.1f} dBm >= {self._threshold:.1f} dBm")
+        if self._found[obs.cell]:
+            return Choice("found", reason="a truly-found cell (the oracle knows)")
         row = self._q[obs.cell].copy()
         row[list(self._refused)] = -np.inf
         return Choice("move", int(np.argmax(row)))
+
+
+def _answer_map(truth: TruthWorld) -> TruthMap:
+    """The truth's local-mean map with its found cells made the truly-found ones: readings
+    raised to the threshold there and capped 0.01 dB below it everywhere else."""
+    m = truth.truth_map()
+    thr = m.threshold_dbm
+    found = truth.true_found.reshape(m.found.shape)
+    rss = np.where(found[None], np.maximum(m.rss_dbm, thr), np.minimum(m.rss_dbm, thr - 0.01))
+    return TruthMap(rss_dbm=rss.astype(np.float32), found=found, free=m.free,
+                    threshold_dbm=thr)
 
 
 def _finds(world: Any, q: NDArray[np.float32], start: int) -> bool:
@@ -110,15 +124,19 @@ class OracleTrainer:
         if key not in self._cache:
             self._cache[key] = self._train(truth)
         q, why = self._cache[key]
-        return CellOracle(plan=truth.plan, q=q, threshold_dbm=truth.threshold_dbm, why_not=why)
+        return CellOracle(plan=truth.plan, q=q, found=truth.true_found, why_not=why)
 
     def _train(self, truth: TruthWorld) -> tuple[NDArray[np.float32] | None, str]:
         from companion.training import SimWorld, TrainConfig, train
+        from rf_world.errors import RfWorldError
 
         mission = truth.mission
-        world = self._world(truth, SimWorld)
-        if not world.found.any():
-            return None, "no free cell of the truth's local-mean map reaches the threshold"
+        try:
+            world = self._world(truth, SimWorld)
+        except RfWorldError as exc:  # NoFoundCellError: the search could not end
+            return None, str(exc)
+        if not np.isfinite(world.shortest_m[truth.plan.start_cell]):
+            return None, "no truly-found cell is reachable from the start"
         cfg = TrainConfig.from_mission(mission, starts="random", episodes=self.episodes,
                                        epsilon_decay_episodes=int(0.8 * self.episodes),
                                        seed=self.seed, algorithm="default")
@@ -139,7 +157,7 @@ class OracleTrainer:
     def _world(self, truth: TruthWorld, sim_world: Any) -> Any:
         """The training world of `truth`: built once per plan, then only its readings, found
         cells and distances replaced (the grid and its move table are the plan's)."""
-        rss_map = truth.truth_map()
+        rss_map = _answer_map(truth)
         base = self._bases.get(truth.plan.mission.sha256)
         if base is None:
             base = sim_world.build(truth.mission, rss_map)
@@ -159,4 +177,6 @@ class OracleTrainer:
                 "seed": self.seed, "trained": len(self.train_s),
                 "retrained_x4": self.retrained,
                 "train_s_median": float(np.median(self.train_s)) if self.train_s else None,
-                "map": "the victim's mean map plus the world's shadowing field"}
+                "map": "the victim's mean map plus the world's shadowing field, ending on "
+                       "the truly-found cells",
+                "stop": "on arrival at a truly-found cell"}

@@ -35,10 +35,14 @@ from companion.search.plan import KnownPlan
 from rf_world.mission import Mission
 from rf_world.radio.stochastic import ShadowingField, sample_rss_dbm
 
-__all__ = ["DEFAULT_SENSITIVITY_DBM", "TruthMap", "TruthWorld", "WorldDraw", "mean_mission"]
+__all__ = ["DEFAULT_SENSITIVITY_DBM", "UNMASKED_DBM", "TruthMap", "TruthWorld", "WorldDraw",
+           "mean_mission"]
 
 DEFAULT_SENSITIVITY_DBM = -95.0
 """DESIGN section 4's default, for missions parsed before `uav.receiver.sensitivity_dbm`."""
+
+UNMASKED_DBM = -400.0
+"""The mean map's receiver sensitivity: no cell of it reads as "no signal"."""
 
 Fading = Literal["none", "rician", "rayleigh"]
 
@@ -93,10 +97,14 @@ class WorldDraw:
 def mean_mission(mission: Mission, victim_xy: tuple[float, float]) -> Mission:
     """`mission` with the victim at `victim_xy` and its random part off: the deterministic
     mean map's mission (one rf_world cache entry per victim position, whatever the draws)."""
-    return mission.with_changes(
-        victim={"position": (float(victim_xy[0]), float(victim_xy[1]))},
-        radio={"shadowing": {"sigma_db": 0.0, "corr_m": 6.0}, "fading": "none",
-               "rician_k_db": 6.0, "noise_db": 0.0, "seed": 0})
+    changes: dict[str, Any] = {
+        "victim": {"position": (float(victim_xy[0]), float(victim_xy[1]))},
+        "radio": {"shadowing": {"sigma_db": 0.0, "corr_m": 6.0}, "fading": "none",
+                  "rician_k_db": 6.0, "noise_db": 0.0, "seed": 0}}
+    if hasattr(mission.uav.receiver, "sensitivity_dbm"):
+        # The map unmasked: the sensitivity applies to the reading, after shadowing and fading.
+        changes["uav"] = {"receiver": {"sensitivity_dbm": UNMASKED_DBM}}
+    return mission.with_changes(**changes)
 
 
 @dataclass(frozen=True, eq=False)
@@ -162,7 +170,7 @@ class TruthWorld:
         d = self.draw
         v = float(sample_rss_dbm(np.array([mean]), rng, fading=d.fading,
                                  rician_k_db=d.rician_k_db, noise_db=d.noise_db)[0])
-        return None if v < self.sensitivity_dbm else v
+        return None if not math.isfinite(v) or v < self.sensitivity_dbm else v
 
     @cached_property
     def shortest_m(self) -> NDArray[np.float64]:
@@ -170,9 +178,11 @@ class TruthWorld:
         return self.plan.path_m(self.true_found)
 
     def truth_map(self) -> TruthMap:
-        """The local-mean map (mean + this world's shadowing), `found` by the threshold."""
+        """The local-mean map (mean + this world's shadowing), `found` by the threshold; no
+        signal (below the sensitivity) reads as the sensitivity level, as in training."""
         ny, nx = self.plan.grid.shape
-        rss = self.local_mean_dbm.reshape(-1, ny, nx).astype(np.float32)
+        local = np.nan_to_num(self.local_mean_dbm, nan=self.sensitivity_dbm)
+        rss = np.maximum(local, self.sensitivity_dbm).reshape(-1, ny, nx).astype(np.float32)
         free = self.plan.free.reshape(ny, nx)
         found = (rss.max(axis=0) >= self.threshold_dbm) & free
         return TruthMap(rss_dbm=rss, found=found, free=free, threshold_dbm=self.threshold_dbm)

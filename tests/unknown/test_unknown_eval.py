@@ -110,6 +110,11 @@ def test_shortest_greedy_and_oracle_on_the_door_plan(door: Mission) -> None:
                      geometry=geo)
     assert fly.success and fly.outcome == "found" and fly.wall_penetrations == 0
     assert 0.5 < fly.spl <= 1.0 and fly.path_m >= short.path_m - 1e-9
+    noisy = _truth(door, (12.0, 2.0), 3, **NOISY)
+    fly = run_search(OracleTrainer(episodes=3000).searcher(noisy), noisy, method="cell_oracle",
+                     victim=0, search_rng=np.random.default_rng(0),
+                     world_rng=np.random.default_rng(1), geometry=geo)
+    assert fly.success  # it knows the answer: noise does not fool its stop
     greedy = make_searcher("greedy", door, plan=truth.plan)
     g = run_search(greedy, truth, method="greedy", victim=0, search_rng=np.random.default_rng(0),
                    world_rng=np.random.default_rng(1), geometry=geo)
