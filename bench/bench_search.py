@@ -14,8 +14,9 @@ policy trained on a generated corpus (bar: noisy, success >= 85 %). Buildings co
 
 Each part runs clean and noisy (shadowing 6 dB, Rician K = 6 dB, noise 2 dB); the world's
 draws come from `--world-seed`, never the training seed. Without `--policy-*` and `--train`
-there is no q_policy row. `--train` trains the policies with `companion train ... --victims
-random` (a process per policy, timed: the training time reported). Decision time is the
+there is no q_policy row. `--train` trains the missing policies over random victims
+(`companion.search.training`, what `companion train --victims random` runs; timed, the plan
+models included: the training time reported). Decision time is the
 median over searches of each search's median decision (a flight step's compute).
 
 Writes OUT/bench_search.json (every summary and per-victim row) and a PNG per plan and world.
@@ -26,7 +27,6 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -61,21 +61,23 @@ BARS = {("a", "noisy"): {"success_rate": 0.95, "false_find_rate": 0.02, "spl": 0
         ("b", "noisy"): {"success_rate": 0.85}}
 
 
-def _companion() -> str:
-    here = Path(sys.executable).parent / "companion"
-    return str(here) if here.exists() else "companion"
+def train_policy(sources: list[Path], out: Path, args: argparse.Namespace) -> float:
+    """Train a Q-policy over random victims on `sources` (companion.search.training, what
+    `companion train --victims random` runs) into `out`; wall seconds, models included."""
+    from companion.search.training import (
+        RandomVictimsConfig,
+        save_random_policy,
+        train_random_victims,
+    )
 
-
-def train_policy(source: Path, out: Path, seed: int) -> float:
-    """`companion train SOURCE --victims random --out OUT`; wall seconds (a failure raises)."""
-    cmd = [_companion(), "train", str(source), "--victims", "random", "--out", str(out),
-           "--seed", str(seed), "--no-progress"]
+    kw: dict[str, Any] = {"seed": args.train_seed}
+    if args.train_episodes:
+        kw["episodes"] = args.train_episodes
     t0 = time.perf_counter()
-    done = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    trained = train_random_victims([load_mission(f) for f in sources],
+                                   RandomVictimsConfig(**kw), progress=True)
     wall = time.perf_counter() - t0
-    if done.returncode != 0:
-        raise SystemExit(f"bench_search: {' '.join(cmd)} failed ({done.returncode}):\n"
-                         f"{done.stderr.strip()[-2000:]}")
+    save_random_policy(trained, out)
     return wall
 
 
@@ -164,7 +166,9 @@ def main() -> int:
     p.add_argument("--policy-b", default=None, metavar="PATH",
                    help="the q_policy of part b (trained on a generated corpus)")
     p.add_argument("--train", action="store_true",
-                   help="train the missing policies with `companion train --victims random`")
+                   help="train the missing policies over random victims (timed)")
+    p.add_argument("--train-episodes", type=int, default=None,
+                   help="with --train: episodes (default: the trainer's preset)")
     p.add_argument("--corpus-per-kind", type=int, default=10,
                    help="with --train: generated training buildings per kind (seeds 0..)")
     p.add_argument("--held-out-seed", type=int, default=1000,
@@ -201,7 +205,7 @@ def main() -> int:
             path = policies_a.get(name)
             if path is None and args.train and "q_policy" in methods:
                 path = str(out / f"{name}.npz")
-                report["training_s"][name] = train_policy(f, Path(path), args.train_seed)
+                report["training_s"][name] = train_policy([f], Path(path), args)
             pol[str(f)] = Path(path) if path else None
         parts.append(("a", plans, pol, args.victims or 50))
     if "b" in args.part:
@@ -209,11 +213,11 @@ def main() -> int:
         pb = Path(args.policy_b) if args.policy_b else None
         if pb is None and args.train and "q_policy" in methods:
             pb = out / "corpus.npz"
-            report["training_s"]["corpus"] = train_policy(corpus(args, out), pb,
-                                                          args.train_seed)
+            report["training_s"]["corpus"] = train_policy(
+                sorted(corpus(args, out).glob("*.yaml")), pb, args)
         parts.append(("b", files, {str(f): pb for f in files}, args.victims or 25))
     for name, wall in report["training_s"].items():
-        print(f"training {name}: {wall:.1f} s (companion train --victims random, wall)")
+        print(f"training {name}: {wall:.1f} s (over random victims, plan models included)")
     for part, files, pol, n in parts:
         missions = [load_mission(f) for f in files]
         for world in worlds:

@@ -293,10 +293,13 @@ def evaluate_unknown(mission: Any, victims: Sequence[tuple[float, float]], *,
     trainer = OracleTrainer(episodes=oracle_episodes or DEFAULT_EPISODES)
     runs: dict[str, list[SearchRun]] = {m: [] for m in methods}
     threshold = float("nan")
+    unreachable: list[int] = []
     for k, v in enumerate(victims):
         truth = TruthWorld(mission=mission, victim_xy=v, world_seed=(world_seed, k),
                            engine=engine, draw=draw, engine_settings=engine_settings, plan=plan)
         threshold = truth.threshold_dbm
+        if not truth.truth_map().found.any():
+            unreachable.append(k)
         for method in methods:
             if method == "shortest":
                 runs[method].append(run_shortest(truth, victim=k, geometry=geometry))
@@ -309,7 +312,11 @@ def evaluate_unknown(mission: Any, victims: Sequence[tuple[float, float]], *,
                 world_rng=np.random.default_rng((world_seed, k, 1)), geometry=geometry))
         if progress is not None:
             progress(1)
-    notes: dict[str, Any] = {}
+    notes: dict[str, Any] = {
+        "victims_without_threshold_cell": unreachable,
+        "victims_without_threshold_cell_doc": "victims (indices) whose world has no free cell "
+        "whose local mean reaches the found threshold at any heading: a reading-threshold "
+        "stop can only fire there by fading or noise"}
     if "cell_oracle" in methods:
         notes["cell_oracle"] = trainer.describe()
     return UnknownEvaluation(mission=mission, plan=plan, victims=list(victims),

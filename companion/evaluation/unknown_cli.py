@@ -219,6 +219,10 @@ def run(args: argparse.Namespace) -> int:
             return 2
     summaries = ev.summaries()
     print(format_summary(summaries))
+    lacking = ev.notes.get("victims_without_threshold_cell", [])
+    if lacking:
+        print(f"{len(lacking)} of {len(ev.victims)} victims have no free cell whose local mean "
+              f"reaches the threshold ({ev.threshold_dbm:.1f} dBm) in their world")
     print("success = declared within found_radius_m of the victim; false = declared "
           "elsewhere; no stop = never declared within search.max_steps; ratio = path / "
           "shortest path to the nearest truly-found cell, over successes")
