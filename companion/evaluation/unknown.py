@@ -148,7 +148,8 @@ def run_search(searcher: Searcher, truth: TruthWorld, *, method: str, victim: in
     """Fly `searcher` from the plan's start against `truth` (see the module docstring).
 
     `search_rng` goes to the searcher, `world_rng` draws the readings' fading and noise.
-    More than `max_steps` wall blocks in a row of searches also ends it (`stuck`)."""
+    Moves the plan refuses are not steps; more than `max_steps` of them in one search end it
+    as `stuck`."""
     plan = truth.plan
     max_steps = max_steps or plan.mission.search.max_steps
     cell, heading = plan.start_cell, float(start_heading_deg)
