@@ -14,7 +14,8 @@ from companion.evaluation.unknown import UnknownEvaluation
 
 __all__ = ["plot_unknown"]
 
-_LABELS = {"q_policy": "Q-policy", "infotaxis": "infotaxis", "greedy": "greedy RSS ascent",
+_LABELS = {"q_policy": "Q-policy", "infotaxis": "infotaxis",
+           "sa_infotaxis": "space-aware infotaxis", "greedy": "greedy RSS ascent",
            "cell_oracle": "cell policy on the true victim", "shortest": "shortest path"}
 
 
@@ -34,7 +35,8 @@ def plot_unknown(ev: UnknownEvaluation, path: str | Path, *, columns: int = 3) -
     w, h = mission.floorplan.size_m
     panel = 4.2
     fig, axes = plt.subplots(rows, cols, squeeze=False, dpi=80,
-                             figsize=(panel * cols, panel * rows * max(h / w, 0.45) + 1.2))
+                             figsize=(panel * cols,
+                                      rows * (panel * max(h / w, 0.45) + 0.9) + 1.0))
     summaries = ev.summaries()
     for ax, method in zip(axes.flat, ev.methods, strict=False):
         draw_plan(ax, mission, victim=False, legend=False)
@@ -58,8 +60,11 @@ def plot_unknown(ev: UnknownEvaluation, path: str | Path, *, columns: int = 3) -
         ax.tick_params(labelsize=6)
         ax.xaxis.label.set_size(7)
         ax.yaxis.label.set_size(7)
-    for ax in list(axes.flat)[n:]:
-        ax.set_visible(False)
+    for i, ax in enumerate(axes.flat):
+        if i >= n:
+            ax.set_visible(False)
+        elif i + cols < n:
+            ax.set_xlabel("")  # the panel below carries it
     handles = [
         plt.Line2D([], [], marker="o", ls="none", color="#1a9850", markeredgecolor="black",
                    label="victim found"),
@@ -77,7 +82,7 @@ def plot_unknown(ev: UnknownEvaluation, path: str | Path, *, columns: int = 3) -
     fig.suptitle(f"{mission.name}: {len(ev.victims)} random victims, world seed "
                  f"{ev.world_seed}, shadowing {d.sigma_db:g} dB, fading {d.fading}, "
                  f"noise {d.noise_db:g} dB", fontsize=9)
-    fig.tight_layout(rect=(0, 0.07, 1, 0.95))
+    fig.tight_layout(rect=(0, 0.07, 1, 0.95), h_pad=1.5)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path)
