@@ -187,6 +187,19 @@ def prepare(args: argparse.Namespace) -> dict[str, Any]:
             "draw": draw, "settings": settings, "searchers": searchers}
 
 
+def _training_seed(policy: Path) -> int | None:
+    """The seed a policy file records (None when it cannot be read: the load reports that)."""
+    import numpy as np
+
+    try:
+        with np.load(policy, allow_pickle=False) as z:
+            meta = json.loads(str(z["meta"]))
+        seed = meta.get("seed", meta.get("hyper", {}).get("seed"))
+        return int(seed) if seed is not None else None
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+
+
 def run(args: argparse.Namespace) -> int:
     from companion.evaluation.unknown import evaluate_unknown
     from companion.evaluation.unknown_plot import plot_unknown
@@ -199,6 +212,9 @@ def run(args: argparse.Namespace) -> int:
         print(f"companion eval: {exc}", file=sys.stderr)
         return 2
     mission, draw = p["mission"], p["draw"]
+    if args.policy and _training_seed(Path(args.policy)) == args.world_seed:
+        print(f"companion eval: warning: --world-seed {args.world_seed} is the policy's "
+              "training seed; give the world a seed of its own", file=sys.stderr)
     print(f"companion eval: {mission.name}, {len(p['victims'])} random victims (seed "
           f"{args.seed}), world seed {args.world_seed}, engine {args.world_engine}, "
           f"shadowing {draw.sigma_db:g} dB, fading {draw.fading}"
