@@ -1,4 +1,5 @@
-"""The search world's step rules, written once (`transition`).
+"""The search world's step rules, written once (`transition`), and the truth a search is
+judged in (`truth`, for evaluation: it imports rf_world, so this package does not import it).
 
 Training's JIT kernel, the textbook reference loop, the evaluation's simulated flights, the
 flight's decision step and the Gymnasium environment all move, read and test "found" through
