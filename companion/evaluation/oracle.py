@@ -25,7 +25,7 @@ from numpy.typing import NDArray
 
 from companion.search.api import Choice, Observed
 from companion.search.plan import KnownPlan
-from companion.world.truth import TruthMap, TruthWorld
+from companion.evaluation.truth import TruthMap, TruthWorld
 
 __all__ = ["DEFAULT_EPISODES", "CellOracle", "OracleTrainer"]
 

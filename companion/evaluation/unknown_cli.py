@@ -161,7 +161,7 @@ def prepare(args: argparse.Namespace) -> dict[str, Any]:
     from companion.search import factory
     from companion.search.plan import KnownPlan
     from companion.training.cli import load_world_mission
-    from companion.world.truth import WorldDraw
+    from companion.evaluation.truth import WorldDraw
 
     n = parse_victims(args.victims)
     if args.oracle_episodes is not None and args.oracle_episodes <= 0:

@@ -1,5 +1,4 @@
-"""The search world's step rules, written once (`transition`), and the truth a search is
-judged in (`truth`, for evaluation: it imports rf_world, so this package does not import it).
+"""The search world's step rules, written once (`transition`).
 
 Training's JIT kernel, the textbook reference loop, the evaluation's simulated flights, the
 flight's decision step and the Gymnasium environment all move, read and test "found" through

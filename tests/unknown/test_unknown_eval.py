@@ -20,7 +20,7 @@ from companion.evaluation.unknown import (
 from companion.search.api import Choice, Observed
 from companion.search.factory import make_searcher
 from companion.search.plan import KnownPlan
-from companion.world.truth import TruthWorld, WorldDraw
+from companion.evaluation.truth import TruthWorld, WorldDraw
 from rf_world.geometry import FloorPlanGeometry
 from rf_world.mission import Mission
 
