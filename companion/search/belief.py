@@ -28,12 +28,15 @@ __all__ = ["BeliefParams", "belief_update", "mass_near", "neighbour_table", "nor
 class BeliefParams:
     """Model-error settings of the likelihood (dB, metres) and the stop rule.
 
-    The stop rule: the posterior mass within the found radius of the drone reaches `p_stop`
+    The stop rule: the posterior mass within `declare_m` of the drone (default: the found
+    radius less one grid step, at least one step) reaches `p_stop`
     and the last reading is within `near_db` of the found threshold (a confident belief far
-    from any strong reading is a model error, not a find)."""
+    from any strong reading is a model error, not a find). The belief state says "here" within
+    `here_m` of the target (default: the found radius)."""
 
     def __init__(self, *, shadow_db: float = 10.0, corr_m: float = 6.0, fast_db: float = 6.0,
-                 p_stop: float = 0.6, switch: float = 1.3, near_db: float = 6.0) -> None:
+                 p_stop: float = 0.6, switch: float = 1.3, near_db: float = 6.0,
+                 declare_m: float | None = None, here_m: float | None = None) -> None:
         if min(shadow_db, fast_db, corr_m) <= 0 or not 0 < p_stop < 1 or switch < 1:
             raise ValueError("belief parameters: sigmas and corr_m > 0, 0 < p_stop < 1, "
                              "switch >= 1")
@@ -43,14 +46,17 @@ class BeliefParams:
         self.p_stop = p_stop
         self.switch = switch
         self.near_db = near_db
+        self.declare_m = declare_m
+        self.here_m = here_m
 
     def as_array(self) -> np.ndarray:
         return np.array([self.shadow_db, self.corr_m, self.fast_db, self.p_stop, self.switch,
-                         self.near_db])
+                         self.near_db, -1.0 if self.here_m is None else self.here_m])
 
-    def to_meta(self) -> dict[str, float]:
+    def to_meta(self) -> dict[str, float | None]:
         return {"shadow_db": self.shadow_db, "corr_m": self.corr_m, "fast_db": self.fast_db,
-                "p_stop": self.p_stop, "switch": self.switch, "near_db": self.near_db}
+                "p_stop": self.p_stop, "switch": self.switch, "near_db": self.near_db,
+                "declare_m": self.declare_m, "here_m": self.here_m}
 
 
 @numba.njit(cache=True)

@@ -71,7 +71,7 @@ def observe_step(logw: np.ndarray, shadow: np.ndarray, var: float, p: np.ndarray
     target, conf = target_mass(p, nbr, target, params[4])
     tx = cand_xy[target, 0] - x
     ty = cand_xy[target, 1] - y
-    if tx * tx + ty * ty <= (radius_m + 1e-9) ** 2:
+    if tx * tx + ty * ty <= params[6] * params[6]:
         direction = 8
     else:
         direction = toward(next_state, step_m, dist_m[target], cell)

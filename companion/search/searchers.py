@@ -40,10 +40,13 @@ class BeliefCore:
         self.model = model
         self.params = params
         self.p_arr = params.as_array()
+        if params.here_m is None:
+            self.p_arr[6] = plan.mission.search.found_radius_m
         self.sens = sensitivity_dbm
         self.radius = plan.mission.search.found_radius_m
         # Declare on the mass close to the drone, so that a find at the disc's edge is rare.
-        self.declare_m = max(self.radius - plan.spacing_m, min(self.radius, plan.spacing_m))
+        self.declare_m = (params.declare_m if params.declare_m is not None else
+                          max(self.radius - plan.spacing_m, min(self.radius, plan.spacing_m)))
         self.cand_xy = np.ascontiguousarray(plan.xy[model.cand])
         self.nbr = neighbour_table(self.cand_xy, self.radius)
         self.step_m = np.ascontiguousarray(plan.step_m)
