@@ -32,11 +32,13 @@ class BeliefParams:
     radius less one grid step, at least one step) reaches `p_stop`
     and the last reading is within `near_db` of the found threshold (a confident belief far
     from any strong reading is a model error, not a find). The belief state says "here" within
-    `here_m` of the target (default: the found radius)."""
+    `here_m` of the target (None: the found radius), so the policy is led onto the target cell
+    itself; another disc becomes the target when it holds `switch` times the current one's
+    mass. Defaults measured on floorplan2, noisy, 40 victims (README)."""
 
     def __init__(self, *, shadow_db: float = 10.0, corr_m: float = 6.0, fast_db: float = 6.0,
-                 p_stop: float = 0.6, switch: float = 1.3, near_db: float = 6.0,
-                 declare_m: float | None = None, here_m: float | None = None) -> None:
+                 p_stop: float = 0.6, switch: float = 2.0, near_db: float = 6.0,
+                 declare_m: float | None = None, here_m: float | None = 0.5) -> None:
         if min(shadow_db, fast_db, corr_m) <= 0 or not 0 < p_stop < 1 or switch < 1:
             raise ValueError("belief parameters: sigmas and corr_m > 0, 0 < p_stop < 1, "
                              "switch >= 1")
