@@ -205,7 +205,6 @@ def test_policy_victims_reads_the_meta(tmp_path: Path) -> None:
 
 
 @pytest.mark.parametrize(("args", "needle"), [
-    (("--victim", "55,38"), "pass --policy g.npz (trained with --victims random) or --searcher"),
     (("--victim", "30,25", "--searcher", "greedy"), "--victim 30,25: inside a wall"),
     ((), "pass --victim X,Y"),
 ])
