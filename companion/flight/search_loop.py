@@ -11,7 +11,7 @@ from __future__ import annotations
 import logging
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Awaitable, Callable
 from typing import Any
 
 import numpy as np
@@ -33,7 +33,7 @@ from companion.flight.search import (
 )
 from companion.policy import Observation, Policy
 
-__all__ = ["DecisionStep", "SearchLoop"]
+__all__ = ["DecisionStep", "SearchLoop", "recentre", "run_loop"]
 
 DecisionStep = Callable[
     [Policy, Observation, float | None, SearchProgress, SearchLimits, np.random.Generator],
@@ -42,6 +42,31 @@ DecisionStep = Callable[
 
 _FAILED = {"budget": "step budget spent",
            "loop": "the policy loops (a cell revisited with no random move since)"}
+
+
+async def run_loop(rss: RssFailsafe, start: Callable[[], Awaitable[None]],
+                   step: Callable[[float | None, RssReading], Awaitable[FlightResult | None]]
+                   ) -> FlightResult:
+    """The loop both searches share: `start`, then a fresh reading and a `step` until a step
+    returns the flight's result (or a part of the flight ends it with `SearchEnded`)."""
+    try:
+        await start()
+        mark = time.monotonic()
+        while True:
+            rss_dbm, last = await rss.fresh(mark)
+            result = await step(rss_dbm, last)
+            if result is not None:
+                return result
+            mark = time.monotonic()
+    except SearchEnded as ended:
+        return ended.result
+
+
+async def recentre(pilot: Pilot, options: FlightOptions) -> None:
+    """Resuming (or starting) between cells: go to the nearest cell centre first."""
+    n, e = pilot.nearest_centre_ned()
+    if pilot.horizontal_error(n, e) > options.arrival_tol_m:
+        await pilot.fly_to(n, e, pilot.yaw_now(), purpose="recentre")
 
 
 class SearchLoop:
@@ -68,24 +93,11 @@ class SearchLoop:
 
     async def run(self) -> FlightResult:
         """Search from where the drone is until found, given up, or ended by a failsafe."""
-        try:
-            await self._start()
-            mark = time.monotonic()
-            while True:
-                rss_dbm, last = await self._rss.fresh(mark)
-                result = await self._step(rss_dbm, last)
-                if result is not None:
-                    return result
-                mark = time.monotonic()
-        except SearchEnded as ended:
-            return ended.result
+        return await run_loop(self._rss, self._start, self._step)
 
     async def _start(self) -> None:
-        # Resuming (or starting) between cells: go to the nearest cell centre first.
+        await recentre(self._pilot, self._opt)
         pilot = self._pilot
-        n, e = pilot.nearest_centre_ned()
-        if pilot.horizontal_error(n, e) > self._opt.arrival_tol_m:
-            await pilot.fly_to(n, e, pilot.yaw_now(), purpose="recentre")
         p0 = self._link.position
         if p0 is not None:
             # A (re)start: the drone may have been moved (an autopilot restart puts it back at

@@ -33,9 +33,10 @@ from companion.flight.link import Link, LinkError
 from companion.flight.options import FlightOptions
 from companion.flight.pilot import Pilot
 from companion.flight.recorder import FlightRecorder
-from companion.flight.result import FlightResult, SearchEnded, Tally
+from companion.flight.result import FlightResult, Tally
 from companion.flight.rss import RssReading
 from companion.flight.rss_failsafe import RssFailsafe
+from companion.flight.search_loop import recentre, run_loop
 from companion.policy import GridMeta
 from companion.search.api import Choice, Observed, Searcher
 from sar_common.actions import ACTION_NAMES, HEADINGS_DEG
@@ -71,23 +72,11 @@ class SearcherLoop:
 
     async def run(self) -> FlightResult:
         """Search from where the drone is until found, given up, or ended by a failsafe."""
-        try:
-            await self._start()
-            mark = time.monotonic()
-            while True:
-                rss_dbm, last = await self._rss.fresh(mark)
-                result = await self._step(rss_dbm, last)
-                if result is not None:
-                    return result
-                mark = time.monotonic()
-        except SearchEnded as ended:
-            return ended.result
+        return await run_loop(self._rss, self._start, self._step)
 
     async def _start(self) -> None:
+        await recentre(self._pilot, self._opt)
         pilot = self._pilot
-        n, e = pilot.nearest_centre_ned()
-        if pilot.horizontal_error(n, e) > self._opt.arrival_tol_m:
-            await pilot.fly_to(n, e, pilot.yaw_now(), purpose="recentre")
         p0 = self._link.position
         cell = pilot.state_here()
         if p0 is None or cell is None:
