@@ -39,11 +39,15 @@ training, which uses the mission's `radio.seed` or its own)."""
 
 
 def unknown_noisy_mission(tmp: Path) -> Path:
-    """floorplan2 without `victim.position`, with shadowing 4 dB, Rician fading, 2 dB noise
-    and the default found rule (the paper's rule is kept for the reproduction only)."""
+    """floorplan2 without `victim.position`, with shadowing 4 dB, Rician fading, 2 dB noise,
+    four samples per step and the default found rule (the paper's rule is kept for the
+    reproduction only)."""
     data = yaml.safe_load(FP2.read_text())
     del data["victim"]["position"]
     data["search"].pop("found_rule", None)
+    # The receiver averages four samples per step (in mW), as a real one would average over a
+    # hover: the fading of one sample otherwise decides a declaration at the disc's edge.
+    data["search"]["samples_per_step"] = 4
     data["radio"] = {**data.get("radio", {}), "shadowing": {"sigma_db": 4.0, "corr_m": 6.0},
                      "fading": "rician", "rician_k_db": 6.0, "noise_db": 2.0}
     out = tmp / "floorplan2-unknown-noisy.yaml"
