@@ -36,6 +36,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from companion.evaluation.truth import WorldDraw  # noqa: E402
 from companion.evaluation.unknown import (  # noqa: E402
     SearchRun,
     draw_victims,
@@ -51,7 +52,6 @@ from companion.evaluation.unknown_cli import (  # noqa: E402
 from companion.evaluation.unknown_plot import plot_unknown  # noqa: E402
 from companion.search import factory  # noqa: E402
 from companion.search.plan import KnownPlan  # noqa: E402
-from companion.evaluation.truth import WorldDraw  # noqa: E402
 from rf_world.mission import Mission, load_mission  # noqa: E402
 
 WORLDS = {"clean": {"sigma_db": 0.0, "fading": "none", "noise_db": 0.0},

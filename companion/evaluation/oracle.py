@@ -23,9 +23,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from companion.evaluation.truth import TruthMap, TruthWorld
 from companion.search.api import Choice, Observed
 from companion.search.plan import KnownPlan
-from companion.evaluation.truth import TruthMap, TruthWorld
 
 __all__ = ["DEFAULT_EPISODES", "CellOracle", "OracleTrainer"]
 

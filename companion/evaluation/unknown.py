@@ -30,9 +30,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from companion.evaluation.metrics import spl
+from companion.evaluation.truth import TruthWorld, WorldDraw
 from companion.search.api import Observed, Searcher
 from companion.search.plan import KnownPlan
-from companion.evaluation.truth import TruthWorld, WorldDraw
 
 __all__ = ["BASELINES", "MIN_PATH_M", "SearchRun", "UnknownEvaluation", "draw_victims",
            "evaluate_unknown", "method_names", "penetrations", "run_search", "run_shortest",

@@ -157,11 +157,11 @@ def prepare(args: argparse.Namespace) -> dict[str, Any]:
     """Everything the run needs, checked (UsageError / MissionError / PolicyError)."""
     import numpy as np
 
+    from companion.evaluation.truth import WorldDraw
     from companion.evaluation.unknown import draw_victims
     from companion.search import factory
     from companion.search.plan import KnownPlan
     from companion.training.cli import load_world_mission
-    from companion.evaluation.truth import WorldDraw
 
     n = parse_victims(args.victims)
     if args.oracle_episodes is not None and args.oracle_episodes <= 0:

@@ -139,7 +139,7 @@ def _found_near_victim(mission: Mission, grid: SearchGrid) -> bool:
     at the drone's altitude, best heading)? Then the mission's map has a found cell."""
     scene = RadioScene(mission, geometry=grid.geometry)
     c = grid.spec.centers()
-    vx, vy = mission.victim.position
+    vx, vy = mission.victim_xy()
     near = grid.free & (np.hypot(c[..., 0] - vx, c[..., 1] - vy)
                         <= mission.search.found_radius_m + 0.5)
     pts = c[near]

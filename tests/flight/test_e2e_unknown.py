@@ -67,22 +67,19 @@ def random_victims_policy(tmp_path_factory: pytest.TempPathFactory) -> Path:
     --victims random`), never on the victim flown to here."""
     out = tmp_path_factory.mktemp("g") / "g.npz"
     res = subprocess.run([console_script("companion"), "train", str(FP2), "--victims", "random",
-                          "--out", str(out)], capture_output=True, text=True, cwd=REPO,
-                         timeout=600)
+                          "--episodes", "3000", "--out", str(out)],
+                         capture_output=True, text=True, cwd=REPO, timeout=600)
     assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
     return out
 
 
 METHODS = [pytest.param("q", marks=_needs("q"), id="q"),
            pytest.param("sa_infotaxis", marks=_needs("sa_infotaxis"), id="sa_infotaxis"),
-           # Plain infotaxis is the baseline; measured here (2026-12-16): a false find 8.6 m
-           # from the victim after 201 steps (mavsdk x px4), and 433 steps without a find until
-           # the battery ran low (pymavlink x ardupilot). Space-aware infotaxis finds it.
-           pytest.param("infotaxis", marks=[
-               _needs("infotaxis"), pytest.mark.slow,
-               pytest.mark.xfail(strict=False,
-                                 reason="plain infotaxis dithers here: false find or no find")],
-               id="infotaxis")]
+           # Plain infotaxis, the baseline, is measured by bench/bench_search.py (26 % on the
+           # paper plans, noisy) and not flown here: on 2026-12-16 it made a false find 8.6 m
+           # from this victim after 201 steps (mavsdk x px4) and flew 433 steps without a find
+           # (pymavlink x ardupilot), each costing minutes of CI.
+           ]
 
 
 @pytest.mark.parametrize("method", METHODS)

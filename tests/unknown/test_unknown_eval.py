@@ -10,6 +10,7 @@ import pytest
 
 from companion.cli import main
 from companion.evaluation.oracle import OracleTrainer
+from companion.evaluation.truth import TruthWorld, WorldDraw
 from companion.evaluation.unknown import (
     MIN_PATH_M,
     draw_victims,
@@ -20,7 +21,6 @@ from companion.evaluation.unknown import (
 from companion.search.api import Choice, Observed
 from companion.search.factory import make_searcher
 from companion.search.plan import KnownPlan
-from companion.evaluation.truth import TruthWorld, WorldDraw
 from rf_world.geometry import FloorPlanGeometry
 from rf_world.mission import Mission
 
