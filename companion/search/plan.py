@@ -30,6 +30,7 @@ class KnownPlan:
     free: NDArray[np.bool_]            # [S]
     next_state: NDArray[np.int64]      # [S, 8], -1 where the move is not allowed
     xy: NDArray[np.float64]            # [S, 2] cell centres, plan metres
+    search_grid: SearchGrid            # rf_world's: the wall rule and its shortest paths
 
     @classmethod
     def of(cls, mission: Mission) -> KnownPlan:
@@ -40,7 +41,7 @@ class KnownPlan:
             raise ValueError(f"grid shapes disagree: {grid.shape} vs {sg.spec.shape}")
         xy = sg.spec.centers().reshape(-1, 2).astype(np.float64)
         return cls(mission=mission, grid=grid, free=sg.free.reshape(-1).copy(),
-                   next_state=sg.next_state.copy(), xy=xy)
+                   next_state=sg.next_state.copy(), xy=xy, search_grid=sg)
 
     @property
     def n_cells(self) -> int:
@@ -65,31 +66,13 @@ class KnownPlan:
         return [a for a in range(N_ACTIONS) if self.next_state[cell, a] >= 0]
 
     def path_m(self, targets: NDArray[np.bool_]) -> NDArray[np.float64]:
-        """[S] shortest allowed path length (m) from every cell to any target cell (inf: none).
-
-        Dijkstra over the symmetric move graph, vectorised as repeated relaxation."""
-        dist = np.where(targets & self.free, 0.0, np.inf)
-        nxt = self.next_state
-        ok = nxt >= 0
-        tgt = np.where(ok, nxt, 0)
-        while True:
-            via = np.where(ok, dist[tgt] + self.step_m[None, :], np.inf).min(axis=1)
-            new = np.minimum(dist, via)
-            if np.array_equal(new, dist):
-                return dist
-            dist = new
+        """[S] shortest allowed path length (m) from every cell to any target cell (inf: none):
+        rf_world's Dijkstra (`SearchGrid.shortest_path_m`) on the plan's cells."""
+        return self.search_grid.shortest_path_m(targets.reshape(self.grid.shape)).reshape(-1)
 
     def reachable_from(self, cell: int) -> NDArray[np.bool_]:
-        seen = np.zeros(self.n_cells, dtype=bool)
-        seen[cell] = True
-        frontier = np.array([cell])
-        while frontier.size:
-            nb = self.next_state[frontier].reshape(-1)
-            nb = np.unique(nb[nb >= 0])
-            nb = nb[~seen[nb]]
-            seen[nb] = True
-            frontier = nb
-        return seen
+        """[S] the cells a path from `cell` reaches (`cell` included)."""
+        return np.isfinite(self.path_m(np.arange(self.n_cells) == cell))
 
     def within_m(self, cell: int, radius_m: float) -> NDArray[np.bool_]:
         """[S] free cells whose centre is within `radius_m` (horizontal) of `cell`'s centre."""
