@@ -43,7 +43,6 @@ from rf_world.maps import RssMap, compute_map, default_cache_dir, draw_plan
 from rf_world.mission import Mission, load_mission
 
 REPO = Path(__file__).resolve().parents[1]
-DEFAULT_SENSITIVITY_DBM = -95.0
 
 
 def isotropic(mission: Mission) -> Mission:
@@ -53,7 +52,7 @@ def isotropic(mission: Mission) -> Mission:
 
 
 def sensitivity_dbm(mission: Mission) -> float:
-    return float(getattr(mission.uav.receiver, "sensitivity_dbm", DEFAULT_SENSITIVITY_DBM))
+    return mission.uav.receiver.sensitivity_dbm
 
 
 def agreement(ours: NDArray[np.float64], ref: NDArray[np.float64], free: NDArray[np.bool_],

@@ -35,11 +35,8 @@ from companion.search.plan import KnownPlan
 from rf_world.mission import Mission
 from rf_world.radio.stochastic import ShadowingField, sample_rss_dbm
 
-__all__ = ["DEFAULT_SENSITIVITY_DBM", "UNMASKED_DBM", "TruthMap", "TruthWorld", "WorldDraw",
+__all__ = ["UNMASKED_DBM", "TruthMap", "TruthWorld", "WorldDraw",
            "mean_mission"]
-
-DEFAULT_SENSITIVITY_DBM = -95.0
-"""DESIGN section 4's default, for missions parsed before `uav.receiver.sensitivity_dbm`."""
 
 UNMASKED_DBM = -400.0
 """The mean map's receiver sensitivity: no cell of it reads as "no signal"."""
@@ -101,9 +98,8 @@ def mean_mission(mission: Mission, victim_xy: tuple[float, float]) -> Mission:
         "victim": {"position": (float(victim_xy[0]), float(victim_xy[1]))},
         "radio": {"shadowing": {"sigma_db": 0.0, "corr_m": 6.0}, "fading": "none",
                   "rician_k_db": 6.0, "noise_db": 0.0, "seed": 0}}
-    if hasattr(mission.uav.receiver, "sensitivity_dbm"):
-        # The map unmasked: the sensitivity applies to the reading, after shadowing and fading.
-        changes["uav"] = {"receiver": {"sensitivity_dbm": UNMASKED_DBM}}
+    # The map unmasked: the sensitivity applies to the reading, after shadowing and fading.
+    changes["uav"] = {"receiver": {"sensitivity_dbm": UNMASKED_DBM}}
     return mission.with_changes(**changes)
 
 
@@ -147,8 +143,7 @@ class TruthWorld:
         self.shadowing_db = shadow  # [S]
         self.local_mean_dbm = self.mean_dbm + shadow[None, :]  # [H, S]
         self.threshold_dbm = found_threshold(self.mission)
-        self.sensitivity_dbm = float(getattr(mission.uav.receiver, "sensitivity_dbm",
-                                             DEFAULT_SENSITIVITY_DBM))
+        self.sensitivity_dbm = mission.uav.receiver.sensitivity_dbm
         d = np.hypot(*(self.plan.xy - np.array(self.victim_xy)).T)
         self.true_found: NDArray[np.bool_] = (
             (d <= mission.search.found_radius_m + 1e-9) & self.plan.free)  # [S]

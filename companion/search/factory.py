@@ -30,11 +30,11 @@ def make_searcher(kind: str, mission: Mission, *, policy: Path | None = None,
         return GreedyAscent(plan=plan, threshold_dbm=threshold)
     if kind in ("q", "infotaxis", "sa_infotaxis"):
         from companion.search.belief import BeliefParams
-        from companion.search.model import plan_model_for, sensitivity_of
+        from companion.search.model import plan_model_for
         from companion.search.searchers import InfotaxisSearcher, QSearcher
 
         model = plan_model_for(mission, plan=plan, cache_dir=cache_dir)
-        sens = sensitivity_of(mission)
+        sens = mission.uav.receiver.sensitivity_dbm
         if kind == "q":
             if policy is None:
                 raise ValueError("the q searcher needs a policy file (--policy g.npz)")

@@ -39,16 +39,11 @@ from rf_world.maps import default_cache_dir
 from rf_world.mission import Mission
 from rf_world.radio.scene import RadioScene
 
-__all__ = ["MODEL_VERSION", "STEP_DB", "PlanModel", "plan_model_for", "sensitivity_of"]
+__all__ = ["MODEL_VERSION", "STEP_DB", "PlanModel", "plan_model_for"]
 
 MODEL_VERSION = 1
 STEP_DB = 0.5
 _CALIBRATION_VICTIMS = 6
-
-
-def sensitivity_of(mission: Mission) -> float:
-    """The receiver's sensitivity (dBm, DESIGN section 4; -95 dBm when the mission has none)."""
-    return float(getattr(mission.uav.receiver, "sensitivity_dbm", -95.0))
 
 
 @dataclass(frozen=True, eq=False)
@@ -126,7 +121,7 @@ def _headings(mission: Mission) -> NDArray[np.float64]:
 def _build(mission: Mission, plan: KnownPlan, *, workers: int, progress: bool) -> PlanModel:
     reach = plan.reachable_from(plan.start_cell) & plan.free
     cand = np.flatnonzero(reach)
-    floor = sensitivity_of(mission) - 10.0
+    floor = mission.uav.receiver.sensitivity_dbm - 10.0
     points = np.column_stack([plan.xy, np.full(plan.n_cells, mission.uav.altitude_m)])
     order = mission.radio.reflections
     chunks = np.array_split(cand, max(1, min(len(cand), workers * 8)))

@@ -22,7 +22,7 @@ from companion.search.belief import BeliefParams
 from companion.search.features import ENCODERS, N_STATES
 from companion.search.kernel import run_unknown_episodes
 from companion.search.levels import found_threshold
-from companion.search.model import STEP_DB, plan_model_for, sensitivity_of
+from companion.search.model import STEP_DB, plan_model_for
 from companion.search.plan import KnownPlan
 from companion.search.searchers import BeliefCore
 from companion.training.rng import seed_state
@@ -99,7 +99,7 @@ def train_random_victims(missions: list[Mission], config: RandomVictimsConfig, *
         plan = KnownPlan.of(m)
         model = plan_model_for(m, cache_dir=cache_dir, plan=plan, progress=progress)
         core = BeliefCore(plan=plan, model=model, params=config.params,
-                          sensitivity_dbm=sensitivity_of(m), threshold_dbm=found_threshold(m))
+                          sensitivity_dbm=m.uav.receiver.sensitivity_dbm, threshold_dbm=found_threshold(m))
         worlds.append((m, plan, model, core, _eligible(model.dist_m, plan.start_cell)))
     n_states = N_STATES[config.encoder]
     q = np.zeros((n_states, 8))

@@ -90,7 +90,7 @@ def test_truth_readings_sensitivity_found_cells_and_shadowing(door: Mission) -> 
     assert np.array_equal(a.shadowing_db, again.shadowing_db)
     assert not np.allclose(a.shadowing_db, b.shadowing_db)
     assert 2.0 < np.std(a.shadowing_db) < 12.0
-    assert clean.sensitivity_dbm == getattr(door.uav.receiver, "sensitivity_dbm", -95.0)
+    assert clean.sensitivity_dbm == door.uav.receiver.sensitivity_dbm
     deaf = _truth(door, (12.0, 2.0))
     deaf.sensitivity_dbm = 0.0  # a receiver that hears nothing of this victim
     assert deaf.reading(c, 0.0, rng) is None
