@@ -99,7 +99,8 @@ def train_random_victims(missions: list[Mission], config: RandomVictimsConfig, *
         plan = KnownPlan.of(m)
         model = plan_model_for(m, cache_dir=cache_dir, plan=plan, progress=progress)
         core = BeliefCore(plan=plan, model=model, params=config.params,
-                          sensitivity_dbm=m.uav.receiver.sensitivity_dbm, threshold_dbm=found_threshold(m))
+                          sensitivity_dbm=m.uav.receiver.sensitivity_dbm,
+                          threshold_dbm=found_threshold(m))
         worlds.append((m, plan, model, core, _eligible(model.dist_m, plan.start_cell)))
     n_states = N_STATES[config.encoder]
     q = np.zeros((n_states, 8))
