@@ -21,7 +21,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from companion.search.api import Choice, Observed
-from companion.search.belief import BeliefParams, belief_update, neighbour_table, normalise
+from companion.search.belief import (
+    BeliefParams,
+    belief_update,
+    mass_near,
+    neighbour_table,
+    normalise,
+)
 from companion.search.features import declares, encode_reactive, observe_step
 from companion.search.kernel import choose
 from companion.search.model import STEP_DB, PlanModel
@@ -170,19 +176,19 @@ class InfotaxisSearcher:
             if not allowed:
                 choice = Choice("give_up", reason="no move allowed from this cell")
             else:
-                scores = [self._score(obs.cell, a) for a in allowed]
+                h_now = _entropy_bits(core.p)
+                scores = [self._score(obs.cell, a, h_now) for a in allowed]
                 choice = Choice("move", allowed[int(np.argmin(scores))])
         self.decision_s.append(time.perf_counter() - t0)
         return choice
 
-    def _score(self, cell: int, action: int) -> float:
+    def _score(self, cell: int, action: int, h_now: float) -> float:
+        """The move's objective (lower is better); `h_now` the posterior's entropy (bits)."""
         core = self.core
         target = int(core.plan.next_state[cell, action])
         row = core.model.pred_u8[target, action % core.model.n_headings]
         rho = core.rho_to(target)
         p = core.p
-        h_now = _entropy_bits(p)
-        p_find = _mass(core, p, target)
         picks = self._rng.choice(len(p), size=self.samples, p=p)
         s2 = core.params.shadow_db ** 2
         var = rho * rho * core.var + s2 * (1 - rho * rho)
@@ -202,14 +208,11 @@ class InfotaxisSearcher:
             after += _entropy_bits(q)
         after /= self.samples
         if not self.space_aware:
+            x, y = core.plan.xy[target]
+            p_find = mass_near(p, core.cand_xy, float(x), float(y), core.radius)
             return p_find * (-h_now) + (1 - p_find) * (after - h_now)
         d = np.minimum(core.model.dist_m[:, target], 1e4) / core.plan.spacing_m
         return math.log2(float(p @ d) + 2.0 ** (after - 1.0))
-
-
-def _mass(core: BeliefCore, p: NDArray[np.float64], cell: int) -> float:
-    d2 = ((core.cand_xy - core.plan.xy[cell]) ** 2).sum(axis=1)
-    return float(p[d2 <= (core.radius + 1e-9) ** 2].sum())
 
 
 def _entropy_bits(p: NDArray[np.float64]) -> float:
