@@ -39,7 +39,7 @@ from rf_world.maps import default_cache_dir
 from rf_world.mission import Mission
 from rf_world.radio.scene import RadioScene
 
-__all__ = ["MODEL_VERSION", "STEP_DB", "PlanModel", "plan_model_for"]
+__all__ = ["MODEL_VERSION", "STEP_DB", "PlanModel", "plan_model_for", "plan_model_key"]
 
 MODEL_VERSION = 1
 STEP_DB = 0.5
@@ -78,7 +78,7 @@ class PlanModel:
         return out
 
 
-def _fingerprint(mission: Mission) -> str:
+def plan_model_key(mission: Mission) -> str:
     """What the model depends on: plan, grid, start, heights, transmitter, receiver, band."""
     d = mission.model_dump(mode="json")
     keep = {"floorplan": d["floorplan"], "grid": d["grid"], "uav": d["uav"],
@@ -159,7 +159,7 @@ def _build(mission: Mission, plan: KnownPlan, *, workers: int, progress: bool) -
         both = np.concatenate(diffs)
         bias = float(np.median(both) * STEP_DB) if both.size else 0.0
     dist = all_path_lengths(plan.next_state, plan.step_m, cand)
-    meta = {"version": MODEL_VERSION, "mission": mission.name, "key": _fingerprint(mission),
+    meta = {"version": MODEL_VERSION, "mission": mission.name, "key": plan_model_key(mission),
             "reflections_model": 1, "reflections_mission": order, "bias_db": bias,
             "floor_dbm": floor, "step_db": STEP_DB, "n_cand": int(len(cand))}
     return PlanModel(pred_u8=pred, floor_dbm=floor, bias_db=bias, cand=cand,
@@ -168,7 +168,7 @@ def _build(mission: Mission, plan: KnownPlan, *, workers: int, progress: bool) -
 
 def _cache_file(mission: Mission, cache_dir: str | os.PathLike[str] | None) -> Path:
     base = Path(cache_dir) if cache_dir is not None else default_cache_dir()
-    return base / "plan-models" / f"{mission.name}-{_fingerprint(mission)}.npz"
+    return base / "plan-models" / f"{mission.name}-{plan_model_key(mission)}.npz"
 
 
 def plan_model_for(mission: Mission, *, cache_dir: str | os.PathLike[str] | None = None,
@@ -180,7 +180,7 @@ def plan_model_for(mission: Mission, *, cache_dir: str | os.PathLike[str] | None
         try:
             with np.load(path, allow_pickle=False) as z:
                 meta = json.loads(str(z["meta"]))
-                if meta.get("key") == _fingerprint(mission):
+                if meta.get("key") == plan_model_key(mission):
                     return PlanModel(pred_u8=z["pred_u8"], floor_dbm=float(meta["floor_dbm"]),
                                      bias_db=float(meta["bias_db"]), cand=z["cand"],
                                      dist_m=z["dist_m"], meta=meta)

@@ -16,7 +16,7 @@ def random_victims_policy_for(mission: Any, cache_dir: Path, say: Any = print) -
     trained over random victims on `mission`'s plan (what `companion train MISSION --victims
     random` trains, with its defaults), cached by the plan's model key and the settings, so a
     victim placed anywhere on the same plan reuses it."""
-    from companion.search.model import plan_model_for
+    from companion.search.model import plan_model_key
     from companion.search.training import (
         RandomVictimsConfig,
         save_random_policy,
@@ -24,9 +24,8 @@ def random_victims_policy_for(mission: Any, cache_dir: Path, say: Any = print) -
     )
 
     config = RandomVictimsConfig()
-    model = plan_model_for(mission, progress=True)
     key = hashlib.sha256(json.dumps(
-        {"plan": model.meta["key"], "config": repr(config)}, sort_keys=True).encode()
+        {"plan": plan_model_key(mission), "config": repr(config)}, sort_keys=True).encode()
     ).hexdigest()[:16]
     path = cache_dir / f"{mission.name}-random-victims-{key}.npz"
     if path.exists():
