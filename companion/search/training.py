@@ -59,6 +59,11 @@ class RandomVictimsConfig:
     max_steps: int | None = None
     params: BeliefParams = field(default_factory=BeliefParams)
 
+    def to_meta(self) -> dict[str, Any]:
+        """The settings as plain JSON values (the belief's under `belief`)."""
+        out = {k: v for k, v in self.__dict__.items() if k != "params"}
+        return {**out, "belief": self.params.to_meta()}
+
     def __post_init__(self) -> None:
         if self.episodes <= 0:
             raise ValueError(f"episodes must be > 0, got {self.episodes}")
@@ -139,7 +144,7 @@ def train_random_victims(missions: list[Mission], config: RandomVictimsConfig, *
             "encoder": config.encoder, "n_states": n_states, **_receiver_key(missions[0]),
             "belief": config.params.to_meta(),
             "missions": [{"name": m.name, "sha256": m.sha256} for m in missions],
-            "hyper": {k: v for k, v in config.__dict__.items() if k != "params"},
+            "hyper": {k: v for k, v in config.to_meta().items() if k != "belief"},
             "episodes": config.episodes, "seed": config.seed,
             "training_wall_s": round(wall, 3),
             "final_found_rate": float(np.mean(outcome[-500:] == 1)),

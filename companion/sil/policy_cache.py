@@ -25,7 +25,7 @@ def random_victims_policy_for(mission: Any, cache_dir: Path, say: Any = print) -
 
     config = RandomVictimsConfig()
     key = hashlib.sha256(json.dumps(
-        {"plan": plan_model_key(mission), "config": repr(config)}, sort_keys=True).encode()
+        {"plan": plan_model_key(mission), "config": config.to_meta()}, sort_keys=True).encode()
     ).hexdigest()[:16]
     path = cache_dir / f"{mission.name}-random-victims-{key}.npz"
     if path.exists():

@@ -178,3 +178,14 @@ def test_train_cli_random_victims(tmp_path: Path) -> None:
                           capture_output=True, text=True, env={**env, "HOME": str(tmp_path)},
                           timeout=120)
     assert none.returncode == 2 and "no *.yaml" in none.stderr
+
+
+def test_the_training_settings_key_is_the_same_for_equal_settings() -> None:
+    """sil caches its random-victims policy by these settings: two equal configurations (two
+    runs) must give the same key, whatever the objects' identities."""
+    import json
+
+    a, b = RandomVictimsConfig(), RandomVictimsConfig()
+    assert json.dumps(a.to_meta(), sort_keys=True) == json.dumps(b.to_meta(), sort_keys=True)
+    other = RandomVictimsConfig(episodes=a.episodes + 1)
+    assert json.dumps(other.to_meta(), sort_keys=True) != json.dumps(a.to_meta(), sort_keys=True)
