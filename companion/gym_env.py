@@ -51,6 +51,7 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
+from companion.search.levels import MIN_VICTIM_PATH_M
 from companion.search.plan import KnownPlan
 from companion.world.transition import (
     action_count,
@@ -68,7 +69,6 @@ __all__ = ["ENV_ID", "FOUND", "SearchEnv", "register"]
 ENV_ID = "uav_rf_sar/Search-v0"
 FOUND = 8
 """The action that declares the victim found."""
-MIN_VICTIM_PATH_M = 10.0
 RSS_HIGH_DBM = 30.0
 _NO_SENSITIVITY_DBM = -400.0  # the mean map keeps every level; the sensitivity is applied here
 

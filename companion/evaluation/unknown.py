@@ -32,14 +32,14 @@ from numpy.typing import NDArray
 from companion.evaluation.metrics import spl
 from companion.evaluation.truth import TruthWorld, WorldDraw
 from companion.search.api import Observed, Searcher
+from companion.search.levels import MIN_VICTIM_PATH_M
 from companion.search.plan import KnownPlan
 
 __all__ = ["BASELINES", "MIN_PATH_M", "SearchRun", "UnknownEvaluation", "draw_victims",
            "evaluate_unknown", "method_names", "penetrations", "run_search", "run_shortest",
            "summarise_runs"]
 
-MIN_PATH_M = 10.0
-"""A drawn victim is at least this far (path, m) from the start (DESIGN section 9)."""
+MIN_PATH_M = MIN_VICTIM_PATH_M  # the name this module exports
 
 BASELINES = ("cell_oracle", "shortest")
 

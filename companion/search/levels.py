@@ -1,11 +1,15 @@
-"""The found threshold the unknown-victim searchers stop at (DESIGN section 4)."""
+"""The levels of a search for an unknown victim: the found threshold the searchers stop at
+(DESIGN section 4) and how far a drawn victim lies from the start (DESIGN section 9)."""
 
 from __future__ import annotations
 
 from rf_world.mission import Mission
 from rf_world.radio.threshold import found_threshold_dbm
 
-__all__ = ["found_threshold"]
+__all__ = ["MIN_VICTIM_PATH_M", "found_threshold"]
+
+MIN_VICTIM_PATH_M = 10.0
+"""A victim drawn at random lies at least this far (m of path) from the start (DESIGN 9)."""
 
 
 def found_threshold(mission: Mission) -> float:

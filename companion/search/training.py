@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 from companion.search.belief import BeliefParams
 from companion.search.features import ENCODERS, N_STATES
 from companion.search.kernel import run_unknown_episodes
-from companion.search.levels import found_threshold
+from companion.search.levels import MIN_VICTIM_PATH_M, found_threshold
 from companion.search.model import STEP_DB, plan_model_for
 from companion.search.plan import KnownPlan
 from companion.search.searchers import BeliefCore
@@ -33,7 +33,6 @@ __all__ = ["FORMAT", "RandomVictimsConfig", "TrainedPolicy", "load_random_policy
 
 FORMAT = "uav-rf-sar-policy"
 VERSION = 2
-MIN_VICTIM_PATH_M = 10.0
 
 
 @dataclass(frozen=True)
