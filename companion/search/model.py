@@ -133,17 +133,14 @@ def _build(mission: Mission, plan: KnownPlan, *, workers: int, progress: bool) -
         bar = tqdm(total=len(cand), desc=f"plan model {mission.name}", unit="victim",
                    leave=False)
     at = 0
-    if workers > 1:
-        with ProcessPoolExecutor(workers, mp_context=get_context("fork")) as pool:
-            results = pool.map(_predict, jobs)
-            for c, res in zip(chunks, results, strict=True):
-                pred[:, :, at:at + len(c)] = res.transpose(1, 2, 0)
-                at += len(c)
-                if bar is not None:
-                    bar.update(len(c))
-    else:
-        for c, job in zip(chunks, jobs, strict=True):
-            pred[:, :, at:at + len(c)] = _predict(job).transpose(1, 2, 0)
+    with contextlib.ExitStack() as stack:
+        mapper: Any = map
+        if workers > 1:
+            pool = stack.enter_context(
+                ProcessPoolExecutor(workers, mp_context=get_context("fork")))
+            mapper = pool.map
+        for c, res in zip(chunks, mapper(_predict, jobs), strict=True):
+            pred[:, :, at:at + len(c)] = res.transpose(1, 2, 0)
             at += len(c)
             if bar is not None:
                 bar.update(len(c))

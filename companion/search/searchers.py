@@ -67,6 +67,7 @@ class BeliefCore:
         self.var = 0.0
         self.last_xy: NDArray[np.float64] | None = None
         self.prev_z = math.nan
+        self.rising = False
         self.target = -1
         self.here = 0.0
         self.state = 0
