@@ -55,13 +55,19 @@ def sensitivity_dbm(mission: Mission) -> float:
     return mission.uav.receiver.sensitivity_dbm
 
 
+def floored(dbm: NDArray[np.float64], floor_dbm: float) -> NDArray[np.float64]:
+    """The map (dBm) with every cell below `floor_dbm` set to it, no signal (NaN, the maps'
+    mark for a reading below the sensitivity) included: `np.maximum` would keep the NaN."""
+    return np.fmax(dbm, floor_dbm)
+
+
 def agreement(ours: NDArray[np.float64], ref: NDArray[np.float64], free: NDArray[np.bool_],
               floor_dbm: float) -> dict[str, float]:
     """bias, RMSE, r, p90 (dB) over free cells where either map reaches `floor_dbm`, both
-    floored there; `n` the number of such cells."""
+    floored there; `n` the number of such cells. A NaN cell (no signal) does not reach it."""
     sel = free & ((ours >= floor_dbm) | (ref >= floor_dbm))
-    a = np.maximum(ours[sel], floor_dbm)
-    b = np.maximum(ref[sel], floor_dbm)
+    a = floored(ours[sel], floor_dbm)
+    b = floored(ref[sel], floor_dbm)
     d = a - b
     r = float(np.corrcoef(a, b)[0, 1]) if len(a) > 2 and a.std() > 0 and b.std() > 0 else \
         float("nan")
@@ -106,7 +112,7 @@ def difference_png(mission: Mission, ours: RssMap, ref: NDArray[np.float64], flo
     extent = (ours.x_m[0] - s / 2, ours.x_m[-1] + s / 2, ours.y_m[0] - s / 2, ours.y_m[-1] + s / 2)
     a = ours.rss_dbm[0].astype(float)
     top = float(np.nanmax(np.where(ours.free, np.maximum(a, ref), np.nan)))
-    diff = np.maximum(a, floor_dbm) - np.maximum(ref, floor_dbm)
+    diff = floored(a, floor_dbm) - floored(ref, floor_dbm)
     panels = ((a, "ours (dBm)", "viridis", floor_dbm, top),
               (ref, "Sionna RT (dBm)", "viridis", floor_dbm, top),
               (diff, "ours - Sionna (dB)", "RdBu_r", -12.0, 12.0))
