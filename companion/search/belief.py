@@ -28,20 +28,25 @@ __all__ = ["BeliefParams", "belief_update", "mass_near", "neighbour_table", "nor
 class BeliefParams:
     """Model-error settings of the likelihood (dB, metres) and the stop rule.
 
-    The stop rule: the posterior mass within `declare_m` of the drone (default: the found
-    radius less one grid step, at least one step) reaches `p_stop`
-    and the last reading is within `near_db` of the found threshold (a confident belief far
-    from any strong reading is a model error, not a find). The belief state says "here" within
-    `here_m` of the target (None: the found radius), so the policy is led onto the target cell
-    itself; another disc becomes the target when it holds `switch` times the current one's
-    mass. Defaults measured on floorplan2, noisy, 40 victims (README)."""
+    The stop rule: the posterior mass within `declare_m` of the drone (default: three quarters
+    of the found radius) reaches `p_stop` and the strongest of the last `recent` readings is
+    within `near_db` of the found threshold (a confident belief far from any strong reading is
+    a model error, not a find; the strongest of a few, so that one faded reading does not hold
+    the drone where it is).
+    The `belief` state says "here" within `here_m` of the target (None: the found radius), so
+    the policy is led onto the target cell itself; another disc becomes the target when it
+    holds `switch` times the current one's mass. The `descent` state weighs the hypotheses by
+    the posterior to the power `beta`. Defaults measured on floorplan2, noisy (README)."""
 
     def __init__(self, *, shadow_db: float = 10.0, corr_m: float = 6.0, fast_db: float = 6.0,
-                 p_stop: float = 0.6, switch: float = 2.0, near_db: float = 6.0,
-                 declare_m: float | None = None, here_m: float | None = 0.5) -> None:
-        if min(shadow_db, fast_db, corr_m) <= 0 or not 0 < p_stop < 1 or switch < 1:
-            raise ValueError("belief parameters: sigmas and corr_m > 0, 0 < p_stop < 1, "
-                             "switch >= 1")
+                 p_stop: float = 0.8, switch: float = 2.0, near_db: float = 3.0,
+                 declare_m: float | None = None, here_m: float | None = 0.5,
+                 beta: float = 2.0, recent: int = 3) -> None:
+        if (min(shadow_db, fast_db, corr_m, beta) <= 0 or not 0 < p_stop < 1 or switch < 1
+                or (declare_m is not None and declare_m <= 0) or int(recent) != recent
+                or recent < 1):
+            raise ValueError("belief parameters: sigmas, corr_m, beta and declare_m > 0, "
+                             "0 < p_stop < 1, switch >= 1, recent a whole number >= 1")
         self.shadow_db = shadow_db
         self.corr_m = corr_m
         self.fast_db = fast_db
@@ -50,15 +55,19 @@ class BeliefParams:
         self.near_db = near_db
         self.declare_m = declare_m
         self.here_m = here_m
+        self.beta = beta
+        self.recent = int(recent)
 
     def as_array(self) -> np.ndarray:
         return np.array([self.shadow_db, self.corr_m, self.fast_db, self.p_stop, self.switch,
-                         self.near_db, -1.0 if self.here_m is None else self.here_m])
+                         self.near_db, -1.0 if self.here_m is None else self.here_m,
+                         self.beta, self.recent])
 
     def to_meta(self) -> dict[str, float | None]:
         return {"shadow_db": self.shadow_db, "corr_m": self.corr_m, "fast_db": self.fast_db,
                 "p_stop": self.p_stop, "switch": self.switch, "near_db": self.near_db,
-                "declare_m": self.declare_m, "here_m": self.here_m}
+                "declare_m": self.declare_m, "here_m": self.here_m, "beta": self.beta,
+                "recent": self.recent}
 
 
 @numba.njit(cache=True)

@@ -22,7 +22,7 @@ import math
 import numba
 import numpy as np
 
-from companion.search.features import declares, encode_reactive, observe_step
+from companion.search.features import declares, encode_reactive, observe_step, push_reading
 from companion.training.kernel import epsilon_at
 from companion.training.rng import sm_below, sm_uniform
 
@@ -80,8 +80,9 @@ def run_unknown_episodes(q: np.ndarray, pred: np.ndarray, floor_dbm: float, step
                          out_steps: np.ndarray, out_outcome: np.ndarray) -> None:
     """Run episodes [ep_from, ep_to); out_outcome[ep] is 1 found, -1 false find, 0 neither.
 
-    `victims` are candidate indices a victim may be drawn from; `encoder` 0 belief, 1 reactive;
-    epsilon decays over `ep_total` episodes' schedule (`decay_episodes`).
+    `victims` are candidate indices a victim may be drawn from; `encoder` 0 belief, 1 reactive,
+    2 descent (`ENCODERS`' order); epsilon decays over `ep_total` episodes' schedule
+    (`decay_episodes`).
     """
     n_cand = cand_xy.shape[0]
     n_head = pred.shape[1]
@@ -89,6 +90,7 @@ def run_unknown_episodes(q: np.ndarray, pred: np.ndarray, floor_dbm: float, step
     shadow = np.zeros(n_cand)
     p = np.zeros(n_cand)
     visits = np.zeros(next_state.shape[0], dtype=np.int64)
+    recent = np.empty(int(params[8]))
     for ep in range(ep_from, ep_to):
         eps = epsilon_at(ep, eps_start, eps_end, decay_episodes)
         v = victims[sm_below(rng_state, victims.shape[0])]
@@ -108,10 +110,12 @@ def run_unknown_episodes(q: np.ndarray, pred: np.ndarray, floor_dbm: float, step
         if pred[cell, heading, v] == 0 or z < sens_dbm:
             z = math.nan
         level = sens_dbm if math.isnan(z) else z
+        recent[:] = math.nan
+        z_best = push_reading(recent, z)
         var, here, target, state = observe_step(
             logw, shadow, var, p, pred[cell, heading % n_head], floor_dbm, step_db, bias_db,
             z, 0.0, sens_dbm, params, cand_xy, nbr, xy[cell, 0], xy[cell, 1], radius_m,
-            declare_m, -1, next_state, step_m, dist_m, cell, False, False)
+            declare_m, -1, next_state, step_m, dist_m, cell, False, False, encoder == 2)
         if encoder == 1:
             state = encode_reactive(z, threshold_dbm, False, heading, False)
         ps = -1
@@ -120,7 +124,7 @@ def run_unknown_episodes(q: np.ndarray, pred: np.ndarray, floor_dbm: float, step
         steps = 0
         outcome = 0
         while True:
-            if declares(here, z, threshold_dbm, params):
+            if declares(here, z_best, threshold_dbm, params):
                 dx = xy[cell, 0] - vx
                 dy = xy[cell, 1] - vy
                 hit = dx * dx + dy * dy <= (radius_m + 1e-9) ** 2
@@ -168,6 +172,7 @@ def run_unknown_episodes(q: np.ndarray, pred: np.ndarray, floor_dbm: float, step
             if code == 0 or z2 < sens_dbm:
                 z2 = math.nan
             level2 = sens_dbm if math.isnan(z2) else z2
+            z_best = push_reading(recent, z2)
             r = rss_weight * (level2 - level) + shaping * (dist_m[v, cell] - dist_m[v, nxt_cell])
             rising = level2 > level
             rho = math.exp(-step_m[a] / params[1])
@@ -175,7 +180,7 @@ def run_unknown_episodes(q: np.ndarray, pred: np.ndarray, floor_dbm: float, step
                 logw, shadow, var, p, pred[nxt_cell, a % n_head], floor_dbm, step_db, bias_db,
                 z2, rho, sens_dbm, params, cand_xy, nbr, xy[nxt_cell, 0], xy[nxt_cell, 1],
                 radius_m, declare_m, target, next_state, step_m, dist_m, nxt_cell, rising,
-                False)
+                False, encoder == 2)
             if encoder == 1:
                 state = encode_reactive(z2, threshold_dbm, rising, a, False)
             ps = s_before

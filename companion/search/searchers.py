@@ -28,7 +28,7 @@ from companion.search.belief import (
     neighbour_table,
     normalise,
 )
-from companion.search.features import declares, encode_reactive, observe_step
+from companion.search.features import declares, encode_reactive, observe_step, push_reading
 from companion.search.kernel import choose
 from companion.search.model import STEP_DB, PlanModel
 from companion.search.plan import KnownPlan
@@ -40,8 +40,9 @@ class BeliefCore:
     """The posterior of one search and the bookkeeping around it."""
 
     def __init__(self, *, plan: KnownPlan, model: PlanModel, params: BeliefParams,
-                 sensitivity_dbm: float, threshold_dbm: float) -> None:
+                 sensitivity_dbm: float, threshold_dbm: float, descent: bool = False) -> None:
         self.plan = plan
+        self.descent = descent
         self.threshold = threshold_dbm
         self.model = model
         self.params = params
@@ -52,7 +53,7 @@ class BeliefCore:
         self.radius = plan.mission.search.found_radius_m
         # Declare on the mass close to the drone, so that a find at the disc's edge is rare.
         self.declare_m = (params.declare_m if params.declare_m is not None else
-                          max(self.radius - plan.spacing_m, min(self.radius, plan.spacing_m)))
+                          0.75 * self.radius)
         self.cand_xy = np.ascontiguousarray(plan.xy[model.cand])
         self.nbr = neighbour_table(self.cand_xy, self.radius)
         self.step_m = np.ascontiguousarray(plan.step_m)
@@ -67,6 +68,8 @@ class BeliefCore:
         self.var = 0.0
         self.last_xy: NDArray[np.float64] | None = None
         self.prev_z = math.nan
+        self.recent = np.full(self.params.recent, math.nan)
+        self.z_best = math.nan
         self.rising = False
         self.target = -1
         self.here = 0.0
@@ -92,14 +95,15 @@ class BeliefCore:
             self.logw, self.shadow, self.var, self.p, row, self.model.floor_dbm, STEP_DB,
             self.model.bias_db, z, self.rho_to(obs.cell), self.sens, self.p_arr, self.cand_xy,
             self.nbr, float(x), float(y), self.radius, self.declare_m, self.target, self.next_state,
-            self.step_m, self.model.dist_m, obs.cell, rising, obs.blocked)
+            self.step_m, self.model.dist_m, obs.cell, rising, obs.blocked, self.descent)
         self.last_xy = self.plan.xy[obs.cell].copy()
         self.prev_z = z
+        self.z_best = push_reading(self.recent, z)
         self.rising = rising
 
     @property
     def declares(self) -> bool:
-        return declares(self.here, self.prev_z, self.threshold, self.p_arr)
+        return declares(self.here, self.z_best, self.threshold, self.p_arr)
 
     def found_choice(self) -> Choice:
         return Choice("found", reason=f"posterior mass {self.here:.2f} within "
@@ -115,7 +119,8 @@ class QSearcher:
         self.name = f"q_{encoder}"
         self.tabu = tabu
         self.core = BeliefCore(plan=plan, model=model, params=params,
-                               sensitivity_dbm=sensitivity_dbm, threshold_dbm=threshold_dbm)
+                               sensitivity_dbm=sensitivity_dbm, threshold_dbm=threshold_dbm,
+                               descent=encoder == "descent")
         self.q = np.asarray(q, dtype=np.float64)
         self.encoder = encoder
         self.threshold = threshold_dbm

@@ -45,7 +45,7 @@ def run_random_victims(args: argparse.Namespace) -> int:
         flags = ", ".join("--" + k.replace("_", "-") for k in extra)
         print(f"companion train: {flags} apply to --victims mission only", file=sys.stderr)
         return 2
-    encoder = given.get("encoder", "belief")
+    encoder = given.get("encoder", "descent")
     if encoder not in ENCODERS:
         print(f"companion train: --encoder with --victims random is one of "
               f"{', '.join(ENCODERS)}, got {encoder!r}", file=sys.stderr)

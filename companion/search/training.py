@@ -41,7 +41,7 @@ class RandomVictimsConfig:
 
     episodes: int = 6000
     seed: int = 0
-    encoder: str = "belief"
+    encoder: str = "descent"
     alpha: float = 0.1
     gamma: float = 0.9
     eps_start: float = 1.0

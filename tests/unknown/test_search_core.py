@@ -13,6 +13,7 @@ import yaml
 
 from companion.search.api import Observed
 from companion.search.factory import make_searcher
+from companion.search.features import descent_move, push_reading
 from companion.search.levels import found_threshold
 from companion.search.model import STEP_DB, plan_model_for
 from companion.search.paths import all_path_lengths
@@ -189,3 +190,38 @@ def test_the_training_settings_key_is_the_same_for_equal_settings() -> None:
     assert json.dumps(a.to_meta(), sort_keys=True) == json.dumps(b.to_meta(), sort_keys=True)
     other = RandomVictimsConfig(episodes=a.episodes + 1)
     assert json.dumps(other.to_meta(), sort_keys=True) != json.dumps(a.to_meta(), sort_keys=True)
+
+
+def test_descent_move_is_the_least_expected_distance(world) -> None:
+    """The numba descent direction against the formula with numpy: the allowed move (or
+    staying) whose cell minimises sum_v p_v^beta d(v, cell) over the hypotheses kept."""
+    _m, plan, model, _c = world
+    rng = np.random.default_rng(11)
+    dist = model.dist_m
+    seen = set()
+    for k in range(200):
+        beta = float(rng.choice([1.0, 2.0, 4.0]))
+        cell = int(rng.choice(model.cand))
+        logw = -rng.exponential(8.0, model.n_cand)
+        if k % 2:  # a posterior centred on the drone's cell, give or take
+            logw = -0.5 * (np.minimum(dist[:, cell], 1e4) / 1.5) ** 2 + logw / 8
+        logw -= logw.max()
+        got = descent_move(logw, beta, dist, plan.next_state, cell)
+        lw = beta * logw
+        w = np.where(lw >= -30.0, np.exp(lw), 0.0)
+        cells = [cell] + [int(t) for t in plan.next_state[cell] if t >= 0]
+        cost = {c: float(w @ np.minimum(dist[:, c].astype(np.float64), 1e4)) for c in cells}
+        want_cost = min(cost.values())
+        got_cell = cell if got == 8 else int(plan.next_state[cell, got])
+        assert got == 8 or plan.next_state[cell, got] >= 0
+        assert cost[got_cell] <= want_cost * (1 + 1e-6)
+        seen.add(got == 8)
+    assert seen == {True, False}  # both "here" and moves were exercised
+
+
+def test_push_reading_keeps_the_strongest_of_the_last_few() -> None:
+    recent = np.full(3, np.nan)
+    got = [push_reading(recent, z) for z in (np.nan, -40.0, -30.0, np.nan, -45.0, np.nan,
+                                             np.nan, np.nan)]
+    want = [np.nan, -40.0, -30.0, -30.0, -30.0, -45.0, -45.0, np.nan]
+    assert np.array_equal(np.array(got), np.array(want), equal_nan=True)
