@@ -17,16 +17,20 @@ import numpy as np
 
 from rf_world.generate.layout import Layout, Region, WallSpec
 
-__all__ = ["Building", "mission_data", "mission_yaml", "split_widths"]
+__all__ = ["REFLECTIONS", "Building", "mission_data", "mission_yaml", "split_widths"]
 
 # The radio and the search: a phone (omni) at 2.4 GHz, the drone's directional receiver
-# (as missions/floorplan1.yaml), reflections up to order 2.
+# (as missions/floorplan1.yaml). Reflections up to the order at which the fast engine agrees
+# with Sionna RT on such buildings (docs/fidelity/generated): offices at 2, hospitals (long
+# corridors of wards) at 4, racked warehouses (the signal reaches down the aisles by many
+# bounces) at 6.
 FREQUENCY_HZ = 2.4e9
 TX_POWER_DBM = 25.0
 VICTIM_HEIGHT_M = 1.0
 WALL_HEIGHT_M = 3.0
 ALTITUDE_M = 1.5
 MAX_STEPS = 400
+REFLECTIONS = {"office": 2, "hospital": 4, "warehouse": 6}
 
 
 @dataclass(frozen=True)
@@ -94,7 +98,7 @@ def mission_data(b: Building, *, name: str, victim: tuple[float, float],
                 "radius_m": 0.3, "receiver": {"antenna": {"pattern": "directional"}}},
         "grid": {"spacing_m": 1.0},
         "search": {"found_radius_m": 2.0, "max_steps": MAX_STEPS},
-        "radio": {"reflections": 2, "seed": radio_seed},
+        "radio": {"reflections": REFLECTIONS[b.kind], "seed": radio_seed},
     }
 
 

@@ -10,6 +10,7 @@ import pytest
 
 from rf_world.cli import main
 from rf_world.generate import KINDS, Generated, generate, write_buildings
+from rf_world.generate.common import REFLECTIONS
 from rf_world.generate.generator import MAX_FREE_CELLS
 from rf_world.geometry import FloorPlanGeometry, find_host_wall
 from rf_world.grid import HEADINGS_DEG, SearchGrid
@@ -97,7 +98,7 @@ def test_buildings_are_made_as_real_ones(built: dict[tuple[str, int], Generated]
         assert m.victim.frequency_hz == 2.4e9 and m.victim.tx_power_dbm == 25
         assert m.victim.antenna.pattern == "omni"
         assert m.uav.receiver.antenna.pattern == "directional"
-        assert m.radio.reflections == 2 and m.search.max_steps == 400
+        assert m.radio.reflections == REFLECTIONS[kind] and m.search.max_steps == 400
         start_region = lay.labels[int(m.uav.start[0]), int(m.uav.start[1])]
         assert lay.regions[start_region].open  # a corridor, lobby or hall, by the entrance
 
