@@ -16,6 +16,7 @@ __all__ = ["plot_unknown"]
 
 _LABELS = {"q_policy": "Q-policy", "infotaxis": "infotaxis",
            "sa_infotaxis": "space-aware infotaxis", "greedy": "greedy RSS ascent",
+           "descent": "expected-distance descent",
            "cell_oracle": "cell policy on the true victim", "shortest": "shortest path"}
 
 

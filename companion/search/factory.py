@@ -2,7 +2,8 @@
 
 `make_searcher(kind, mission, policy=...)` builds one for a mission's plan and receiver (the
 mission's victim, if it has one, is never read). Kinds: `q` (a Q-policy trained over random
-victims, from `policy`), `sa_infotaxis` (space-aware infotaxis), `infotaxis` and `greedy` (RSS
+victims, from `policy`), `descent` (the posterior-expected path distance, followed without a
+learned table), `sa_infotaxis` (space-aware infotaxis), `infotaxis` and `greedy` (RSS
 ascent). The belief searchers build (or load from the cache) the plan's model first.
 """
 
@@ -18,7 +19,7 @@ from rf_world.mission import Mission
 
 __all__ = ["SEARCHER_KINDS", "found_threshold", "make_searcher"]
 
-SEARCHER_KINDS = ("q", "sa_infotaxis", "infotaxis", "greedy")
+SEARCHER_KINDS = ("q", "descent", "sa_infotaxis", "infotaxis", "greedy")
 
 
 def make_searcher(kind: str, mission: Mission, *, policy: Path | None = None,
@@ -28,10 +29,10 @@ def make_searcher(kind: str, mission: Mission, *, policy: Path | None = None,
     threshold = found_threshold(mission)
     if kind == "greedy":
         return GreedyAscent(plan=plan, threshold_dbm=threshold)
-    if kind in ("q", "infotaxis", "sa_infotaxis"):
+    if kind in ("q", "descent", "infotaxis", "sa_infotaxis"):
         from companion.search.belief import BeliefParams
         from companion.search.model import plan_model_for
-        from companion.search.searchers import InfotaxisSearcher, QSearcher
+        from companion.search.searchers import DescentSearcher, InfotaxisSearcher, QSearcher
 
         model = plan_model_for(mission, plan=plan, cache_dir=cache_dir)
         sens = mission.uav.receiver.sensitivity_dbm
@@ -44,6 +45,9 @@ def make_searcher(kind: str, mission: Mission, *, policy: Path | None = None,
             return QSearcher(plan=plan, model=model, q=q, encoder=meta["encoder"],
                              params=BeliefParams(**meta["belief"]), sensitivity_dbm=sens,
                              threshold_dbm=threshold, tabu=float(meta["hyper"]["tabu"]))
+        if kind == "descent":
+            return DescentSearcher(plan=plan, model=model, params=BeliefParams(),
+                                   sensitivity_dbm=sens, threshold_dbm=threshold)
         return InfotaxisSearcher(plan=plan, model=model, params=BeliefParams(),
                                  sensitivity_dbm=sens, threshold_dbm=threshold,
                                  space_aware=kind == "sa_infotaxis")

@@ -27,7 +27,7 @@ import numpy as np
 from companion.search.belief import belief_update, mass_near, normalise, target_mass
 from companion.search.paths import toward
 
-__all__ = ["ENCODERS", "N_STATES", "declares", "descent_move", "encode_belief",
+__all__ = ["ENCODERS", "N_STATES", "declares", "descent_costs", "descent_move", "encode_belief",
            "encode_reactive", "observe_step", "push_reading"]
 
 N_STATES = {"belief": 108, "reactive": 192, "descent": 108}
@@ -75,27 +75,43 @@ def encode_reactive(z: float, threshold_dbm: float, rising: bool, heading: int,
 
 
 @numba.njit(cache=True)
-def descent_move(logw: np.ndarray, beta: float, dist_m: np.ndarray, next_state: np.ndarray,
-                 cell: int) -> int:
-    """The allowed move whose cell has the least expected path distance to the victim under
-    the posterior tempered by `beta` (weights exp(beta log w); beta > 1 leans toward the
-    likeliest hypotheses), or 8 when `cell` itself is the least. Hypotheses whose tempered
-    weight is below e^-30 of the best are skipped (`belief_update` keeps the best at 0)."""
-    acc = np.zeros(9)
+def descent_costs(logw: np.ndarray, beta: float, dist_m: np.ndarray, next_state: np.ndarray,
+                  cell: int, acc: np.ndarray) -> float:
+    """acc[a] = the expected path distance (m) to the victim from the cell move a leads to,
+    under the posterior tempered by `beta` (weights exp(beta log w); beta > 1 leans toward the
+    likeliest hypotheses); acc[8] from `cell` itself; inf for a move the plan refuses.
+    Returns the weights' sum. Hypotheses whose tempered weight is below e^-30 of the best are
+    skipped (`belief_update` keeps the best at 0)."""
+    for a in range(9):
+        acc[a] = 0.0
+    total = 0.0
     for v in range(logw.shape[0]):
         lw = beta * logw[v]
         if lw < -30.0:
             continue
         w = math.exp(lw)
+        total += w
         row = dist_m[v]
         acc[8] += w * min(row[cell], 1e4)
         for a in range(8):
             t = next_state[cell, a]
             if t >= 0:
                 acc[a] += w * min(row[t], 1e4)
+    for a in range(9):
+        acc[a] = acc[a] / total if a == 8 or next_state[cell, a] >= 0 else np.inf
+    return total
+
+
+@numba.njit(cache=True)
+def descent_move(logw: np.ndarray, beta: float, dist_m: np.ndarray, next_state: np.ndarray,
+                 cell: int) -> int:
+    """The allowed move whose cell has the least expected path distance to the victim
+    (`descent_costs`), or 8 when `cell` itself has the least."""
+    acc = np.empty(9)
+    descent_costs(logw, beta, dist_m, next_state, cell, acc)
     best = 8
     for a in range(8):
-        if next_state[cell, a] >= 0 and acc[a] < acc[best] - 1e-9 * acc[8]:
+        if acc[a] < acc[best] - 1e-9 * acc[8]:
             best = a
     return best
 

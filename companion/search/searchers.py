@@ -6,6 +6,10 @@ radius of the drone reaches `p_stop`. They differ in how they move:
 
 - `QSearcher` reads its state from the belief (`companion.search.features`) and takes the
   greedy action of a Q-table trained by `companion.search.training` (the same numba functions);
+- `DescentSearcher` follows the `descent` encoder's direction itself, without a learned
+  table: the allowed move whose cell has the least posterior-expected path distance to the
+  victim, plus a revisit penalty (metres per earlier visit) so that it does not pace where the
+  belief is flat; the baseline that shows what the Q-table adds or costs;
 - `InfotaxisSearcher` takes the move whose expected reading leaves the least posterior entropy
   (Vergassola et al. 2007), sampled from the belief's own predictive distribution; with
   `space_aware` it minimises log2(expected distance + 2^(H - 1)) instead (Loisy and Eloy 2022),
@@ -28,12 +32,18 @@ from companion.search.belief import (
     neighbour_table,
     normalise,
 )
-from companion.search.features import declares, encode_reactive, observe_step, push_reading
+from companion.search.features import (
+    declares,
+    descent_costs,
+    encode_reactive,
+    observe_step,
+    push_reading,
+)
 from companion.search.kernel import choose
 from companion.search.model import STEP_DB, PlanModel
 from companion.search.plan import KnownPlan
 
-__all__ = ["BeliefCore", "InfotaxisSearcher", "QSearcher"]
+__all__ = ["BeliefCore", "DescentSearcher", "InfotaxisSearcher", "QSearcher"]
 
 
 class BeliefCore:
@@ -147,6 +157,47 @@ class QSearcher:
                                         core.heading_index(obs.heading_deg), obs.blocked)
             a = choose(self.q, state, core.next_state, obs.cell, self.visits, self.tabu)
             choice = (Choice("move", a) if a >= 0 else
+                      Choice("give_up", reason="no move allowed from this cell"))
+        self.decision_s.append(time.perf_counter() - t0)
+        return choice
+
+
+class DescentSearcher:
+    """Descent of the posterior-expected path distance (a `Searcher`; module docstring)."""
+
+    def __init__(self, *, plan: KnownPlan, model: PlanModel, params: BeliefParams,
+                 sensitivity_dbm: float, threshold_dbm: float, tabu_m: float = 0.5) -> None:
+        self.name = "descent"
+        self.tabu_m = tabu_m
+        self.core = BeliefCore(plan=plan, model=model, params=params,
+                               sensitivity_dbm=sensitivity_dbm, threshold_dbm=threshold_dbm)
+        self._cost = np.empty(9)
+        self.decision_s: list[float] = []
+
+    def reset(self, cell: int, heading_deg: float, rng: np.random.Generator) -> None:
+        self.core.reset()
+        self.decision_s = []
+        self.visits = np.zeros(self.core.plan.n_cells, dtype=np.int64)
+
+    def decide(self, obs: Observed) -> Choice:
+        t0 = time.perf_counter()
+        core = self.core
+        if not obs.blocked:
+            self.visits[obs.cell] += 1
+        core.observe(obs)
+        if core.declares:
+            choice = core.found_choice()
+        else:
+            descent_costs(core.logw, core.params.beta, core.model.dist_m, core.next_state,
+                          obs.cell, self._cost)
+            best, best_a = np.inf, -1
+            for a in range(8):
+                t = int(core.next_state[obs.cell, a])
+                if t >= 0:
+                    c = self._cost[a] + self.tabu_m * self.visits[t]
+                    if c < best:
+                        best, best_a = c, a
+            choice = (Choice("move", best_a) if best_a >= 0 else
                       Choice("give_up", reason="no move allowed from this cell"))
         self.decision_s.append(time.perf_counter() - t0)
         return choice

@@ -8,9 +8,9 @@ personality pairs must find the victim (declared within `search.found_radius_m` 
 on the truth) with 0 wall penetrations on the ground truth.
 
 Cases per searcher: `q` (a policy trained here by `companion train MISSION --victims random`,
-flown with `--policy g.npz`), `sa_infotaxis` and `infotaxis` (`--searcher KIND`); each is
-skipped, saying so, while its kind is not in `companion.search.factory.SEARCHER_KINDS`, and
-plain infotaxis, the baseline, is an expected failure (see METHODS). Run:
+flown with `--policy g.npz`), `descent` and `sa_infotaxis` (`--searcher KIND`); each is
+skipped, saying so, while its kind is not in `companion.search.factory.SEARCHER_KINDS`; plain
+infotaxis, the baseline, is left to the benchmark (see METHODS). Run:
 
     PYTHONPATH=$PWD python -m pytest -q -rs tests/flight/test_e2e_unknown.py
 """
@@ -74,6 +74,7 @@ def random_victims_policy(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 METHODS = [pytest.param("q", marks=_needs("q"), id="q"),
+           pytest.param("descent", marks=_needs("descent"), id="descent"),
            pytest.param("sa_infotaxis", marks=_needs("sa_infotaxis"), id="sa_infotaxis"),
            # Plain infotaxis, the baseline, is measured by bench/bench_search.py (26 % on the
            # paper plans, noisy) and not flown here: on 2026-12-16 it made a false find 8.6 m

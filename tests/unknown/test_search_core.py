@@ -92,9 +92,10 @@ def test_plan_model_is_rf_worlds_order_one_map(world) -> None:
     assert np.array_equal(again.pred_u8, model.pred_u8) and again.bias_db == model.bias_db
 
 
-def test_the_belief_concentrates_on_the_victim_it_hears(world) -> None:
+@pytest.mark.parametrize("kind", ["sa_infotaxis", "descent"])
+def test_the_belief_concentrates_on_the_victim_it_hears(world, kind: str) -> None:
     mission, plan, model, _c = world
-    s = make_searcher("sa_infotaxis", mission, plan=plan, cache_dir=str(world[3]))
+    s = make_searcher(kind, mission, plan=plan, cache_dir=str(world[3]))
     v = model.n_cand - 3
     cell = plan.start_cell
     s.reset(cell, 0.0, np.random.default_rng(0))
