@@ -120,7 +120,37 @@ class BeliefCore:
                                       f"{self.declare_m:g} m")
 
 
-class QSearcher:
+class _CountingSearcher:
+    """A belief searcher that counts its visits per cell and moves by `_move` (one decision:
+    fold the reading in, declare by the stop rule, else move)."""
+
+    core: BeliefCore
+
+    def reset(self, cell: int, heading_deg: float, rng: np.random.Generator) -> None:
+        self.core.reset()
+        self.decision_s: list[float] = []
+        self.visits = np.zeros(self.core.plan.n_cells, dtype=np.int64)
+
+    def decide(self, obs: Observed) -> Choice:
+        t0 = time.perf_counter()
+        core = self.core
+        if not obs.blocked:
+            self.visits[obs.cell] += 1
+        core.observe(obs)
+        if core.declares:
+            choice = core.found_choice()
+        else:
+            a = self._move(obs)
+            choice = (Choice("move", a) if a >= 0 else
+                      Choice("give_up", reason="no move allowed from this cell"))
+        self.decision_s.append(time.perf_counter() - t0)
+        return choice
+
+    def _move(self, obs: Observed) -> int:
+        raise NotImplementedError
+
+
+class QSearcher(_CountingSearcher):
     """The Q-policy over the belief (or reactive) state: a `Searcher`."""
 
     def __init__(self, *, plan: KnownPlan, model: PlanModel, q: NDArray[np.floating],
@@ -134,35 +164,19 @@ class QSearcher:
         self.q = np.asarray(q, dtype=np.float64)
         self.encoder = encoder
         self.threshold = threshold_dbm
-        self.decision_s: list[float] = []
-
-    def reset(self, cell: int, heading_deg: float, rng: np.random.Generator) -> None:
-        self.core.reset()
         self.decision_s = []
-        self.visits = np.zeros(self.core.plan.n_cells, dtype=np.int64)
 
-    def decide(self, obs: Observed) -> Choice:
-        t0 = time.perf_counter()
+    def _move(self, obs: Observed) -> int:
         core = self.core
-        if not obs.blocked:
-            self.visits[obs.cell] += 1
-        core.observe(obs)
-        if core.declares:
-            choice = core.found_choice()
-        else:
-            state = core.state
-            if self.encoder == "reactive":
-                z = math.nan if obs.rss_dbm is None else obs.rss_dbm
-                state = encode_reactive(z, self.threshold, core.rising,
-                                        core.heading_index(obs.heading_deg), obs.blocked)
-            a = choose(self.q, state, core.next_state, obs.cell, self.visits, self.tabu)
-            choice = (Choice("move", a) if a >= 0 else
-                      Choice("give_up", reason="no move allowed from this cell"))
-        self.decision_s.append(time.perf_counter() - t0)
-        return choice
+        state = core.state
+        if self.encoder == "reactive":
+            z = math.nan if obs.rss_dbm is None else obs.rss_dbm
+            state = encode_reactive(z, self.threshold, core.rising,
+                                    core.heading_index(obs.heading_deg), obs.blocked)
+        return int(choose(self.q, state, core.next_state, obs.cell, self.visits, self.tabu))
 
 
-class DescentSearcher:
+class DescentSearcher(_CountingSearcher):
     """Descent of the posterior-expected path distance (a `Searcher`; module docstring)."""
 
     def __init__(self, *, plan: KnownPlan, model: PlanModel, params: BeliefParams,
@@ -172,35 +186,20 @@ class DescentSearcher:
         self.core = BeliefCore(plan=plan, model=model, params=params,
                                sensitivity_dbm=sensitivity_dbm, threshold_dbm=threshold_dbm)
         self._cost = np.empty(9)
-        self.decision_s: list[float] = []
-
-    def reset(self, cell: int, heading_deg: float, rng: np.random.Generator) -> None:
-        self.core.reset()
         self.decision_s = []
-        self.visits = np.zeros(self.core.plan.n_cells, dtype=np.int64)
 
-    def decide(self, obs: Observed) -> Choice:
-        t0 = time.perf_counter()
+    def _move(self, obs: Observed) -> int:
         core = self.core
-        if not obs.blocked:
-            self.visits[obs.cell] += 1
-        core.observe(obs)
-        if core.declares:
-            choice = core.found_choice()
-        else:
-            descent_costs(core.logw, core.params.beta, core.model.dist_m, core.next_state,
-                          obs.cell, self._cost)
-            best, best_a = np.inf, -1
-            for a in range(8):
-                t = int(core.next_state[obs.cell, a])
-                if t >= 0:
-                    c = self._cost[a] + self.tabu_m * self.visits[t]
-                    if c < best:
-                        best, best_a = c, a
-            choice = (Choice("move", best_a) if best_a >= 0 else
-                      Choice("give_up", reason="no move allowed from this cell"))
-        self.decision_s.append(time.perf_counter() - t0)
-        return choice
+        descent_costs(core.logw, core.params.beta, core.model.dist_m, core.next_state,
+                      obs.cell, self._cost)
+        best, best_a = np.inf, -1
+        for a in range(8):
+            t = int(core.next_state[obs.cell, a])
+            if t >= 0:
+                c = self._cost[a] + self.tabu_m * self.visits[t]
+                if c < best:
+                    best, best_a = c, a
+        return best_a
 
 
 class InfotaxisSearcher:
