@@ -76,12 +76,12 @@ def encode_reactive(z: float, threshold_dbm: float, rising: bool, heading: int,
 
 @numba.njit(cache=True)
 def descent_costs(logw: np.ndarray, beta: float, dist_m: np.ndarray, next_state: np.ndarray,
-                  cell: int, acc: np.ndarray) -> float:
+                  cell: int, acc: np.ndarray) -> None:
     """acc[a] = the expected path distance (m) to the victim from the cell move a leads to,
     under the posterior tempered by `beta` (weights exp(beta log w); beta > 1 leans toward the
     likeliest hypotheses); acc[8] from `cell` itself; inf for a move the plan refuses.
-    Returns the weights' sum. Hypotheses whose tempered weight is below e^-30 of the best are
-    skipped (`belief_update` keeps the best at 0)."""
+    Hypotheses whose tempered weight is below e^-30 of the best are skipped (`belief_update`
+    keeps the best at 0)."""
     for a in range(9):
         acc[a] = 0.0
     total = 0.0
@@ -99,7 +99,6 @@ def descent_costs(logw: np.ndarray, beta: float, dist_m: np.ndarray, next_state:
                 acc[a] += w * min(row[t], 1e4)
     for a in range(9):
         acc[a] = acc[a] / total if a == 8 or next_state[cell, a] >= 0 else np.inf
-    return total
 
 
 @numba.njit(cache=True)
