@@ -4,9 +4,21 @@ A rescue team has the building's drawings and knows the phone's band and power, 
 lies. The plan model is the prediction a searcher compares its readings with: for every
 candidate victim cell v (the free cells reachable from the start) and every drone cell d and
 receiver heading h, the mean RSS `pred[d, h, v]` of rf_world's fast engine at order 1
-(walls, antennas, one bounce), shifted by a calibrated `bias_db`, the median difference between
-the mission's own reflection order and order 1 on a few victims. Shadowing, fading and noise
-are not in it: the belief treats them as model error (`companion.search.belief`).
+(walls, antennas, one bounce), calibrated on a few victims against the mission's own
+reflection order:
+
+- a diffuse floor (`diffuse_floor`): a directional receiver facing away from the phone hears
+  the power scattered in from every side, which one bounce leaves out. Order 1 puts such a
+  reading up to the front-to-back ratio (30 dB) below the best heading; the higher orders and
+  Sionna RT put it far less (measured: the error grows with that gap, to +4 dB against our
+  order 2 and +8 dB against Sionna RT). The floor adds `10^(diffuse_db / 10)` times the
+  best heading's power (mW) at each (cell, victim), with `diffuse_db` the value of
+  `DIFFUSE_GRID_DB` that fits the mission's order best (least RMSE after the bias), or none
+  where no value beats none;
+- then `bias_db`, the median difference left.
+
+Shadowing, fading and noise are not in it: the belief treats them as model error
+(`companion.search.belief`).
 
 Readings are stored as uint8 in `STEP_DB` steps above `floor_dbm` (the receiver's sensitivity
 minus a margin; "no signal" is 0), so a 2,700-cell plan takes 60 MB. It also keeps the
@@ -39,11 +51,14 @@ from rf_world.maps import default_cache_dir
 from rf_world.mission import Mission
 from rf_world.radio.scene import RadioScene
 
-__all__ = ["MODEL_VERSION", "STEP_DB", "PlanModel", "plan_model_for", "plan_model_key"]
+__all__ = ["DIFFUSE_GRID_DB", "MODEL_VERSION", "STEP_DB", "PlanModel", "diffuse_floor",
+           "plan_model_for", "plan_model_key"]
 
-MODEL_VERSION = 1
+MODEL_VERSION = 2
 STEP_DB = 0.5
 _CALIBRATION_VICTIMS = 6
+DIFFUSE_GRID_DB: tuple[float, ...] = tuple(-35.0 + 2.5 * k for k in range(9))
+"""The diffuse floors tried (dB below the best heading's power): -35 to -15."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -108,6 +123,47 @@ def _predict(args: tuple[Mission, NDArray[np.float64], NDArray[np.float64], int,
     return out
 
 
+def diffuse_floor(codes: NDArray[np.uint8], floor_dbm: float,
+                  diffuse_db: float | None) -> NDArray[np.uint8]:
+    """`codes` [S, H, ...] with the diffuse floor: at every cell (axis 0) and victim (the axes
+    after the headings), each heading's power P_h (mW) becomes P_h + 10^(diffuse_db / 10) x
+    max_h P_h, coded again. Code 0 (below the floor) counts as no power. None: unchanged."""
+    if diffuse_db is None:
+        return codes
+    frac = 10.0 ** (diffuse_db / 10.0)
+    out = np.empty_like(codes)
+    for s0 in range(0, codes.shape[0], 128):
+        c = codes[s0:s0 + 128].astype(np.float32)
+        mw = np.where(c > 0, 10.0 ** ((floor_dbm + c * STEP_DB) / 10.0), 0.0)
+        mw = mw + frac * mw.max(axis=1, keepdims=True)
+        with np.errstate(divide="ignore"):
+            dbm = 10.0 * np.log10(mw)
+        out[s0:s0 + 128] = _encode(np.where(mw > 0, dbm, np.nan), floor_dbm)
+    return out
+
+
+def _calibrate(full: NDArray[np.uint8], order1: NDArray[np.uint8], floor_dbm: float,
+               directional: bool) -> tuple[float | None, float, dict[str, float]]:
+    """The diffuse floor and the bias that fit `full` (the mission's order, [n, S, H]) from
+    `order1` (the same victims at order 1, [S, H, n]): (diffuse_db, bias_db, RMSE by
+    choice). The cells compared are those both put above the floor."""
+    both = (full > 0) & (order1.transpose(2, 0, 1) > 0)
+    tries: list[float | None] = [None, *DIFFUSE_GRID_DB] if directional else [None]
+    fits: dict[str, float] = {}
+    best: tuple[float, float | None, float] = (np.inf, None, 0.0)
+    for d in tries:
+        model = diffuse_floor(order1, floor_dbm, d).transpose(2, 0, 1)
+        diff = (full.astype(np.float64) - model)[both] * STEP_DB
+        if diff.size == 0:
+            return None, 0.0, fits
+        bias = float(np.median(diff))
+        rmse = float(np.sqrt(np.mean((diff - bias) ** 2)))
+        fits["none" if d is None else f"{d:g}"] = round(rmse, 3)
+        if rmse < best[0] - 1e-9:
+            best = (rmse, d, bias)
+    return best[1], best[2], fits
+
+
 def _encode(rss: NDArray[np.float64], floor: float) -> NDArray[np.uint8]:
     code = np.rint((np.nan_to_num(rss, nan=floor) - floor) / STEP_DB)
     return np.clip(code, 0, 255).astype(np.uint8)
@@ -147,17 +203,18 @@ def _build(mission: Mission, plan: KnownPlan, *, workers: int, progress: bool) -
     if bar is not None:
         bar.close()
     bias = 0.0
+    diffuse: float | None = None
+    fits: dict[str, float] = {}
     if order != 1:
         rng = np.random.default_rng(0)
         pick = rng.choice(len(cand), size=min(_CALIBRATION_VICTIMS, len(cand)), replace=False)
         full = _predict((mission, plan.xy[cand[pick]], points, order, floor))
-        diffs = [(full[i].astype(float) - pred[:, :, j].astype(float))[
-            (full[i] > 0) & (pred[:, :, j] > 0)] for i, j in enumerate(pick)]
-        both = np.concatenate(diffs)
-        bias = float(np.median(both) * STEP_DB) if both.size else 0.0
+        diffuse, bias, fits = _calibrate(full, pred[:, :, pick], floor, pred.shape[1] > 1)
+        pred = diffuse_floor(pred, floor, diffuse)
     dist = all_path_lengths(plan.next_state, plan.step_m, cand)
     meta = {"version": MODEL_VERSION, "mission": mission.name, "key": plan_model_key(mission),
             "reflections_model": 1, "reflections_mission": order, "bias_db": bias,
+            "diffuse_db": diffuse, "calibration_rmse_db": fits,
             "floor_dbm": floor, "step_db": STEP_DB, "n_cand": int(len(cand))}
     return PlanModel(pred_u8=pred, floor_dbm=floor, bias_db=bias, cand=cand,
                      dist_m=dist, meta=meta)

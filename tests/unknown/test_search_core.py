@@ -15,7 +15,7 @@ from companion.search.api import Observed
 from companion.search.factory import make_searcher
 from companion.search.features import descent_move, push_reading
 from companion.search.levels import found_threshold
-from companion.search.model import STEP_DB, plan_model_for
+from companion.search.model import DIFFUSE_GRID_DB, STEP_DB, diffuse_floor, plan_model_for
 from companion.search.paths import all_path_lengths
 from companion.search.plan import KnownPlan
 from companion.search.training import (
@@ -74,22 +74,65 @@ def test_paths_equal_the_plans_dijkstra(world) -> None:
         assert np.allclose(fast[k][both], ref[both], atol=1e-4)
 
 
-def test_plan_model_is_rf_worlds_order_one_map(world) -> None:
-    mission, plan, model, cache = world
-    j = model.n_cand // 2
-    xy = plan.xy[model.cand[j]]
-    ref = compute_map(mission.with_changes(victim={"position": [float(xy[0]), float(xy[1])]},
-                                           radio={"reflections": 1}))
-    want = ref.rss_dbm.reshape(ref.rss_dbm.shape[0], -1)
+def _model_layers(plan: KnownPlan, model, j: int) -> np.ndarray:
+    """[H, S] the plan model's dBm (bias removed) for candidate j."""
     got = np.stack([model.pred_dbm(c, h) for c in range(plan.n_cells)
                     for h in range(model.n_headings)]).reshape(plan.n_cells, -1, model.n_cand)
-    got = got[:, :, j].T - model.bias_db
-    ok = np.isfinite(want) & (want > model.floor_dbm + 1)
-    assert ok.sum() > 100
-    assert np.max(np.abs(got[ok] - want[ok])) <= STEP_DB / 2 + 1e-4
+    return got[:, :, j].T - model.bias_db
+
+
+def _victim_map(mission: Mission, plan: KnownPlan, model, j: int, order: int) -> np.ndarray:
+    xy = plan.xy[model.cand[j]]
+    ref = compute_map(mission.with_changes(victim={"position": [float(xy[0]), float(xy[1])]},
+                                           radio={"reflections": order}))
+    return ref.rss_dbm.reshape(ref.rss_dbm.shape[0], -1)
+
+
+def test_plan_model_is_rf_worlds_order_one_map_with_its_diffuse_floor(world) -> None:
+    """The model equals rf_world's order-1 map with the floor added by the textbook formula,
+    P_h + 10^(d / 10) max_h P_h in mW, at every heading of a directional receiver."""
+    mission, plan, model, cache = world
+    d = model.meta["diffuse_db"]
+    assert d in DIFFUSE_GRID_DB  # order 2 is not order 1: some floor fits better than none
+    j = model.n_cand // 2
+    order1 = _victim_map(mission, plan, model, j, 1)
+    mw = 10.0 ** (np.nan_to_num(order1, nan=-400.0) / 10.0)
+    want = 10.0 * np.log10(mw + 10.0 ** (d / 10.0) * mw.max(axis=0, keepdims=True))
+    got = _model_layers(plan, model, j)
+    ok = np.isfinite(order1) & (order1 > model.floor_dbm + 1)
+    assert ok.sum() > 100 and np.any(want[ok] - order1[ok] > 1.0)  # the floor lifts some
+    # two roundings to the code step: the order-1 map, then the floor
+    assert np.max(np.abs(got[ok] - want[ok])) <= STEP_DB + 1e-4
     # cached: a second call loads the same arrays
     again = plan_model_for(mission, cache_dir=cache)
     assert np.array_equal(again.pred_u8, model.pred_u8) and again.bias_db == model.bias_db
+
+
+def test_the_diffuse_floor_fits_a_victim_it_was_not_calibrated_on(world) -> None:
+    """Against the mission's own order (2), the calibrated model errs less than order 1 with
+    a constant bias, on a victim outside the calibration set."""
+    mission, plan, model, _c = world
+    calibrated = set(np.random.default_rng(0).choice(model.n_cand, size=6, replace=False))
+    j = next(k for k in range(model.n_cand // 3, model.n_cand) if k not in calibrated)
+    order2 = _victim_map(mission, plan, model, j, 2)
+    order1 = _victim_map(mission, plan, model, j, 1)
+    got = _model_layers(plan, model, j)
+    ok = np.isfinite(order1) & (order1 > model.floor_dbm + 1) & np.isfinite(order2)
+
+    def rmse(pred: np.ndarray) -> float:
+        diff = order2[ok] - pred[ok]
+        return float(np.sqrt(np.mean((diff - np.median(diff)) ** 2)))
+
+    assert rmse(got) < rmse(order1) - 0.1
+
+
+def test_diffuse_floor_of_none_is_no_change_and_no_signal_stays_where_all_headings_are() -> None:
+    codes = np.array([[[0, 60], [0, 100]], [[0, 0], [0, 0]]], dtype=np.uint8)  # [S2, H2, V2]
+    assert diffuse_floor(codes, -110.0, None) is codes
+    out = diffuse_floor(codes, -110.0, -20.0)
+    assert np.all(out[:, :, 0] == 0) and np.all(out[1] == 0)  # nothing heard anywhere
+    # heading 0 of victim 1: 40 codes (20 dB) under heading 1, at the floor, lifts by 10 log10(1 + 1) = 3 dB
+    assert out[0, 0, 1] == 60 + 6 and out[0, 1, 1] == 100
 
 
 @pytest.mark.parametrize("kind", ["sa_infotaxis", "descent"])
