@@ -41,7 +41,7 @@ from companion.evaluation.unknown import draw_victims  # noqa: E402
 from companion.search.model import STEP_DB, _predict, plan_model_for  # noqa: E402
 from companion.search.plan import KnownPlan  # noqa: E402
 from rf_world.engines import check_engine, engine_settings  # noqa: E402
-from rf_world.mission import load_mission  # noqa: E402
+from rf_world.mission import Mission, load_mission  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 GAP_BINS_DB = (0.0, 3.0, 6.0, 10.0, 15.0, 20.0, 30.0, 100.0)
@@ -56,8 +56,8 @@ def _stats(err: list[NDArray[np.float64]]) -> dict[str, float]:
             "rmse_db": float(np.sqrt(np.mean(e ** 2)))}
 
 
-def bench_plan(path: Path, args: argparse.Namespace) -> dict[str, Any]:
-    mission = load_mission(path)
+def bench_plan(mission: Mission, args: argparse.Namespace) -> dict[str, Any]:
+    """The tables of one plan (`args`: victims, seed, engines, orders)."""
     plan = KnownPlan.of(mission)
     model = plan_model_for(mission, plan=plan)
     victims = draw_victims(plan, args.victims, np.random.default_rng(args.seed))
@@ -142,7 +142,7 @@ def main() -> int:
     results = []
     for p in args.plans.split(","):
         path = Path(p) if Path(p).is_absolute() else REPO / p
-        r = bench_plan(path, args)
+        r = bench_plan(load_mission(path), args)
         results.append(r)
         for e in args.engines:
             print(_table(r, e) + "\n", flush=True)

@@ -126,12 +126,37 @@ def test_the_diffuse_floor_fits_a_victim_it_was_not_calibrated_on(world) -> None
     assert rmse(got) < rmse(order1) - 0.1
 
 
+def test_bench_plan_model_finds_the_floor_flattens_the_error_over_heading_gaps(
+        world, monkeypatch: pytest.MonkeyPatch) -> None:
+    """bench/bench_plan_model.py on the two rooms, world = our engine at the mission's order:
+    every compared cell falls in one gap bin, and the plan model errs less than order 1 with a
+    constant bias, over all cells and in its worst bin."""
+    import argparse
+    import importlib.util
+
+    mission, _plan, _model, cache = world
+    monkeypatch.setenv("SAR_CACHE_DIR", str(cache))
+    spec = importlib.util.spec_from_file_location("bench_plan_model",
+                                                  ROOT / "bench" / "bench_plan_model.py")
+    assert spec is not None and spec.loader is not None
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    out = bench.bench_plan(mission, argparse.Namespace(victims=3, seed=0, engines=["fast"],
+                                                       orders=["mission"]))
+    fast = out["engines"]["fast"]
+    assert sum(b["order 1"]["n"] for b in fast["bins"]) == fast["all"]["order 1"]["n"] > 100
+    assert fast["all"]["plan model"]["rmse_db"] < fast["all"]["no floor"]["rmse_db"]
+    worst = max(abs(b["no floor"]["mean_db"]) for b in fast["bins"] if b["order 1"]["n"])
+    assert max(abs(b["plan model"]["mean_db"]) for b in fast["bins"]
+               if b["order 1"]["n"]) < worst
+
+
 def test_diffuse_floor_of_none_is_no_change_and_no_signal_stays_where_all_headings_are() -> None:
     codes = np.array([[[0, 60], [0, 100]], [[0, 0], [0, 0]]], dtype=np.uint8)  # [S2, H2, V2]
     assert diffuse_floor(codes, -110.0, None) is codes
     out = diffuse_floor(codes, -110.0, -20.0)
     assert np.all(out[:, :, 0] == 0) and np.all(out[1] == 0)  # nothing heard anywhere
-    # heading 0 of victim 1: 40 codes (20 dB) under heading 1, at the floor, lifts by 10 log10(1 + 1) = 3 dB
+    # heading 0 of victim 1: 40 codes (20 dB) under heading 1, at the floor: +10 log10(2) = 3 dB
     assert out[0, 0, 1] == 60 + 6 and out[0, 1, 1] == 100
 
 
