@@ -9,17 +9,30 @@ sleeps that "let things settle".
 from __future__ import annotations
 
 import asyncio
+import importlib.util
 import shutil
 import socket
 import sys
 import time
 from collections.abc import Awaitable, Callable
 from pathlib import Path
+from types import ModuleType
 
-__all__ = ["PY", "REPO", "console_script", "free_port", "wait_until", "wait_until_async"]
+__all__ = ["PY", "REPO", "console_script", "free_port", "load_bench", "wait_until",
+           "wait_until_async"]
 
 REPO = Path(__file__).resolve().parents[1]
 PY = sys.executable
+
+
+def load_bench(name: str) -> ModuleType:
+    """bench/NAME.py as a module (bench/ holds scripts, not a package)."""
+    spec = importlib.util.spec_from_file_location(name, REPO / "bench" / f"{name}.py")
+    if spec is None or spec.loader is None:
+        raise FileNotFoundError(f"no benchmark bench/{name}.py under {REPO}")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 
 def console_script(name: str) -> str:

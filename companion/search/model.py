@@ -148,14 +148,14 @@ def _calibrate(full: NDArray[np.uint8], order1: NDArray[np.uint8], floor_dbm: fl
     `order1` (the same victims at order 1, [S, H, n]): (diffuse_db, bias_db, RMSE by
     choice). The cells compared are those both put above the floor."""
     both = (full > 0) & (order1.transpose(2, 0, 1) > 0)
-    tries: list[float | None] = [None, *DIFFUSE_GRID_DB] if directional else [None]
     fits: dict[str, float] = {}
+    if not both.any():
+        return None, 0.0, fits
+    tries: list[float | None] = [None, *DIFFUSE_GRID_DB] if directional else [None]
     best: tuple[float, float | None, float] = (np.inf, None, 0.0)
     for d in tries:
         model = diffuse_floor(order1, floor_dbm, d).transpose(2, 0, 1)
         diff = (full.astype(np.float64) - model)[both] * STEP_DB
-        if diff.size == 0:
-            return None, 0.0, fits
         bias = float(np.median(diff))
         rmse = float(np.sqrt(np.mean((diff - bias) ** 2)))
         fits["none" if d is None else f"{d:g}"] = round(rmse, 3)

@@ -192,14 +192,9 @@ class DescentSearcher(_CountingSearcher):
         core = self.core
         descent_costs(core.logw, core.params.beta, core.model.dist_m, core.next_state,
                       obs.cell, self._cost)
-        best, best_a = np.inf, -1
-        for a in range(8):
-            t = int(core.next_state[obs.cell, a])
-            if t >= 0:
-                c = self._cost[a] + self.tabu_m * self.visits[t]
-                if c < best:
-                    best, best_a = c, a
-        return best_a
+        # the least cost plus tabu_m per earlier visit: the kernel's greedy choice on -cost
+        return int(choose(-self._cost[None, :8], 0, core.next_state, obs.cell, self.visits,
+                          self.tabu_m))
 
 
 class InfotaxisSearcher:

@@ -2,33 +2,21 @@
 
 from __future__ import annotations
 
-import importlib.util
 import math
-from types import ModuleType
 
 import numpy as np
 import pytest
 from rf_support import small_mission
-from testkit import REPO
+from testkit import load_bench
 
 from rf_world.maps import compute_map
-
-
-def load_bench() -> ModuleType:
-    """bench/bench_fidelity.py as a module (bench/ is scripts, not a package)."""
-    spec = importlib.util.spec_from_file_location("bench_fidelity",
-                                                  REPO / "bench" / "bench_fidelity.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def test_point_map_no_signal_cells_are_floored_at_the_sensitivity() -> None:
     """Regression: a point map stores NaN below the sensitivity, and `agreement` floored with
     `np.maximum`, which keeps a NaN, so every point figure of a plan came out NaN. The figures
     must equal those of the same cells with the NaN set to the sensitivity by hand."""
-    bench = load_bench()
+    bench = load_bench("bench_fidelity")
     room = small_mission()
     # A sensitivity at the median of the direct-path map leaves about half its cells without
     # signal; the order-2 map, stronger, reaches it in some of those and not in others.

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from testkit import load_bench
 
 from companion.search.api import Observed
 from companion.search.factory import make_searcher
@@ -132,15 +133,10 @@ def test_bench_plan_model_finds_the_floor_flattens_the_error_over_heading_gaps(
     every compared cell falls in one gap bin, and the plan model errs less than order 1 with a
     constant bias, over all cells and in its worst bin."""
     import argparse
-    import importlib.util
 
     mission, _plan, _model, cache = world
     monkeypatch.setenv("SAR_CACHE_DIR", str(cache))
-    spec = importlib.util.spec_from_file_location("bench_plan_model",
-                                                  ROOT / "bench" / "bench_plan_model.py")
-    assert spec is not None and spec.loader is not None
-    bench = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(bench)
+    bench = load_bench("bench_plan_model")
     out = bench.bench_plan(mission, argparse.Namespace(victims=3, seed=0, engines=["fast"],
                                                        orders=["mission"]))
     fast = out["engines"]["fast"]
