@@ -10,13 +10,12 @@ import argparse
 import asyncio
 import json
 import logging
-import math
 import signal
 import sys
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
+from companion.flight.flyer import FlownSearcher, what_flies
 from companion.flight.link import BACKENDS, SIGNING_UNSUPPORTED, open_link
 from companion.flight.mavwire import LinkUrl
 from companion.flight.mission_file import FlightMission, MissionFileError
@@ -24,8 +23,7 @@ from companion.flight.mqtt import BrokerUrl, Reporter
 from companion.flight.mqtt_auth import MqttAuth, add_mqtt_auth_args, mqtt_auth
 from companion.flight.rss import RssInput
 from companion.flight.runner import Flight, FlightOptions, FlightResult
-from companion.flight.searchers import FlownSearcher, build_searcher, policy_victims
-from companion.policy import GridMeta, Policy, PolicyError, PolicyExpectation, load_policy
+from companion.policy import PolicyError
 from sar_common.logs import configure_logging
 from sar_common.mav.signing import SigningKey, SigningKeyError
 from sar_common.zenoh import DEFAULT_UAV, add_zenoh_args, open_session, rss_key
@@ -123,7 +121,8 @@ def run(args: argparse.Namespace) -> int:
     log = logging.getLogger("companion.fly")
     try:
         mission = FlightMission.load(args.mission) if args.mission else None
-        flyer = _what_flies(args, mission)
+        flyer = what_flies(policy=args.policy, searcher=args.searcher,
+                           mission_path=args.mission, mission=mission)
         options = _options(args, mission)
         broker = BrokerUrl.parse(args.mqtt)
         auth = mqtt_auth(args, broker)
@@ -158,44 +157,7 @@ def run(args: argparse.Namespace) -> int:
     return result.exit_code
 
 
-@dataclass(frozen=True)
-class _Flyer:
-    """What flies: a cell policy or a searcher, and the grid either navigates."""
-
-    grid: GridMeta
-    policy: Policy | None = None
-    searcher: FlownSearcher | None = None
-
-    def describe(self, args: argparse.Namespace) -> str:
-        if self.searcher is not None:
-            return (f"searcher {self.searcher.label} on the plan of {args.mission} "
-                    f"({self.searcher.n_cells} free cells)")
-        assert self.policy is not None  # noqa: S101 - one of the two, by construction
-        return (f"policy {args.policy} (mission {self.policy.meta.mission_name}, "
-                f"{self.policy.grid.n_states} states)")
-
-
-def _what_flies(args: argparse.Namespace, mission: FlightMission | None) -> _Flyer:
-    """The policy or searcher of `--policy`/`--searcher`; ValueError or PolicyError."""
-    kind = args.searcher
-    if kind is None and args.policy is None:
-        raise ValueError("give --policy q.npz or --searcher KIND")
-    if kind is None and policy_victims(args.policy) == "random":
-        kind = "q"  # a policy trained over random victims searches; it is the q searcher
-    if kind is None:
-        expect = None
-        if mission is not None:
-            expect = PolicyExpectation(mission_name=mission.name, grid=mission.grid())
-        policy = load_policy(args.policy, expect)
-        return _Flyer(grid=policy.grid, policy=policy)
-    if mission is None:
-        flag = "--searcher" if args.searcher else f"--policy {args.policy} (victims: random)"
-        raise ValueError(f"{flag}: needs --mission, the building's plan it searches")
-    flown = build_searcher(kind, args.mission, policy=args.policy, expect_grid=mission.grid())
-    return _Flyer(grid=flown.grid, searcher=flown)
-
-
-async def _fly(args: argparse.Namespace, flyer: _Flyer, mission: FlightMission | None,
+async def _fly(args: argparse.Namespace, flyer: FlownSearcher, mission: FlightMission | None,
                options: FlightOptions, broker: BrokerUrl, auth: MqttAuth, out: Path,
                log: logging.Logger, signing: SigningKey | None
                ) -> tuple[FlightResult, dict[str, int]]:
@@ -206,20 +168,16 @@ async def _fly(args: argparse.Namespace, flyer: _Flyer, mission: FlightMission |
     rss = RssInput(session, rss_key(args.uav), loop=asyncio.get_running_loop(), logger=log)
     rss.start()
     log.info("companion fly: %s, backend %s, link %s, RSS %s, MQTT %s; log in %s",
-             flyer.describe(args), args.backend, args.link, rss_key(args.uav), broker, out)
+             flyer.label, args.backend, args.link, rss_key(args.uav), broker, out)
     loop = asyncio.get_running_loop()
     main_task = asyncio.current_task()
     try:
         async with Reporter(url=broker, uav=args.uav, logger=log, password=auth.password,
                             tls_context=auth.tls_context) as reporter:
             await link.open()
-            searcher = flyer.searcher
-            flight = Flight(policy=flyer.policy,
-                            searcher=None if searcher is None else searcher.searcher,
-                            grid=flyer.grid,
-                            threshold_dbm=math.nan if searcher is None else
-                            searcher.threshold_dbm,
-                            link=link, rss=rss, reporter=reporter, options=options, logger=log,
+            flight = Flight(searcher=flyer.searcher, grid=flyer.grid,
+                            threshold_dbm=flyer.threshold_dbm, link=link, rss=rss,
+                            reporter=reporter, options=options, logger=log,
                             log_path=out / "flight.jsonl", mission=mission)
 
             def on_signal(signum: signal.Signals) -> None:

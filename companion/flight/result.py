@@ -9,7 +9,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from companion.flight.search import SearchProgress
+from companion.search.cell import SearchProgress
 
 __all__ = ["FlightResult", "Outcome", "SearchEnded", "Tally"]
 
@@ -31,7 +31,7 @@ class FlightResult:
     """The flown path as plan (x, y) metres: the cell centre the search began at, then every
     cell centre reached, in order."""
     searcher: str | None = None
-    """The searcher flown (`greedy`, `q`, `infotaxis`, ...); None for a cell policy."""
+    """The searcher flown (`cell` for a cell policy, `greedy`, `q_descent`, ...)."""
     estimate_xy: tuple[float, float] | None = None
     rss_dbm: float | None = None
     threshold_dbm: float = math.nan

@@ -5,8 +5,8 @@ RSS input, the MQTT reporter and the flight log. It is put together from one par
 
 - `FlightRecorder` (recorder.py): the flight log, status, events and telemetry to the ground;
 - `Pilot` (pilot.py): take-off, position control, one setpoint at a time, judged by the motion;
-- `SearchLoop` (search_loop.py): reading, pure decision (`search.next_decision`), move; or
-  `SearcherLoop` (searcher_loop.py): the same for any `companion.search.Searcher`;
+- `SearchLoop` (search_loop.py): reading, decision, move, for any `companion.search.Searcher`
+  (a cell policy is one: `companion.search.cell.CellPolicySearcher`);
 - `RssFailsafe` (rss_failsafe.py): fresh readings; hold, resume or land when they stop;
 - `Supervisor` (supervisor.py): the search under watch of operator commands and the link;
 - `Finishers` (finishers.py): land, return to launch, hover;
@@ -23,7 +23,6 @@ import logging
 import math
 import time
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -37,46 +36,27 @@ from companion.flight.recorder import FlightRecorder
 from companion.flight.result import FlightResult, Outcome, Tally
 from companion.flight.rss import RssInput
 from companion.flight.rss_failsafe import RssFailsafe
-from companion.flight.search import next_decision
-from companion.flight.search_loop import DecisionStep, SearchLoop
-from companion.flight.supervisor import RestartableSearch, Supervisor
-from companion.policy import GridMeta, Policy
-
-if TYPE_CHECKING:
-    from companion.search.api import Searcher
+from companion.flight.search_loop import SearchLoop
+from companion.flight.supervisor import Supervisor
+from companion.policy import GridMeta
+from companion.search.api import Searcher
 
 __all__ = ["Flight", "FlightOptions", "FlightResult", "Outcome"]
 
 
 class Flight:
-    """One flight of a cell policy or a searcher over a link, with RSS from Zenoh and reports
-    to MQTT.
+    """One flight of a searcher over a link, with RSS from Zenoh and reports to MQTT.
 
-    Give either `policy` (a cell policy, flown by `SearchLoop` with the decision step `decide`,
-    default `next_decision`) or `searcher` with the `grid` it navigates (flown by
-    `SearcherLoop`; `threshold_dbm` is only reported). `rng` draws the cell policy's
-    replacement of a move a wall stopped, or is the searcher's (default: seeded with
-    `options.seed`).
+    `searcher` (a cell policy is one: `companion.search.cell.CellPolicySearcher`) navigates
+    `grid`; `threshold_dbm` is only reported (the searcher decides when it has found the
+    victim). `rng` is the searcher's (default: seeded with `options.seed`).
     """
 
     def __init__(self, *, link: Link, rss: RssInput, reporter: Reporter,
-                 options: FlightOptions, logger: logging.Logger, policy: Policy | None = None,
-                 searcher: Searcher | None = None, grid: GridMeta | None = None,
-                 threshold_dbm: float = math.nan, log_path: Path | None = None,
-                 mission: FlightMission | None = None, rng: np.random.Generator | None = None,
-                 decide: DecisionStep = next_decision) -> None:
-        if (policy is None) == (searcher is None):
-            raise ValueError("a flight flies either a policy or a searcher, not both or none")
-        if searcher is not None and grid is None:
-            raise ValueError("a searcher's flight needs the grid it navigates")
-        if policy is not None:
-            if grid is not None and grid.differences(policy.grid):
-                raise ValueError("grid: the policy's grid differs: "
-                                 + "; ".join(grid.differences(policy.grid)))
-            grid = policy.grid
-            threshold_dbm = policy.meta.threshold_dbm
-        assert grid is not None  # noqa: S101 - for mypy: set on both branches above
-        self.policy = policy
+                 options: FlightOptions, logger: logging.Logger, searcher: Searcher,
+                 grid: GridMeta, threshold_dbm: float = math.nan,
+                 log_path: Path | None = None, mission: FlightMission | None = None,
+                 rng: np.random.Generator | None = None) -> None:
         self.searcher = searcher
         self.grid = grid
         self.link = link
@@ -97,20 +77,10 @@ class Flight:
                                         recorder=self.recorder, tally=self.tally,
                                         options=options, logger=logger)
         rng = np.random.default_rng(options.seed) if rng is None else rng
-        self.search: RestartableSearch
-        if policy is not None:
-            self.search = SearchLoop(
-                policy=policy, link=link, pilot=self.pilot, rss=self.rss_failsafe,
-                finishers=self.finishers, recorder=self.recorder, tally=self.tally,
-                options=options, logger=logger, rng=rng, decide=decide)
-        else:
-            assert searcher is not None  # noqa: S101 - for mypy: checked above
-            from companion.flight.searcher_loop import SearcherLoop  # only a searcher needs it
-
-            self.search = SearcherLoop(
-                searcher=searcher, grid=grid, link=link, pilot=self.pilot,
-                rss=self.rss_failsafe, finishers=self.finishers, recorder=self.recorder,
-                tally=self.tally, options=options, logger=logger, rng=rng)
+        self.search = SearchLoop(
+            searcher=searcher, grid=grid, link=link, pilot=self.pilot,
+            rss=self.rss_failsafe, finishers=self.finishers, recorder=self.recorder,
+            tally=self.tally, options=options, logger=logger, rng=rng)
         self.supervisor = Supervisor(
             search=self.search, link=link, pilot=self.pilot, rss=self.rss_failsafe,
             finishers=self.finishers, recorder=self.recorder, tally=self.tally,

@@ -1,9 +1,25 @@
-"""The search loop: a fresh reading, a decision, one grid move; again until a decision stops it.
+"""The search loop: the flight of any `companion.search.Searcher`, the cell policy included.
 
-It can be cancelled between any two awaits and started again from wherever the drone is: what
-it has done lives in the `Tally`, so a supervisor may interrupt it (operator, lost link) and
-resume it. The decision itself is the pure `DecisionStep` it is given (`next_decision` by
-default): this loop only flies what it decides and records what happened.
+One loop flies every searcher: the paper's cell policy (`companion.search.cell.
+CellPolicySearcher`) and the searchers for a victim nobody knows alike. It is made of the
+flight's parts (`Pilot`, `RssFailsafe`, `Finishers`, `FlightRecorder`, `Tally`); the
+`Supervisor` may cancel it between any two awaits (operator, lost link) and start it again from
+wherever the drone is: what it has done lives in the `Tally`. At its first start it resets the
+searcher at the drone's cell and heading; then, per arrival: a fresh reading (None, "no
+signal", is a reading like any other), `decide`, and either one grid move flown with the yaw of
+the action's heading, or the end of the search:
+
+- `found`: the `victim_found` event with the drone's plan (x, y) as the estimated position,
+  then the mission's `on_found`;
+- `give_up`, or a move asked for once `max_steps` moves have been flown: `search_failed`, land.
+
+A move the motion shows stopped short (a wall) is flown back to the cell's centre and reported
+to the searcher at the next decision as `blocked=True`, at the cell it is back in and with the
+refused action's heading. A move off the grid is refused the same way without being flown (the
+drone only turns to its heading). The heading told to the searcher is the one last commanded
+(the autopilot holds it within `yaw_tol_deg`), so a flight sees what the evaluation of the same
+searcher sees. Resumed after an interruption the searcher is not reset: it keeps what it learnt,
+is told the cell the drone is at, and, if it has one, its `resume(cell)` is called.
 """
 
 from __future__ import annotations
@@ -24,31 +40,18 @@ from companion.flight.recorder import FlightRecorder
 from companion.flight.result import FlightResult, SearchEnded, Tally
 from companion.flight.rss import RssReading
 from companion.flight.rss_failsafe import RssFailsafe
-from companion.flight.search import (
-    Decision,
-    LoopDetector,
-    SearchLimits,
-    SearchProgress,
-    next_decision,
-)
-from companion.policy import Observation, Policy
+from companion.policy import GridMeta
+from companion.search.api import Choice, Observed, Searcher
+from sar_common.actions import ACTION_NAMES, HEADINGS_DEG
 
-__all__ = ["DecisionStep", "SearchLoop", "recentre", "run_loop"]
-
-DecisionStep = Callable[
-    [Policy, Observation, float | None, SearchProgress, SearchLimits, np.random.Generator],
-    Decision]
-"""What to do next from (policy, observation, fresh reading dBm, progress, limits, rng)."""
-
-_FAILED = {"budget": "step budget spent",
-           "loop": "the policy loops (a cell revisited with no random move since)"}
+__all__ = ["SearchLoop", "recentre", "run_loop"]
 
 
 async def run_loop(rss: RssFailsafe, start: Callable[[], Awaitable[None]],
                    step: Callable[[float | None, RssReading], Awaitable[FlightResult | None]]
                    ) -> FlightResult:
-    """The loop both searches share: `start`, then a fresh reading and a `step` until a step
-    returns the flight's result (or a part of the flight ends it with `SearchEnded`)."""
+    """`start`, then a fresh reading and a `step` until a step returns the flight's result (or
+    a part of the flight ends it with `SearchEnded`)."""
     try:
         await start()
         mark = time.monotonic()
@@ -70,13 +73,17 @@ async def recentre(pilot: Pilot, options: FlightOptions) -> None:
 
 
 class SearchLoop:
-    """The search of one flight, restartable; `run()` returns when the flight is over."""
+    """The search of one flight driven by a `Searcher`, restartable; `run()` returns at the end.
 
-    def __init__(self, *, policy: Policy, link: Link, pilot: Pilot, rss: RssFailsafe,
-                 finishers: Finishers, recorder: FlightRecorder, tally: Tally,
-                 options: FlightOptions, logger: logging.Logger, rng: np.random.Generator,
-                 decide: DecisionStep = next_decision) -> None:
-        self._policy = policy
+    `threshold_dbm` is only reported (the searcher decides when it has found the victim).
+    """
+
+    def __init__(self, *, searcher: Searcher, grid: GridMeta, link: Link, pilot: Pilot,
+                 rss: RssFailsafe, finishers: Finishers, recorder: FlightRecorder,
+                 tally: Tally, options: FlightOptions, logger: logging.Logger,
+                 rng: np.random.Generator) -> None:
+        self._searcher = searcher
+        self._grid = grid
         self._link = link
         self._pilot = pilot
         self._rss = rss
@@ -86,10 +93,10 @@ class SearchLoop:
         self._opt = options
         self._log = logger
         self._rng = rng
-        self._decide = decide
-        self.limits = SearchLimits(policy.meta.threshold_dbm, options.max_steps)
-        policy.encoder.reset()  # a new search: an encoder's history starts here
-        self._loops = LoopDetector()
+        self._started = False
+        self._blocked = False
+        self._heading = 0.0
+        tally.searcher = searcher.name
 
     async def run(self) -> FlightResult:
         """Search from where the drone is until found, given up, or ended by a failsafe."""
@@ -99,104 +106,127 @@ class SearchLoop:
         await recentre(self._pilot, self._opt)
         pilot = self._pilot
         p0 = self._link.position
-        if p0 is not None:
-            # A (re)start: the drone may have been moved (an autopilot restart puts it back at
-            # the take-off point), which is no loop of the policy's; and the arrival time of a
-            # previous autopilot's clock means nothing now.
-            self._loops = LoopDetector()
-            here = self._policy.grid.cell_at_ned(p0.north_m, p0.east_m)
-            self._loops.start(here)
-            self._tally.at(self._policy.grid.center_plan(here))
-            pilot.arrival_boot_s = p0.boot_s
+        cell = pilot.state_here()
+        if p0 is None or cell is None:
+            raise LinkError("telemetry", "no position")
+        pilot.arrival_boot_s = p0.boot_s
+        self._tally.at(self._grid.center_plan(cell))
+        if not self._started:
+            self._heading = pilot.yaw_now() % 360.0
+            self._searcher.reset(cell, self._heading, self._rng)
+            self._started = True
+            self._log.info("searcher %s from (%.2f, %.2f), heading %.0f deg",
+                           self._searcher.name, *self._grid.center_plan(cell), self._heading)
+        else:
+            resume = getattr(self._searcher, "resume", None)
+            if callable(resume):
+                resume(cell)
 
     async def _step(self, rss_dbm: float | None, last: RssReading) -> FlightResult | None:
         """Decide on a fresh reading and fly the move; a result when the search is over."""
-        o, grid, tally = self._opt, self._policy.grid, self._tally
-        p = self._link.position
-        if p is None:
+        o, grid, tally = self._opt, self._grid, self._tally
+        cell = self._pilot.state_here()
+        if cell is None:
             raise LinkError("telemetry", "no position")
-        obs = Observation(p.north_m, p.east_m, rss_dbm, self._link.state.yaw_deg)
+        obs = Observed(cell, self._heading, rss_dbm, self._blocked)
         t_dec = time.perf_counter()
-        d = self._decide(self._policy, obs, rss_dbm, tally.progress, self.limits, self._rng)
+        choice = self._searcher.decide(obs)
         decide_ms = (time.perf_counter() - t_dec) * 1e3
         tally.decide_ms.append(decide_ms)
-        if d.kind != "move":
-            return await self._conclude(d)
-        await self._link.move_to(d.north_m, d.east_m, -o.altitude_m, d.yaw_deg)
-        cell = grid.cell(d.cell)
+        xy = grid.center_plan(cell)
+        if choice.kind == "found":
+            return await self._found(choice, cell, rss_dbm)
+        if choice.kind == "give_up":
+            return await self._failed(choice.reason or "the searcher gave up", xy, rss_dbm)
+        if tally.progress.steps >= o.max_steps:
+            return await self._failed("step budget spent", xy, rss_dbm)
+        action = choice.action
+        yaw = HEADINGS_DEG[action]
         step: dict[str, Any] = {
-            "step": tally.progress.steps + 1, "cell": list(cell),
-            "xy": _xy(grid.center_plan(d.cell)), "action": d.action_name,
-            "target_xy": _xy(grid.center_plan(d.target_cell)),
-            "random": d.random, "rss_dbm": None if rss_dbm is None else round(rss_dbm, 3),
-            "rss_seq": last.sample.seq, "rss_t": last.sample.t,
-            "target_ned": [d.north_m, d.east_m], "decide_ms": round(decide_ms, 4)}
-        verdict = await self._pilot.fly_to(d.north_m, d.east_m, d.yaw_deg, purpose="step",
-                                           sent=True)
-        # The setpoint's first time on the wire is known once it has left (MAVSDK sends
-        # from its own thread): sample arrival -> setpoint on the wire.
+            "step": tally.progress.steps + 1, "searcher": self._searcher.name,
+            "cell": list(grid.cell(cell)), "xy": _xy(xy), "action": ACTION_NAMES[action],
+            "rss_dbm": None if rss_dbm is None else round(rss_dbm, 3),
+            "rss_seq": last.sample.seq, "rss_t": last.sample.t, "blocked_before": obs.blocked,
+            "decide_ms": round(decide_ms, 4)}
+        if choice.reason == "random":
+            step["random"] = True  # the cell policy's replacement of a refused move
+        elif choice.reason:
+            step["reason"] = choice.reason
+        target = grid.neighbour(cell, action)
+        self._heading = yaw
+        if target is None:
+            # Off the grid: refused like a wall, without flying (turn to the heading only).
+            cn, ce = grid.center_ned(cell)
+            await self._pilot.fly_to(cn, ce, yaw, purpose="turn")
+            tally.progress = tally.progress.blocked(action)
+            self._blocked = True
+            self._recorder.record("step", **step, outcome="off_grid")
+            return None
+        north, east = grid.target_ned(cell, action)
+        step["target_xy"] = _xy(grid.center_plan(target))
+        step["target_ned"] = [north, east]
+        await self._link.move_to(north, east, -o.altitude_m, yaw)
+        verdict = await self._pilot.fly_to(north, east, yaw, purpose="step", sent=True)
         wire = self._link.wire_mono
         latency = None if wire is None else (wire - last.received_mono) * 1e3
         if latency is not None:
             tally.latencies_ms.append(latency)
         step["latency_ms"] = None if latency is None else round(latency, 4)
         if verdict == "arrived":
-            tally.progress = tally.progress.arrived(d.action, grid.spacing_m)
-            tally.cells.append(grid.cell(d.target_cell))
-            tally.at(grid.center_plan(d.target_cell))
-            looped = self._loops.arrive(d.target_cell)
+            tally.progress = tally.progress.arrived(action, grid.spacing_m)
+            tally.cells.append(grid.cell(target))
+            tally.at(grid.center_plan(target))
+            self._blocked = False
             self._recorder.record("step", **step, outcome="arrived",
                                   path_m=round(tally.progress.path_m, 3))
             self._recorder.report_status()
-            if looped:
-                # The cell policy is deterministic: the same cells again, for ever.
-                return await self._conclude(Decision("loop", d.target_cell, rss_dbm))
             return None
-        tally.progress = tally.progress.blocked(d.action)
-        self._loops.random_move()
+        tally.progress = tally.progress.blocked(action)
+        self._blocked = True
         fix = self._recorder.fix()
         stopped_at = None if fix is None else fix.xy_list()
         self._recorder.record("step", **step, outcome="wall_blocked", stopped_at=stopped_at)
-        self._recorder.event("wall_blocked", action=d.action_name, cell=list(cell),
-                             xy=step["xy"], stopped_at=stopped_at, steps=tally.progress.steps)
-        cn, ce = grid.center_ned(d.cell)
-        back = await self._pilot.fly_to(cn, ce, d.yaw_deg, purpose="back")
+        self._recorder.event("wall_blocked", action=ACTION_NAMES[action],
+                             cell=list(grid.cell(cell)), xy=_xy(xy), stopped_at=stopped_at,
+                             steps=tally.progress.steps)
+        cn, ce = grid.center_ned(cell)
+        back = await self._pilot.fly_to(cn, ce, yaw, purpose="back")
         if back != "arrived":
             raise LinkError("search", "could not return to the cell after a wall block")
         return None
 
-    async def _conclude(self, d: Decision) -> FlightResult:
-        """Found: report, then the mission's `on_found`; otherwise report the failure, land."""
+    async def _found(self, choice: Choice, cell: int, rss_dbm: float | None) -> FlightResult:
+        """Declared found: report where the drone is, then the mission's `on_found`."""
         rec, tally = self._recorder, self._tally
         progress = tally.progress
+        self._finishers.begin()
+        rec.set_state("found")
         fix = rec.fix()
-        if d.kind == "found":
-            self._finishers.begin()
-            rec.set_state("found")
-            xy = fix.xy if fix is not None else (math.nan, math.nan)
-            self._log.warning("victim found: RSS %.2f dBm >= %.2f dBm at (%.2f, %.2f) after %d "
-                              "steps, %.1f m", d.rss_dbm, self.limits.threshold_dbm, *xy,
-                              progress.steps, progress.path_m)
-            sim = tally.search_sim_s()
-            grid = self._policy.grid
-            rec.event("victim_found", position=None if fix is None else fix.xy_json(),
-                      cell=list(grid.cell(d.cell)), xy=_xy(grid.center_plan(d.cell)),
-                      rss_dbm=None if d.rss_dbm is None else round(d.rss_dbm, 3),
-                      threshold_dbm=round(self.limits.threshold_dbm, 3),
-                      steps=progress.steps, path_m=round(progress.path_m, 3),
-                      wall_blocks=progress.wall_blocks,
-                      time_s=round(tally.search_wall_s(), 3),
-                      sim_time_s=None if sim is None else round(sim, 3))
-            await self._finishers.after_found()
-            return tally.result("found", "RSS at or above the found threshold",
-                                None if fix is None else fix.xy, d.rss_dbm)
-        reason = _FAILED.get(d.kind, "every move refused here")
-        self._log.error("search ended without the victim at (%.2f, %.2f): %s",
-                        *self._policy.grid.center_plan(d.cell), reason)
-        rec.event("search_failed", reason=reason, steps=progress.steps,
-                  path_m=round(progress.path_m, 3))
+        xy = fix.xy if fix is not None else self._grid.center_plan(cell)
+        reason = choice.reason or f"declared by the {self._searcher.name} searcher"
+        self._log.warning("victim found near (%.2f, %.2f) after %d steps, %.1f m: %s", *xy,
+                          progress.steps, progress.path_m, reason)
+        sim = tally.search_sim_s()
+        threshold = tally.threshold_dbm
+        rec.event("victim_found", position={"x": round(xy[0], 3), "y": round(xy[1], 3)},
+                  cell=list(self._grid.cell(cell)), xy=_xy(self._grid.center_plan(cell)),
+                  rss_dbm=None if rss_dbm is None else round(rss_dbm, 3),
+                  threshold_dbm=None if not math.isfinite(threshold) else round(threshold, 3),
+                  searcher=self._searcher.name, reason=reason, steps=progress.steps,
+                  path_m=round(progress.path_m, 3), wall_blocks=progress.wall_blocks,
+                  time_s=round(tally.search_wall_s(), 3),
+                  sim_time_s=None if sim is None else round(sim, 3))
+        await self._finishers.after_found()
+        return tally.result("found", reason, xy, rss_dbm)
+
+    async def _failed(self, reason: str, xy: tuple[float, float],
+                      rss_dbm: float | None) -> FlightResult:
+        progress = self._tally.progress
+        self._log.error("search ended without the victim at (%.2f, %.2f): %s", *xy, reason)
+        self._recorder.event("search_failed", reason=reason, searcher=self._searcher.name,
+                             xy=_xy(xy), steps=progress.steps, path_m=round(progress.path_m, 3))
         await self._finishers.land()
-        return tally.result("not_found", reason, None, d.rss_dbm)
+        return self._tally.result("not_found", reason, None, rss_dbm)
 
 
 def _xy(xy: tuple[float, float]) -> list[float]:

@@ -37,7 +37,7 @@ __all__ = ["RestartableSearch", "Supervisor"]
 
 class RestartableSearch(Protocol):
     """A search that can be cancelled between two awaits and run again from where the drone is
-    (`SearchLoop` for a cell policy, `SearcherLoop` for any `Searcher`)."""
+    (`SearchLoop`)."""
 
     async def run(self) -> FlightResult: ...
 

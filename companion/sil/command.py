@@ -143,7 +143,7 @@ def _what_flies(args: argparse.Namespace, mission: Any, cache: Path) -> Path | N
 
     A searcher or a random-victims policy is checked by companion fly itself (exit 2 there);
     a cell policy is checked here against the mission file, or trained and cached for it."""
-    from companion.flight.searchers import policy_victims
+    from companion.flight.flyer import policy_victims
 
     if args.searcher is not None:
         return None if args.policy is None else Path(args.policy)

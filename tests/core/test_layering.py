@@ -118,7 +118,7 @@ def test_the_autopilot_imports_nothing_of_the_companion() -> None:
     assert offenders("fake_autopilot", ("companion",)) == []
 
 
-SEARCHER_PLAN = "companion.flight.searchers"
+SEARCHER_PLAN = "companion.flight.flyer"
 """The one flight module that may import rf_world: a searcher flies on the building's plan and
 may use rf_world's geometry and radio model on it (DESIGN section 1); it reads the mission with
 `victim.position` removed. The cell policies' flight never imports it (test_fly_cli runs it

@@ -26,7 +26,7 @@ import yaml
 from flight_support import FP2, FlightStack
 from testkit import REPO, console_script
 
-from companion.flight.searchers import build_searcher
+from companion.flight.flyer import build_searcher
 from companion.search.factory import SEARCHER_KINDS
 from companion.sil import wall_penetrations
 from rf_world.mission import load_mission

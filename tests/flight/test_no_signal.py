@@ -19,8 +19,8 @@ from test_search_step import LIMITS, tiny_policy
 from testkit import REPO, free_port, wait_until_async
 
 from companion.flight.rss import RssInput, mean_dbm
-from companion.flight.search import SearchProgress, next_decision
 from companion.policy import Observation
+from companion.search.cell import SearchProgress, next_decision
 from rf_world.mission import load_mission
 from rf_world.radio import RadioScene
 from sar_common.zenoh import PayloadError, RssSample, rss_key, zenoh_config

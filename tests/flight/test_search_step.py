@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from companion.flight.search import SearchLimits, SearchProgress, next_decision
 from companion.policy import GridMeta, Observation, Policy, PolicyMeta
+from companion.search.cell import SearchLimits, SearchProgress, next_decision
 
 
 def tiny_policy(best_action: int = 2) -> Policy:

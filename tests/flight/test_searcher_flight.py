@@ -23,7 +23,7 @@ import yaml
 from flight_support import FP2, FlightStack
 from testkit import REPO, console_script
 
-from companion.flight.searchers import plan_mission, policy_victims
+from companion.flight.flyer import plan_mission, policy_victims
 from companion.search.plan import KnownPlan
 from companion.sil import wall_penetrations
 from companion.sil.summary import judge

@@ -1,6 +1,8 @@
-"""What `companion fly` flies for a victim nobody knows: a searcher on the mission's plan.
+"""What `companion fly` flies: a searcher, ready with the grid it navigates.
 
-A searcher needs the building's plan (a rescue team has the drawings) and may use rf_world's
+A cell policy (`--policy q.npz`, trained for the mission's victim) is flown as
+`companion.search.cell.CellPolicySearcher`, without rf_world. A searcher for a victim nobody
+knows needs the building's plan (a rescue team has the drawings) and may use rf_world's
 geometry and radio model on it (DESIGN section 1); it never gets the victim's position: the
 mission is read here with `victim.position` removed before it is parsed, so nothing in the
 flight can read it. rf_world is imported only on this path: the paper's cell policies fly
@@ -23,13 +25,16 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from companion.policy import GridMeta
+from companion.flight.mission_file import FlightMission
+from companion.policy import GridMeta, PolicyExpectation, load_policy
+from companion.search.cell import CellPolicySearcher
 
 if TYPE_CHECKING:
     from companion.search.api import Searcher
     from rf_world.mission import Mission
 
-__all__ = ["FlownSearcher", "build_searcher", "plan_mission", "policy_victims"]
+__all__ = ["FlownSearcher", "build_searcher", "cell_policy_flyer", "plan_mission",
+           "policy_victims", "what_flies"]
 
 
 @dataclass(frozen=True)
@@ -41,6 +46,37 @@ class FlownSearcher:
     threshold_dbm: float
     label: str
     n_cells: int
+
+
+def what_flies(*, policy: str | None, searcher: str | None, mission_path: str | None,
+               mission: FlightMission | None) -> FlownSearcher:
+    """The searcher of `--policy`/`--searcher` (a policy over random victims is the `q`
+    searcher; a cell policy flies as itself). ValueError or PolicyError naming the flag."""
+    kind = searcher
+    if kind is None and policy is None:
+        raise ValueError("give --policy q.npz or --searcher KIND")
+    if kind is None and policy is not None and policy_victims(policy) == "random":
+        kind = "q"  # a policy trained over random victims searches; it is the q searcher
+    if kind is None:
+        assert policy is not None  # noqa: S101 - for mypy: one of the two, checked above
+        return cell_policy_flyer(policy, mission)
+    if mission is None or mission_path is None:
+        flag = "--searcher" if searcher else f"--policy {policy} (victims: random)"
+        raise ValueError(f"{flag}: needs the mission, the building's plan it searches")
+    return build_searcher(kind, mission_path, policy=policy, expect_grid=mission.grid())
+
+
+def cell_policy_flyer(path: str | Path, mission: FlightMission | None) -> FlownSearcher:
+    """A cell policy flown as a searcher; `mission`, when given, must be the policy's own."""
+    expect = None
+    if mission is not None:
+        expect = PolicyExpectation(mission_name=mission.name, grid=mission.grid())
+    policy = load_policy(path, expect)
+    return FlownSearcher(searcher=CellPolicySearcher(policy), grid=policy.grid,
+                         threshold_dbm=policy.meta.threshold_dbm,
+                         label=f"policy {path} (mission {policy.meta.mission_name}, "
+                               f"{policy.grid.n_states} states)",
+                         n_cells=policy.grid.n_states)
 
 
 def policy_victims(path: str | Path) -> str:
@@ -117,8 +153,10 @@ def build_searcher(kind: str, mission_path: str | Path, *, policy: str | Path | 
     except Exception:  # noqa: BLE001 - only reported; a searcher decides by its own rule
         threshold = math.nan
     label = kind if policy is None else f"{kind} ({policy})"
+    n_cells = int(plan.free.sum())
     return FlownSearcher(searcher=searcher, grid=plan.grid, threshold_dbm=threshold,
-                         label=label, n_cells=int(plan.free.sum()))
+                         label=f"searcher {label} on the plan of {mission_path} "
+                               f"({n_cells} free cells)", n_cells=n_cells)
 
 
 def _warm_up(searcher: Searcher, cell: int) -> None:

@@ -1,6 +1,11 @@
-"""The search, one decision at a time: a function of (policy, observation, history, rng) alone.
+"""The cell policy as a searcher: one decision at a time, a function of (policy, observation,
+history, rng) alone.
 
-After every arrival the flight loop takes a fresh RSS reading and asks `next_decision` what to do:
+`CellPolicySearcher` is the paper's cell Q-policy behind the `Searcher` interface
+(`companion.search.api`), so one flight loop flies it and every other searcher. It imports
+nothing of rf_world: a cell policy flies without the building's model.
+
+At every arrival the flight loop takes a fresh RSS reading and `next_decision` says what to do:
 stop because the victim is found (the reading is at or above the policy's found threshold), stop
 because the step budget is spent, or fly one grid step. The drone is in a navigation cell of the
 policy's grid; the step is the policy's greedy action at its encoder's state; when a move from
@@ -22,11 +27,16 @@ from typing import Literal
 import numpy as np
 
 from companion.policy import Observation, Policy
+from companion.search.api import Choice, Observed
 from companion.world import transition
 from sar_common.actions import ACTION_NAMES, HEADINGS_DEG, step_length_m
 
-__all__ = ["Decision", "LoopDetector", "SearchLimits", "SearchProgress", "next_decision",
-           "step_length_m"]
+__all__ = ["CellPolicySearcher", "Decision", "LoopDetector", "SearchLimits", "SearchProgress",
+           "next_decision", "step_length_m"]
+
+LOOP_REASON = "the policy loops (a cell revisited with no random move since)"
+STUCK_REASON = "every move refused here"
+FOUND_REASON = "RSS at or above the found threshold"
 
 
 # The step rules' interpreted form (the same source; a test checks it equals the compiled one):
@@ -155,3 +165,59 @@ class LoopDetector:
         looped = self._seen.get(state) == self._random
         self._seen[state] = self._random
         return looped
+
+
+class CellPolicySearcher:
+    """A cell policy (`Policy`, trained for one victim) flown as a `Searcher`.
+
+    Each decision is `next_decision`'s on the cell's centre: found at the policy's threshold,
+    the greedy action of the encoder's state, a random replacement (the `reset` generator)
+    for a move a wall refused at this cell. A return to a cell with no random move since the
+    last visit would repeat for ever: the search gives up (`LOOP_REASON`), as the evaluation
+    ends it (`loop`). The step budget is the flight loop's. `resume(cell)` after an
+    interruption forgets the loop history (the drone may have been moved).
+    """
+
+    name = "cell"
+
+    def __init__(self, policy: Policy) -> None:
+        self.policy = policy
+        self.limits = SearchLimits(policy.meta.threshold_dbm, 1 << 62)
+        self._rng = np.random.default_rng(0)
+        self._progress = SearchProgress()
+        self._loops = LoopDetector()
+        self._at = -1
+        self.last: Decision | None = None
+
+    def reset(self, cell: int, heading_deg: float, rng: np.random.Generator) -> None:
+        self._rng = rng
+        self.policy.encoder.reset()  # a new search: an encoder's history starts here
+        self.resume(cell)
+
+    def resume(self, cell: int) -> None:
+        self._progress = SearchProgress()
+        self._loops = LoopDetector()
+        self._loops.start(cell)
+        self._at = cell
+
+    def decide(self, obs: Observed) -> Choice:
+        grid = self.policy.grid
+        if obs.blocked:
+            action = int(round(obs.heading_deg / 45.0)) % 8
+            self._progress = self._progress.blocked(action)
+            self._loops.random_move()
+        elif obs.cell != self._at:
+            self._progress = SearchProgress(self._progress.steps + 1)
+            if self._loops.arrive(obs.cell):
+                self._at = obs.cell
+                return Choice("give_up", reason=LOOP_REASON)
+        self._at = obs.cell
+        north, east = grid.center_ned(obs.cell)
+        d = next_decision(self.policy, Observation(north, east, obs.rss_dbm, obs.heading_deg),
+                          obs.rss_dbm, self._progress, self.limits, self._rng)
+        self.last = d
+        if d.kind == "found":
+            return Choice("found", reason=FOUND_REASON)
+        if d.kind != "move":
+            return Choice("give_up", reason=STUCK_REASON)
+        return Choice("move", d.action, reason="random" if d.random else "")
