@@ -11,6 +11,8 @@ import argparse
 import importlib
 import sys
 
+from sar_common.argv import glue_values
+
 _COMMANDS: dict[str, tuple[str, str]] = {
     "train": ("companion.training.cli", "train a Q-policy offline on the simulated RF map"),
     "eval": ("companion.evaluation.cli", "fly a policy in the simulated world and measure it"),
@@ -34,7 +36,7 @@ def build_parser(argv: list[str]) -> tuple[argparse.ArgumentParser, str | None]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
+    argv = glue_values(list(sys.argv[1:] if argv is None else argv), ("--victim",))
     parser, wanted = build_parser(argv)
     args = parser.parse_args(argv)
     if args.command is None:

@@ -11,6 +11,7 @@ from fake_autopilot.errors import ConfigError, LinkUrlError
 from sar_common.mav import links
 from sar_common.mav.links import LinkUrl
 from sar_common.mav.signing import SigningKey
+from sar_common.sim import speed_problem
 
 __all__ = ["DEFAULT_LINKS", "AutopilotConfig", "LinkUrl", "parse_link_url"]
 
@@ -84,8 +85,9 @@ class AutopilotConfig:
     unsigned, wrongly signed or replayed (None: no signing, as the real SITLs by default)."""
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.speed) and 0.01 <= self.speed <= 10000):
-            raise ConfigError("--speed", self.speed, "must be between 0.01 and 10000")
+        problem = speed_problem(self.speed)
+        if problem is not None:
+            raise ConfigError("--speed", self.speed, problem)
         if not self.links:
             raise ConfigError("--link", (), "at least one link is needed")
         if self.max_speed_mps is not None and not 0 < self.max_speed_mps <= 50:

@@ -15,6 +15,7 @@ from typing import Any
 
 from rf_world.engines import add_engine_args, engine_settings
 from rf_world.errors import EngineError, MapError, MissionError
+from sar_common.argv import glue_values
 
 __all__ = ["main"]
 
@@ -104,7 +105,7 @@ def _serve(argv: Sequence[str]) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the `rf-world` console script."""
-    args_in = list(sys.argv[1:] if argv is None else argv)
+    args_in = glue_values(list(sys.argv[1:] if argv is None else argv), ("--victim",))
     try:
         if args_in and args_in[0] == "serve":
             return _serve(args_in[1:])

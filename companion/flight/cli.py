@@ -24,6 +24,7 @@ from companion.flight.mqtt_auth import MqttAuth, add_mqtt_auth_args, mqtt_auth
 from companion.flight.rss import RssInput
 from companion.flight.runner import Flight, FlightOptions, FlightResult
 from companion.policy import PolicyError
+from companion.search.kinds import SEARCHER_KINDS
 from sar_common.logs import configure_logging
 from sar_common.mav.signing import SigningKey, SigningKeyError
 from sar_common.zenoh import DEFAULT_UAV, add_zenoh_args, open_session, rss_key
@@ -42,13 +43,16 @@ def configure(parser: argparse.ArgumentParser) -> None:
                                        "(g.npz, meta victims: random), flown as the q searcher "
                                        "(needs --mission)")
     what.add_argument("--searcher", metavar="KIND",
-                      help="search for a victim nobody knows: a kind of "
-                           "companion.search.factory.SEARCHER_KINDS (greedy, and q, infotaxis "
-                           "where available) or MODULE:FUNCTION returning a Searcher for the "
-                           "mission; needs --mission (the plan it searches, victim not read)")
-    parser.add_argument("--mission", help="mission YAML: altitude, limits, walls for the plot; "
-                                          "the policy must have been trained for it (its "
-                                          "victim.position, if any, is never read)")
+                      help="search for a victim nobody knows: "
+                           f"{', '.join(SEARCHER_KINDS)} (descent: the measured best without a "
+                           "learned table; q: --policy g.npz) or MODULE:FUNCTION returning a "
+                           "Searcher for the mission; needs the mission (the plan it searches, "
+                           "victim not read)")
+    parser.add_argument("mission_file", nargs="?", metavar="MISSION",
+                        help="mission YAML: altitude, limits, walls for the plot, the plan a "
+                             "searcher searches; a cell policy must have been trained for it "
+                             "(its victim.position, if any, is never read)")
+    parser.add_argument("--mission", help="the same as MISSION (the older form)")
     parser.add_argument("--link", default=DEFAULT_LINK,
                         help=f"MAVLink link to the autopilot (default {DEFAULT_LINK})")
     parser.add_argument("--backend", choices=BACKENDS, default="mavsdk",
@@ -116,10 +120,19 @@ def _options(args: argparse.Namespace, mission: FlightMission | None) -> FlightO
     return o
 
 
+def _mission_arg(args: argparse.Namespace) -> str | None:
+    """MISSION or --mission (both: the same file); ValueError for two different ones."""
+    given = [m for m in (args.mission_file, args.mission) if m is not None]
+    if len(given) == 2 and Path(given[0]).resolve() != Path(given[1]).resolve():
+        raise ValueError(f"two missions given: MISSION {given[0]} and --mission {given[1]}")
+    return given[0] if given else None
+
+
 def run(args: argparse.Namespace) -> int:
     configure_logging("companion", logging.DEBUG if args.verbose else logging.INFO)
     log = logging.getLogger("companion.fly")
     try:
+        args.mission = _mission_arg(args)
         mission = FlightMission.load(args.mission) if args.mission else None
         flyer = what_flies(policy=args.policy, searcher=args.searcher,
                            mission_path=args.mission, mission=mission)

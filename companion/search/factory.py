@@ -13,13 +13,13 @@ from pathlib import Path
 
 from companion.search.api import Searcher
 from companion.search.greedy import GreedyAscent
+from companion.search.kinds import SEARCHER_KINDS
 from companion.search.levels import found_threshold
 from companion.search.plan import KnownPlan
 from rf_world.mission import Mission
 
 __all__ = ["SEARCHER_KINDS", "found_threshold", "make_searcher"]
 
-SEARCHER_KINDS = ("q", "descent", "sa_infotaxis", "infotaxis", "greedy")
 
 
 def make_searcher(kind: str, mission: Mission, *, policy: Path | None = None,

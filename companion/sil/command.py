@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import signal
 import sys
@@ -12,6 +11,7 @@ from pathlib import Path
 from types import FrameType
 from typing import Any
 
+from companion.sil.checks import problems
 from companion.sil.policy_cache import policy_for, random_victims_policy_for
 from companion.sil.stack import Child, Stack, find_mosquitto
 from companion.sil.summary import print_summary
@@ -21,14 +21,16 @@ __all__ = ["configure", "run"]
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    """Arguments of `companion sil` (DESIGN section 10)."""
+    """Arguments of `companion sil` (docs/DESIGN.md section 10)."""
+    from companion.search.kinds import SEARCHER_KINDS
+
     parser.add_argument("mission", help="mission YAML file")
     parser.add_argument("--policy", help="trained policy: a cell policy (default: train one "
                                          "for the mission's victim, cached) or one trained "
                                          "over random victims (flown as the q searcher)")
     parser.add_argument("--searcher", metavar="KIND",
                         help="fly a searcher for an unknown victim (companion fly --searcher: "
-                             "greedy, and q, infotaxis where available)")
+                             f"{', '.join(SEARCHER_KINDS)}, or MODULE:FUNCTION)")
     parser.add_argument("--victim", metavar="X,Y",
                         help="the true victim position (plan metres) rf-world serves; the "
                              "flight is judged on it: found within search.found_radius_m, "
@@ -85,12 +87,14 @@ def run(args: argparse.Namespace) -> int:
     except (MissionError, ValueError) as exc:
         print(f"companion sil: {exc}", file=sys.stderr)
         return 2
+    bad = problems(args, truth)
+    if bad:
+        for problem in bad:
+            print(f"companion sil: {problem}", file=sys.stderr)
+        return 2
     refusal = found_refusal(truth)
     if refusal is not None:
         print(f"companion sil: {refusal}", file=sys.stderr)
-        return 2
-    if not (math.isfinite(args.speed) and args.speed > 0):
-        print("companion sil: --speed must be > 0", file=sys.stderr)
         return 2
     cache = Path(args.cache_dir) if args.cache_dir else \
         Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "uav-rf-sar"
