@@ -2,7 +2,7 @@
 
 Kulkarni et al. 2020, Tables II-VI and the 2.4 vs 5 GHz heat maps, on our floor plans, with the
 paper's algorithm (`paper`) and ours (`default`) side by side, the shortest path as the
-reference, the issue's targets measured, an ablation of every choice in `default`, and the
+reference, the targets it must reach measured, an ablation of every choice in `default`, and the
 training speed. Also runnable as `python bench/reproduce.py`. Everything is seeded: the same
 code gives the same report (timings aside).
 """

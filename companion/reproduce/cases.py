@@ -15,8 +15,9 @@ __all__ = ["PAPER", "PAPER_RECEIVER", "PLANS", "VARIANTS", "Case", "all_starts",
 
 # The receiver of every reproduction case: the paper's receiver has no sensitivity limit (its
 # RSS map holds a reading everywhere), so ours must not turn weak readings into "no signal"
-# (DESIGN section 4's default -95 dBm would): -300 dBm is below any reading the plans produce,
-# which keeps the reproduction's maps, training and tables bit-for-bit what they were.
+# (the default -95 dBm of docs/DESIGN.md section 4.6 would): -300 dBm is below any reading the
+# plans produce, which keeps the reproduction's maps, training and tables bit-for-bit what they
+# were.
 PAPER_RECEIVER: dict[str, Any] = {"sensitivity_dbm": -300.0}
 
 # The paper's figures (its Tables II-VI). Time is its "total time" (MATLAB, training included).

@@ -32,3 +32,20 @@ def test_cli_wiring() -> None:
     assert (args.out, args.seeds) == ("x", 1)
     labels = [label for _, label, _ in reproduce.VARIANTS]
     assert len(labels) == len(set(labels))
+
+
+def test_report_names_the_command_run() -> None:
+    """The report's header gives the command that wrote it, whatever --out and --seeds were:
+    parsed back by the command line, it asks for the same report."""
+    import shlex
+    from pathlib import Path
+
+    from companion.reproduce.report import command_line
+
+    text = command_line(Path("out dir/rep"), 2)
+    words = shlex.split(text)
+    assert words[:2] == ["companion", "reproduce"]
+    p = argparse.ArgumentParser()
+    reproduce.configure(p)
+    args = p.parse_args(words[2:])
+    assert (Path(args.out), args.seeds) == (Path("out dir/rep"), 2)
