@@ -11,8 +11,8 @@ The drone moves between the navigation cells of the mission's known plan with th
 step rules (`companion.world.transition`: the move table, a move into a wall replaced by a
 random other allowed action as in the paper's Algorithm 1, the reading at the heading flown).
 
-Actions, `Discrete(9)`: 0..7 the moves N, NE, E, SE, S, SW, W, NW (DESIGN section 2), 8 declare
-the victim found here (ends the episode).
+Actions, `Discrete(9)`: 0..7 the moves N, NE, E, SE, S, SW, W, NW (docs/DESIGN.md section 2),
+8 declare the victim found here (ends the episode).
 
 Observations, a `Dict` of what the drone observes, never the victim's position:
 - `rss_dbm`: `Box(sensitivity, 30, (1,), float32)`, the reading after the last move (dBm) with
@@ -30,7 +30,7 @@ sensitivity), plus `found_bonus` for a declaration within `search.found_radius_m
 after `search.max_steps` actions.
 
 Victims: `"mission"` puts the victim where the mission says; `"random"` draws one per reset from
-`np_random` among free cells reachable from the start and at least 10 m of path away (DESIGN
+`np_random` among free cells reachable from the start and at least 10 m of path away (docs/DESIGN.md
 section 9). The world's random draws (a fresh shadowing field per reset, fading and noise per
 reading) come from `np_random` too, so `reset(seed=...)` makes an episode reproducible. The mean
 RSS for a victim is rf_world's map (`rf_world.maps.map_for`, cached on disk) of the mission with

@@ -1,4 +1,4 @@
-"""`fake-autopilot MISSION [options]`: the command line (DESIGN section 10).
+"""`fake-autopilot MISSION [options]`: the command line (docs/DESIGN.md section 10).
 
 Exit status: 0 after a clean stop (SIGINT/SIGTERM), 2 on bad input (mission file, link URL,
 option value). One line `fake-autopilot ready {json}` goes to stdout once every link is bound;

@@ -1,7 +1,7 @@
 """Failsafes: offboard setpoint loss (PX4), companion heartbeat loss, low battery.
 
-Link failsafes run on wall-clock seconds (DESIGN section 6), the battery on simulated time. Each
-rule reads the vehicle, and when it fires says so in a STATUSTEXT and changes the mode.
+Link failsafes run on wall-clock seconds (docs/DESIGN.md section 6), the battery on simulated
+time. Each rule reads the vehicle, and when it fires says so in a STATUSTEXT and changes the mode.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """The floor plan of a mission (`floorplan:` in `missions/*.yaml`): walls and openings.
 
-Frozen, strictly validated pydantic models (DESIGN section 3), plan frame metres. They are a
+Frozen, strictly validated pydantic models (docs/DESIGN.md section 3), plan frame metres. They are a
 module of their own so that the geometry (`rf_world.geometry`) can be built on them while the
 mission (`rf_world.mission`) checks its plan with that geometry: neither imports the other
 back.

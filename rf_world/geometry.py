@@ -4,7 +4,7 @@ Walls are rectangles (a centre-line segment with a thickness). Doors cut a gap i
 they lie on; windows replace that stretch of wall with a glass pane that blocks flight but lets
 radio through with the glass's loss. `FloorPlanGeometry.travel` is the wall rule: how far a
 disk of radius `r` can move in a straight line from A toward B before it would touch any wall.
-The fake autopilot and the training environment both call it (DESIGN section 1).
+The fake autopilot and the training environment both call it (docs/DESIGN.md section 1).
 
 Exactness: the set of disk centres that touch a rectangle is the rectangle grown by `r`, whose
 boundary lies inside the union of the capsules of radius `r` around the rectangle's four edges.

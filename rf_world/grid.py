@@ -24,7 +24,7 @@ from sar_common.grid import align_grid
 
 __all__ = ["ACTIONS", "ACTION_NAMES", "HEADINGS_DEG", "GridSpec", "SearchGrid"]
 
-# The action table of DESIGN section 2 (`sar_common.actions`), as arrays for vectorised use.
+# The action table of docs/DESIGN.md section 2 (`sar_common.actions`), as arrays for vectorised use.
 ACTIONS: NDArray[np.int64] = np.array(actions.ACTION_DXDY, dtype=np.int64)
 ACTION_NAMES: tuple[str, ...] = actions.ACTION_NAMES
 HEADINGS_DEG: NDArray[np.float64] = np.array(actions.HEADINGS_DEG, dtype=np.float64)

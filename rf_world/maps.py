@@ -5,9 +5,9 @@ and every heading (8 in action order for a directional receiver, 1 for omni) the
 RSS: the deterministic model plus the mission's shadowing field. No per-sample fading. Below
 the receiver's sensitivity (`uav.receiver.sensitivity_dbm`) it reports no signal: NaN.
 
-File format (DESIGN section 4): `rss_dbm` float32 [n_headings, ny, nx], `x_m` [nx], `y_m` [ny],
-`free` bool [ny, nx], `found` bool [ny, nx], `threshold_dbm` float64 scalar and `meta` (a JSON
-string: format, mission name and sha256, grid, model settings).
+File format (docs/DESIGN.md section 4.7): `rss_dbm` float32 [n_headings, ny, nx], `x_m` [nx],
+`y_m` [ny], `free` bool [ny, nx], `found` bool [ny, nx], `threshold_dbm` float64 scalar and
+`meta` (a JSON string: format, mission name and sha256, grid, model settings).
 """
 
 from __future__ import annotations

@@ -2,8 +2,8 @@
 
 So the emulated receiver can run beside a real PX4 or ArduPilot SITL (Gazebo, `sim_vehicle.py`),
 which publish no Zenoh pose: it reads the autopilot's LOCAL_POSITION_NED (and the heading from
-ATTITUDE) and turns it into the plan frame of DESIGN section 2, x = x0 + E, y = y0 + N, z = -D,
-heading = yaw in degrees clockwise from north, (x0, y0) being the mission's `uav.start` (the
+ATTITUDE) and turns it into the plan frame of docs/DESIGN.md section 2, x = x0 + E, y = y0 + N,
+z = -D, heading = yaw in degrees clockwise from north, (x0, y0) being the mission's `uav.start` (the
 local NED origin, where the vehicle boots). `t` is the autopilot's `time_boot_ms` in seconds.
 
 On the link it behaves like a ground-station peripheral: system 255, component 158

@@ -1,4 +1,4 @@
-"""`rf-world serve`: the emulated RF receiver of one drone (DESIGN sections 5 and 10).
+"""`rf-world serve`: the emulated RF receiver of one drone (docs/DESIGN.md sections 5 and 10).
 
 Follows the simulated ground truth `sar/<uav>/sim/pose` and answers every pose with one
 `sar/<uav>/rf/rss` sample computed at that exact point and heading (not snapped to a cell

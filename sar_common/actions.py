@@ -1,4 +1,4 @@
-"""The eight actions of the search (DESIGN section 2): names, headings and grid steps.
+"""The eight actions of the search (docs/DESIGN.md section 2): names, headings and grid steps.
 
 Index 0..7 is N, NE, E, SE, S, SW, W, NW; action `a` flies heading `45 * a` degrees clockwise
 from north, one grid step of (dx, dy) cells (x east, y north). A diagonal step covers spacing x

@@ -1,9 +1,10 @@
 """Where the search grid's cells are: aligned with the take-off point, inside the plan.
 
 Cell centres are a whole number of steps from the take-off point `uav.start` (so the start is a
-cell centre and every setpoint is a whole number of steps from the MAVLink local origin, DESIGN
-section 3) and lie strictly inside the plan. The simulated world (`rf_world.grid`) and the
-flight (`companion fly --mission`) both place the grid with `align_grid`.
+cell centre and every setpoint is a whole number of steps from the MAVLink local origin,
+docs/DESIGN.md section 2) and lie strictly inside the plan. The simulated world
+(`rf_world.grid`) and the flight (`companion fly --mission`) both place the grid with
+`align_grid`.
 """
 
 from __future__ import annotations

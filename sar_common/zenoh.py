@@ -1,4 +1,4 @@
-"""Zenoh session configuration, key names and JSON payloads (DESIGN section 5).
+"""Zenoh session configuration, key names and JSON payloads (docs/DESIGN.md section 5).
 
 Peer mode, multicast scouting off by default, so that processes on one machine meet through
 explicit `--zenoh-listen` / `--zenoh-connect` endpoints and tests on loopback are deterministic.
@@ -141,7 +141,7 @@ class RssSample:
     """One RSS reading: sim time (s), dBm, carrier (Hz), the heading it was taken at (deg).
 
     `rss_dbm` is None (JSON null) when the receiver reports no signal: the reading was below its
-    sensitivity (DESIGN section 4). That is a valid sample, not a silent receiver.
+    sensitivity (docs/DESIGN.md section 4.6). That is a valid sample, not a silent receiver.
     """
 
     t: float

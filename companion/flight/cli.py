@@ -37,7 +37,7 @@ DEFAULT_LINK = "udpin://0.0.0.0:14540"
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    """Arguments of `companion fly` (DESIGN section 10)."""
+    """Arguments of `companion fly` (docs/DESIGN.md section 10)."""
     what = parser.add_argument_group("what flies (one of)")
     what.add_argument("--policy", help="trained policy: a cell policy (q.npz, trained for the "
                                        "mission's victim), or one trained over random victims "

@@ -45,7 +45,7 @@ class Segment:
 
 @dataclass(frozen=True)
 class FlightMission:
-    """What `companion fly --mission` reads (plan frame metres, as in DESIGN section 3)."""
+    """What `companion fly --mission` reads (plan frame metres, as in docs/DESIGN.md section 3)."""
 
     source: str
     name: str

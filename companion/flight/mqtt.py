@@ -1,4 +1,4 @@
-"""MQTT reporting to the ground (DESIGN section 7): status, events, telemetry, operator commands.
+"""MQTT reporting to the ground (docs/DESIGN.md section 7): status, events, telemetry, commands.
 
 One `Reporter` owns the broker connection in a background task. The flight never waits on the
 broker: `status`, `event` and `telemetry` return at once. Events are kept in an outbox and only

@@ -1,4 +1,4 @@
-"""RSS input from the receiver over Zenoh (`sar/<uav>/rf/rss`, DESIGN section 5).
+"""RSS input from the receiver over Zenoh (`sar/<uav>/rf/rss`, docs/DESIGN.md section 5).
 
 Zenoh calls back on its own threads. The callback parses the payload there (a malformed one is
 logged and dropped, never fatal), stamps the wall-clock arrival on the monotonic clock and hands

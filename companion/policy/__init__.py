@@ -1,4 +1,4 @@
-"""Q-policies on disk (`q.npz`, DESIGN section 8) and the pure decision step.
+"""Q-policies on disk (`q.npz`, docs/DESIGN.md section 8) and the pure decision step.
 
 A policy file is a NumPy archive with exactly two members:
 

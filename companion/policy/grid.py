@@ -1,6 +1,6 @@
 """The search grid as a policy knows it, and what the drone observes at a decision.
 
-Plan frame metres; the MAVLink local NED origin is the take-off point (DESIGN section 2).
+Plan frame metres; the MAVLink local NED origin is the take-off point (docs/DESIGN.md section 2).
 """
 
 from __future__ import annotations

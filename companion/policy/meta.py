@@ -1,4 +1,4 @@
-"""What a policy file says about how and for what it was trained (`meta`, DESIGN section 8).
+"""What a policy file says about how and for what it was trained (`meta`, docs/DESIGN.md section 8).
 
 `PolicyMeta` is the JSON in the file, validated on reading; `PolicyExpectation` is what a caller
 flies, so that a policy trained for another mission, grid or encoder is refused with every

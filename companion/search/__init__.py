@@ -1,4 +1,4 @@
-"""Searching for a victim whose position is unknown (DESIGN sections 8 and 9).
+"""Searching for a victim whose position is unknown (docs/DESIGN.md sections 8 and 9).
 
 `api` holds the one interface every searcher implements (the Q-policy on a belief, infotaxis,
 greedy RSS ascent, the cell policy that knows the answer): the evaluation, the benchmark, the

@@ -8,9 +8,9 @@ Gymnasium environment) flies what it decides and tells it what the drone then ob
     choice = searcher.decide(Observed(cell, heading_deg, rss_dbm, blocked))   # again and again
 
 Cells are navigation cells of the policy grid (`GridMeta.state(iy, ix)`, iy*nx + ix); actions are
-the eight of DESIGN section 2 (0 = N ... 7 = NW). `rss_dbm` is None when the receiver reports
-no signal (below its sensitivity, DESIGN section 4). `blocked` says the last move was stopped
-by a wall: the drone is back in `cell`, and its heading is the refused action's.
+the eight of docs/DESIGN.md section 2 (0 = N ... 7 = NW). `rss_dbm` is None when the receiver
+reports no signal (below its sensitivity, docs/DESIGN.md section 4.6). `blocked` says the last
+move was stopped by a wall: the drone is back in `cell`, and its heading is the refused action's.
 """
 
 from __future__ import annotations

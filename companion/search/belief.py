@@ -1,7 +1,7 @@
 """The belief: a posterior over candidate victim cells from the readings so far (numba).
 
 Each reading z at cell d, heading h is compared with the plan model's prediction mu_v for every
-candidate victim v. What the model leaves out is split in two (DESIGN section 4's world has
+candidate victim v. What the model leaves out is split in two (docs/DESIGN.md section 4's world has
 both): a spatially correlated part, shadowing and the model's own error, which is the same for
 readings taken close together, and a fast part, fading and receiver noise, new at each reading.
 For every hypothesis v one scalar Kalman filter tracks the correlated residual along the flown

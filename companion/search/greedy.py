@@ -1,6 +1,6 @@
 """Greedy RSS ascent: keep flying while the reading rises, turn at random when it falls.
 
-The baseline of DESIGN section 9. It declares the victim found when a reading reaches the
+The baseline of docs/DESIGN.md section 9. It declares the victim found when a reading reaches the
 found threshold. It knows the plan (so it never picks a move the plan forbids) and nothing else.
 """
 

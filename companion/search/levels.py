@@ -1,5 +1,5 @@
 """The levels of a search for an unknown victim: the found threshold the searchers stop at
-(DESIGN section 4) and how far a drawn victim lies from the start (DESIGN section 9)."""
+(docs/DESIGN.md section 4.5) and how far a drawn victim lies from the start (section 9.2)."""
 
 from __future__ import annotations
 
@@ -9,11 +9,12 @@ from rf_world.radio.threshold import found_threshold_dbm
 __all__ = ["MIN_VICTIM_PATH_M", "found_threshold"]
 
 MIN_VICTIM_PATH_M = 10.0
-"""A victim drawn at random lies at least this far (m of path) from the start (DESIGN 9)."""
+"""A victim drawn at random lies at least this far (m of path) from the start (docs/DESIGN.md
+section 9.2)."""
 
 
 def found_threshold(mission: Mission) -> float:
-    """The found threshold an unknown-victim searcher uses (dBm, DESIGN section 4).
+    """The found threshold an unknown-victim searcher uses (dBm, docs/DESIGN.md section 4.5).
 
     `search.found_threshold_dbm` when the mission sets it, else the ring rule, even where the
     mission keeps the paper's rule for the reproduction of its cell policy (the paper's -21 dBm

@@ -1,8 +1,8 @@
 """The plan a searcher is given: the grid, the free cells, the move table, path lengths.
 
-A rescue team has the building's drawings, so every searcher may know the walls (DESIGN
+A rescue team has the building's drawings, so every searcher may know the walls (docs/DESIGN.md
 section 1); none knows the victim. The move table is rf_world's one wall rule (no corner
-cutting); path lengths are the 8-connected shortest paths of DESIGN section 9.
+cutting); path lengths are the 8-connected shortest paths of docs/DESIGN.md section 9.
 """
 
 from __future__ import annotations

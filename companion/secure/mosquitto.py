@@ -1,6 +1,6 @@
 """Mosquitto for a secured run: a TLS listener, a password file and an ACL.
 
-Who may do what on the ground link (DESIGN section 7 topics):
+Who may do what on the ground link (docs/DESIGN.md section 7 topics):
 - the ground user reads everything under `sar/` and is the only one who may publish operator
   commands, `sar/+/cmd`;
 - each drone's user may publish only its own `status`, `events` and `telemetry` and read only

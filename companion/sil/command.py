@@ -21,7 +21,7 @@ __all__ = ["configure", "run"]
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    """Arguments of `companion sil` (DESIGN section 10)."""
+    """Arguments of `companion sil` (docs/DESIGN.md section 10)."""
     parser.add_argument("mission", help="mission YAML file")
     parser.add_argument("--policy", help="trained policy: a cell policy (default: train one "
                                          "for the mission's victim, cached) or one trained "
@@ -37,7 +37,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="simulated time runs K times faster than wall time (default 20)")
     parser.add_argument("--personality", choices=("px4", "ardupilot"), default="px4")
     parser.add_argument("--backend", choices=("mavsdk", "pymavlink"), default="mavsdk")
-    parser.add_argument("--json", help="write the figures (DESIGN section 9) as JSON here")
+    parser.add_argument("--json", help="write the figures (docs/DESIGN.md section 9) as JSON here")
     parser.add_argument("--uav", default="uav1", help="drone id in Zenoh keys and MQTT topics")
     parser.add_argument("--out", default="sil-runs",
                         help="directory for the run's logs, tlogs and plots (default sil-runs)")

@@ -1,4 +1,4 @@
-"""The summary table of a SIL flight and its figures as JSON (DESIGN section 9)."""
+"""The summary table of a SIL flight and its figures as JSON (docs/DESIGN.md section 9)."""
 
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ __all__ = ["Judged", "judge", "print_summary"]
 
 @dataclass(frozen=True)
 class Judged:
-    """A SIL flight judged on the truth (DESIGN section 9), plan metres."""
+    """A SIL flight judged on the truth (docs/DESIGN.md section 9), plan metres."""
 
     outcome: str
     """found, false_find, or the flight's own outcome (not_found, aborted, failed)."""

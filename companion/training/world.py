@@ -106,7 +106,8 @@ class SimWorld:
 
         The flight's found test is the reading at the heading flown, so with a directional
         receiver a found cell may have to be entered from some directions only; this is the
-        optimum under that rule (>= `shortest_m`, the DESIGN reference, which ignores it).
+        optimum under that rule (>= `shortest_m`, the reference of docs/DESIGN.md section 9,
+        which ignores it).
         """
         n = self.n_states
         nxt = self.next_state

@@ -3,7 +3,7 @@
 Every function here is `numba.njit(cache=True)`: the training kernel inlines them in nopython
 mode and plain Python (the reference loop, the evaluation, the flight's decision, the Gymnasium
 environment) calls the same compiled code. Cells are navigation cells, `iy*nx + ix`; actions
-are the eight of DESIGN section 2 (0 = N ... 7 = NW, `sar_common.actions`).
+are the eight of docs/DESIGN.md section 2 (0 = N ... 7 = NW, `sar_common.actions`).
 
 - A move follows the move table (`rf_world.grid.SearchGrid.next_state`, the one wall rule):
   `move(next_state, cell, a)` is the cell reached, -1 when the move is blocked.

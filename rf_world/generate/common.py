@@ -3,8 +3,8 @@
 A kind's `build(rng)` returns a `Building`: the labelled layout with its doors and windows, the
 outer walls, the rule that gives each interior wall its material and thickness, the take-off
 square and the regions a victim may be placed in. `mission_data` turns it into the mission
-mapping (DESIGN section 3), `mission_yaml` into the text written to disk: flow-style lines in a
-fixed key order and number format, so the same building always gives the same bytes.
+mapping (docs/DESIGN.md section 3), `mission_yaml` into the text written to disk: flow-style
+lines in a fixed key order and number format, so the same building always gives the same bytes.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The found threshold: the RSS level of the stop rule (DESIGN section 4).
+"""The found threshold: the RSS level of the stop rule (docs/DESIGN.md section 4.5).
 
 `search.found_threshold_dbm` overrides it. Otherwise `search.found_rule` derives it:
 - `ring` (the default): the reading the mission's receiver gets at its best heading in free

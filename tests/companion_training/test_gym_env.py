@@ -1,6 +1,6 @@
 """The Gymnasium environment: registered, passes Gymnasium's checker, reproducible under
-`reset(seed=...)`, draws victims as DESIGN section 9 says, steps on the training's transition
-rules, and a small tabular Q policy trained through it beats a random policy."""
+`reset(seed=...)`, draws victims as docs/DESIGN.md section 9.2 says, steps on the training's
+transition rules, and a small tabular Q policy trained through it beats a random policy."""
 
 from __future__ import annotations
 

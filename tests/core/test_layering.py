@@ -120,9 +120,9 @@ def test_the_autopilot_imports_nothing_of_the_companion() -> None:
 
 SEARCHER_PLAN = "companion.flight.searchers"
 """The one flight module that may import rf_world: a searcher flies on the building's plan and
-may use rf_world's geometry and radio model on it (DESIGN section 1); it reads the mission with
-`victim.position` removed. The cell policies' flight never imports it (test_fly_cli runs it
-with rf_world unimportable)."""
+may use rf_world's geometry and radio model on it (docs/DESIGN.md section 1); it reads the
+mission with `victim.position` removed. The cell policies' flight never imports it
+(test_fly_cli runs it with rf_world unimportable)."""
 
 
 def test_the_flight_path_imports_nothing_of_the_simulation() -> None:

@@ -1,4 +1,5 @@
-"""The real MAVSDK 4.x native binding flies the px4 personality (DESIGN 6, MAVLINK.md)."""
+"""The real MAVSDK 4.x native binding flies the px4 personality (docs/DESIGN.md section 6,
+MAVLINK.md)."""
 
 from __future__ import annotations
 

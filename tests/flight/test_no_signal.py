@@ -1,5 +1,6 @@
-"""No signal (DESIGN section 4): rf-world serve publishes `"rss_dbm": null` below the receiver's
-sensitivity, and the companion takes a null reading as a valid sample below any threshold."""
+"""No signal (docs/DESIGN.md section 4.6): rf-world serve publishes `"rss_dbm": null` below the
+receiver's sensitivity, and the companion takes a null reading as a valid sample below any
+threshold."""
 
 from __future__ import annotations
 

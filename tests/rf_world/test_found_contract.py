@@ -1,4 +1,4 @@
-"""The found contract (DESIGN sections 3 and 4): the threshold rules, the override, the
+"""The found contract (docs/DESIGN.md sections 3 and 4): the threshold rules, the override, the
 receiver's sensitivity in maps, an optional victim position and the no-found-cell refusal."""
 
 from __future__ import annotations

@@ -1,4 +1,5 @@
-"""ITU-R P.2040 materials and the slab model against DESIGN section 4 and physical limits."""
+"""ITU-R P.2040 materials and the slab model against docs/DESIGN.md section 4.2 and physical
+limits."""
 
 from __future__ import annotations
 
@@ -19,7 +20,7 @@ from rf_world.radio import (
 )
 from rf_world.radio.materials import _slab
 
-# DESIGN section 4: eps_r, sigma at 2.4 / 5 GHz.
+# docs/DESIGN.md section 4.2: eps_r, sigma at 2.4 / 5 GHz.
 TABLE = {
     "concrete": (5.24, 0.092, 0.163),
     "brick": (3.91, 0.027, 0.031),
@@ -27,7 +28,8 @@ TABLE = {
     "wood": (1.99, 0.012, 0.026),
     "glass": (6.31, 0.012, 0.031),
 }
-# DESIGN section 4: slab loss at normal incidence (material, thickness m, dB at 2.4, dB at 5).
+# docs/DESIGN.md section 4.2: slab loss at normal incidence (material, thickness m, dB at 2.4,
+# dB at 5).
 LOSSES = [
     ("concrete", 0.10, 8.1, 13.1),
     ("concrete", 0.20, 14.6, 24.7),
