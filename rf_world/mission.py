@@ -1,7 +1,7 @@
 """Mission files (`missions/*.yaml`): parsed at the edge into frozen, validated values.
 
-The field names are the contract of DESIGN section 3. Every error names the file, the key path
-and the offending value (`MissionError`). Parsing is strict: unknown keys, wrong types and
+The field names are the contract of docs/DESIGN.md section 3. Every error names the file, the key
+path and the offending value (`MissionError`). Parsing is strict: unknown keys, wrong types and
 non-positive sizes are refused; geometric sanity (walls inside the plan, openings on a wall,
 victim and start clear of walls) is checked after the schema, with `rf_world.geometry`; the
 floor-plan models themselves live in `rf_world.floorplan`, which the geometry is built on.
@@ -70,7 +70,7 @@ class Victim(FrozenModel):
 
 class Receiver(FrozenModel):
     antenna: Antenna = Antenna(pattern="directional")
-    sensitivity_dbm: float = -95.0  # below it the receiver reports no signal (DESIGN 4)
+    sensitivity_dbm: float = -95.0  # below it: no signal (docs/DESIGN.md section 4.6)
 
 
 class Uav(FrozenModel):

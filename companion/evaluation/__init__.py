@@ -1,4 +1,4 @@
-"""Measuring a search in the simulated world (DESIGN section 9): the Q-policy and baselines."""
+"""Measuring a search in the simulated world (docs/DESIGN.md section 9): policies and baselines."""
 
 from companion.evaluation.evaluate import METHODS, Evaluation, evaluate, start_states
 from companion.evaluation.metrics import StartFigures, Summary, spl, summarise

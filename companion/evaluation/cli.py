@@ -3,7 +3,7 @@
 Exit status: 0 the victim was found (from every evaluated start, or from at least
 `--min-success-rate` of them), 1 the search failed, 2 bad input (mission, policy, mismatch).
 With `--victims random:N` it measures searches for victims at unknown positions instead
-(`unknown_cli`, DESIGN section 9).
+(`unknown_cli`, docs/DESIGN.md section 9).
 """
 
 from __future__ import annotations
@@ -110,7 +110,7 @@ def run(args: argparse.Namespace) -> int:
           f"{policy.meta.episodes} episodes, starts {policy.meta.extra.get('starts', '?')}), "
           f"threshold {world.threshold_dbm:.2f} dBm, found = reading at the heading flown")
     print(format_table(ev, per_start=args.starts == "mission"))
-    print("ratio = path / shortest path to the nearest found cell (DESIGN section 9); "
+    print("ratio = path / shortest path to the nearest found cell (docs/DESIGN.md section 9); "
           "to opt. = path / shortest path that ends with a found reading at the heading flown")
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)

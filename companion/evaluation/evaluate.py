@@ -35,7 +35,7 @@ class Evaluation:
     flights: dict[str, list[Flight]]
 
     def to_json(self, with_paths: bool | None = None) -> dict[str, Any]:
-        """DESIGN section 9: per-start figures and a `summary` (of the Q-policy) on top."""
+        """docs/DESIGN.md section 9: per-start figures and a `summary` (of the Q-policy) on top."""
         m = self.world.mission
         with_paths = self.starts == "mission" if with_paths is None else with_paths
         spec = self.world.grid.spec

@@ -147,7 +147,7 @@ def fly_greedy_rss(world: SimWorld, start: int, max_steps: int | None = None) ->
 
 
 def fly_shortest(world: SimWorld, start: int) -> Flight:
-    """The shortest collision-free path to the nearest found cell (the DESIGN reference).
+    """The shortest collision-free path to the nearest found cell (docs/DESIGN.md section 9.1).
 
     Walks down `world.shortest_m` (one Dijkstra for all starts), choosing among equally short
     continuations the lowest (distance, state) as `SearchGrid.shortest_path` does. Its

@@ -1,4 +1,4 @@
-"""The figures of a search (DESIGN section 9), per start and in summary.
+"""The figures of a search (docs/DESIGN.md section 9), per start and in summary.
 
 SPL is Anderson et al. 2018, "On Evaluation of Embodied Navigation Agents": for one start,
 S * l / max(p, l), with S in {0, 1} success, l the shortest path length and p the path flown;
@@ -24,7 +24,7 @@ def spl(success: bool, shortest_m: float, path_m: float) -> float:
 
 @dataclass(frozen=True)
 class StartFigures:
-    """One evaluated start: plan position (m), cell, and every figure of DESIGN section 9."""
+    """One evaluated start: plan position (m), cell, and every figure of docs/DESIGN.md 9."""
 
     method: str
     start_xy: tuple[float, float]

@@ -1,7 +1,7 @@
 """The truth a search is judged in: one victim, one building, one realisation of the radio.
 
-`TruthWorld` is what the evaluation and the benchmark fly a `Searcher` against (DESIGN section
-9). It holds what no searcher may see:
+`TruthWorld` is what the evaluation and the benchmark fly a `Searcher` against (docs/DESIGN.md
+section 9.2). It holds what no searcher may see:
 
 - the victim's position, and the deterministic mean RSS map for a victim there (rf_world's
   `map_for` on the mission with the victim moved, shadowing off, cached on disk by rf_world;
@@ -10,7 +10,7 @@
   seed (`ShadowingField`), and fading and receiver noise drawn per reading from the generator
   the caller passes. `WorldDraw` holds their settings: the mission's `radio` section unless
   overridden, so that one mission can be judged clean and noisy;
-- the receiver's sensitivity: below it a reading is None (no signal, DESIGN section 4);
+- the receiver's sensitivity: below it a reading is None (no signal, docs/DESIGN.md section 4);
 - `true_found`: the free cells within `search.found_radius_m` (horizontal) of the victim,
   where declaring the victim found counts as a success. Judged on the truth, never on the
   threshold.

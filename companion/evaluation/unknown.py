@@ -1,4 +1,4 @@
-"""Measuring a search for a victim whose position is unknown (DESIGN section 9).
+"""Measuring a search for a victim whose position is unknown (docs/DESIGN.md section 9).
 
 `draw_victims` draws victim positions among the free cells from which the start is reachable
 and at least `MIN_PATH_M` of path away. `run_search` flies one `Searcher` against one
@@ -69,7 +69,7 @@ def draw_victims(plan: KnownPlan, n: int, rng: np.random.Generator, *,
 
 @dataclass(frozen=True)
 class SearchRun:
-    """One search for one victim by one method: every figure of DESIGN section 9."""
+    """One search for one victim by one method: every figure of docs/DESIGN.md section 9."""
 
     method: str
     victim: int
@@ -208,7 +208,7 @@ def run_shortest(truth: TruthWorld, *, victim: int, geometry: Any) -> SearchRun:
 
 
 def summarise_runs(runs: Sequence[SearchRun]) -> dict[str, Any]:
-    """The summary of one method (DESIGN sections 9 and 10). `median_steps` is over every
+    """The summary of one method (docs/DESIGN.md sections 9 and 10). `median_steps` is over every
     search; `mean_ratio` over the successes; rates over every search."""
     n = len(runs)
     ok = [r for r in runs if r.success]
@@ -255,7 +255,7 @@ class UnknownEvaluation:
         return {m: summarise_runs(self.runs[m]) for m in self.methods}
 
     def to_json(self, with_paths: bool = False) -> dict[str, Any]:
-        """DESIGN section 9: a `summary` (the first method's) on top, every method's summary
+        """docs/DESIGN.md section 9: a `summary` (the first method's) on top, every method's summary
         and per-victim rows under `methods`."""
         s = self.summaries()
         main = self.methods[0]

@@ -28,7 +28,7 @@ class UsageError(ValueError):
 
 def add_flags(parser: argparse.ArgumentParser) -> None:
     """The flags of the unknown-victim evaluation (added to `companion eval`)."""
-    g = parser.add_argument_group("unknown victims (DESIGN section 9; with --victims)")
+    g = parser.add_argument_group("unknown victims (docs/DESIGN.md section 9; with --victims)")
     g.add_argument("--victims", default=None, metavar="random:N",
                    help="draw N victim positions (seeded by --seed) among the free cells from "
                         "which the start is reachable and at least 10 m of path away, and "

@@ -1,7 +1,7 @@
 """What `companion fly` flies for a victim nobody knows: a searcher on the mission's plan.
 
 A searcher needs the building's plan (a rescue team has the drawings) and may use rf_world's
-geometry and radio model on it (DESIGN section 1); it never gets the victim's position: the
+geometry and radio model on it (docs/DESIGN.md section 1); it never gets the victim's position: the
 mission is read here with `victim.position` removed before it is parsed, so nothing in the
 flight can read it. rf_world is imported only on this path: the paper's cell policies fly
 without it.

@@ -2,7 +2,7 @@
 
 `train_random_victims(missions, ...)` runs `kernel.run_unknown_episodes` in chunks, round-robin
 over the plans (the state is the same on every plan, so one table serves them all), with a
-progress bar. The policy file is DESIGN section 8's `.npz` (`q` float32 [n_states, 8] and
+progress bar. The policy file is docs/DESIGN.md section 8's `.npz` (`q` float32 [n_states, 8] and
 `meta` JSON) with `"victims": "random"`: it is refused only for another grid spacing, band or
 receiver antenna, never for another victim or building.
 """
