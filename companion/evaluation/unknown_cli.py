@@ -53,7 +53,7 @@ def add_flags(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--noise-db", type=float, default=None, metavar="N",
                    help="the world's receiver noise std in dB (default: the mission's)")
     g.add_argument("--oracle-episodes", type=int, default=None, metavar="N",
-                   help="training episodes of the cell oracle per victim (default 10000)")
+                   help="training episodes of the cell oracle per victim (default 30000)")
 
 
 def parse_victims(text: str) -> int:
