@@ -3,12 +3,13 @@
 A cell policy (`--policy q.npz`, trained for the mission's victim) is flown as
 `companion.search.cell.CellPolicySearcher`, without rf_world. A searcher for a victim nobody
 knows needs the building's plan (a rescue team has the drawings) and may use rf_world's
-geometry and radio model on it (DESIGN section 1); it never gets the victim's position: the
+geometry and radio model on it (docs/DESIGN.md section 1); it never gets the victim's
+position: the
 mission is read here with `victim.position` removed before it is parsed, so nothing in the
 flight can read it. rf_world is imported only on this path: the paper's cell policies fly
 without it.
 
-`--searcher KIND` names one of `companion.search.factory.SEARCHER_KINDS`, or
+`--searcher KIND` names one of `companion.search.kinds.SEARCHER_KINDS`, or
 `MODULE:FUNCTION`, a callable `(mission) -> Searcher` of one's own; `--policy g.npz` with
 `"victims": "random"` in its meta is flown as the `q` searcher.
 """

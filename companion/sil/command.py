@@ -39,7 +39,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="simulated time runs K times faster than wall time (default 20)")
     parser.add_argument("--personality", choices=("px4", "ardupilot"), default="px4")
     parser.add_argument("--backend", choices=("mavsdk", "pymavlink"), default="mavsdk")
-    parser.add_argument("--json", help="write the figures (DESIGN section 9) as JSON here")
+    parser.add_argument("--json", help="write the figures (docs/DESIGN.md section 9) as JSON here")
     parser.add_argument("--uav", default="uav1", help="drone id in Zenoh keys and MQTT topics")
     parser.add_argument("--out", default="sil-runs",
                         help="directory for the run's logs, tlogs and plots (default sil-runs)")

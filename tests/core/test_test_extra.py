@@ -16,7 +16,6 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from packaging.requirements import Requirement
-
 from testkit import REPO
 
 PROJECT = "uav-rf-sar"
