@@ -1,14 +1,20 @@
-"""`companion train MISSION --out q.npz ...`: train a Q-policy offline and write it.
+"""`companion train MISSION_OR_DIR --out q.npz ...`: train a Q-policy offline and write it.
 
-Every `TrainConfig` field is a flag whose help is the field's docstring; a flag left out takes
-the mission's `training` section, then the algorithm's preset. `--antenna` and
-`--frequency-hz` change the simulated world itself (the policy records the changed mission).
+One command for both settings. `--victims mission` (the paper's): a cell policy for the
+mission's one victim; every `TrainConfig` field is a flag whose help is the field's docstring,
+and a flag left out takes the mission's `training` section, then the algorithm's preset.
+`--antenna` and `--frequency-hz` change the simulated world itself (the policy records the
+changed mission). `--victims random`: one table over victims drawn per episode, on one mission
+or a directory of them (a corpus of buildings, e.g. from `rf-world generate`); `--episodes`,
+`--seed` and `--encoder` apply (`companion.search.training.RandomVictimsConfig`), the other
+training flags are refused. Either prints every setting it uses before it starts.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import sys
 from pathlib import Path
 from typing import Any
@@ -86,9 +92,7 @@ def run(args: argparse.Namespace) -> int:
     from rf_world.errors import RfWorldError
 
     if args.victims == "random":
-        from companion.search.train_cli import run_random_victims
-
-        return run_random_victims(args)
+        return _run_random_victims(args)
 
     try:
         mission = load_world_mission(args)
@@ -136,4 +140,67 @@ def main(config: TrainConfig, mission: Any, out: Path, curve: Path | None,
           f"{result.updates} Q-updates, {result.updates_per_s / 1e6:.1f} M/s; "
           f"victim found in {result.found.mean():.1%} of episodes")
     print(f"wrote {out} and {curve}")
+    return 0
+
+
+_RANDOM_FLAGS = {"episodes", "seed", "encoder"}
+
+
+def _missions(path: Path) -> list[Any]:
+    from rf_world.mission import load_mission
+
+    if path.is_dir():
+        files = sorted(path.glob("*.yaml"))
+        if not files:
+            raise ValueError(f"{path}: no *.yaml mission files in this directory")
+        return [load_mission(f) for f in files]
+    return [load_mission(path)]
+
+
+def _run_random_victims(args: argparse.Namespace) -> int:
+    from companion.search.features import ENCODERS
+    from companion.search.training import (
+        RandomVictimsConfig,
+        save_random_policy,
+        train_random_victims,
+    )
+    from companion.training.curve import plot_find_rates
+    from rf_world.errors import RfWorldError
+
+    given = {k[4:]: v for k, v in vars(args).items() if k.startswith("cfg_") and v is not None}
+    extra = sorted(set(given) - _RANDOM_FLAGS)
+    if extra:
+        flags = ", ".join("--" + k.replace("_", "-") for k in extra)
+        print(f"companion train: {flags} apply to --victims mission only", file=sys.stderr)
+        return 2
+    encoder = given.get("encoder", "descent")
+    if encoder not in ENCODERS:
+        print(f"companion train: --encoder with --victims random is one of "
+              f"{', '.join(ENCODERS)}, got {encoder!r}", file=sys.stderr)
+        return 2
+    try:
+        missions = _missions(Path(args.mission))
+        config = RandomVictimsConfig(episodes=given.get("episodes", 6000),
+                                     seed=given.get("seed", 0), encoder=encoder)
+    except (RfWorldError, ValueError, OSError) as exc:
+        print(f"companion train: {exc}", file=sys.stderr)
+        return 2
+    names = ", ".join(m.name for m in missions[:5]) + (", ..." if len(missions) > 5 else "")
+    print(f"companion train: victims random, {len(missions)} mission(s) ({names})")
+    for key, value in config.to_meta().items():
+        print(f"  {key:24s} {value}")
+    try:
+        policy = train_random_victims(missions, config, progress=not args.no_progress)
+    except (RfWorldError, ValueError, OSError) as exc:
+        print(f"companion train: {exc}", file=sys.stderr)
+        return 2
+    out = save_random_policy(policy, args.out)
+    curve = plot_find_rates(policy.outcomes,
+                            Path(args.curve) if args.curve else out.with_suffix(".curve.png"))
+    m = policy.meta
+    print(json.dumps({"policy": str(out), "curve": str(curve), "missions": len(missions),
+                      "episodes": m["episodes"], "encoder": m["encoder"],
+                      "training_wall_s": m["training_wall_s"],
+                      "final_found_rate": m["final_found_rate"],
+                      "final_false_rate": m["final_false_rate"]}))
     return 0

@@ -1,4 +1,4 @@
-"""The learning-curve PNG: steps and return per episode, with a moving average."""
+"""Learning-curve PNGs: steps and return per episode (one victim), find rates (random victims)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["plot_learning_curve"]
+__all__ = ["plot_find_rates", "plot_learning_curve"]
 
 
 def _moving_average(x: NDArray[np.float64], window: int) -> NDArray[np.float64]:
@@ -41,5 +41,29 @@ def plot_learning_curve(steps: NDArray[np.int32], returns: NDArray[np.float64],
     fig.tight_layout()
     path = Path(path)
     fig.savefig(path, dpi=80)
+    plt.close(fig)
+    return path
+
+
+def plot_find_rates(outcomes: NDArray[np.int8], path: str | Path) -> Path:
+    """Training over random victims: moving rates of true and false finds per episode
+    (`outcomes`: 1 found, -1 false find, 0 neither)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    w = max(1, min(200, len(outcomes) // 10))
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    ax.plot(_moving_average((outcomes == 1).astype(np.float64), w), label="found")
+    ax.plot(_moving_average((outcomes == -1).astype(np.float64), w), label="false find")
+    ax.set_xlabel("episode")
+    ax.set_ylabel(f"rate (moving mean of {w})")
+    ax.set_ylim(0, 1)
+    ax.legend()
+    ax.set_title("training over random victims")
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=100)
     plt.close(fig)
     return path

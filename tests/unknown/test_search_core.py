@@ -234,6 +234,8 @@ def test_train_cli_random_victims(tmp_path: Path) -> None:
                        env={**env, "HOME": str(tmp_path)}, timeout=300)
     assert r.returncode == 0, r.stderr
     assert out.exists() and out.with_suffix(".curve.png").read_bytes()[:4] == b"\x89PNG"
+    printed = {line.split()[0] for line in r.stdout.splitlines() if line.startswith("  ")}
+    assert set(RandomVictimsConfig().to_meta()) <= printed  # every setting, before training
     bad = subprocess.run([exe, "train", str(mpath), "--victims", "random", "--alpha", "0.3"],
                          capture_output=True, text=True, env={**env, "HOME": str(tmp_path)},
                          timeout=120)
