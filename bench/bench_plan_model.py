@@ -37,7 +37,7 @@ from numpy.typing import NDArray
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from companion.evaluation.truth import TruthWorld, WorldDraw  # noqa: E402
-from companion.evaluation.unknown import draw_victims  # noqa: E402
+from companion.evaluation.victims import draw_victims  # noqa: E402
 from companion.search.model import STEP_DB, _predict, plan_model_for  # noqa: E402
 from companion.search.plan import KnownPlan  # noqa: E402
 from rf_world.engines import check_engine, engine_settings  # noqa: E402

@@ -36,20 +36,20 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from companion.evaluation.plot import plot_victims  # noqa: E402
 from companion.evaluation.truth import WorldDraw  # noqa: E402
-from companion.evaluation.unknown import (  # noqa: E402
+from companion.evaluation.victims import (  # noqa: E402
     SearchRun,
     draw_victims,
     evaluate_unknown,
     summarise_runs,
 )
-from companion.evaluation.unknown_cli import (  # noqa: E402
+from companion.evaluation.victims_setup import (  # noqa: E402
     UsageError,
     format_summary,
     make_searchers,
     resolve_methods,
 )
-from companion.evaluation.unknown_plot import plot_unknown  # noqa: E402
 from companion.search import factory  # noqa: E402
 from companion.search.plan import KnownPlan  # noqa: E402
 from rf_world.mission import Mission, load_mission  # noqa: E402
@@ -231,7 +231,7 @@ def main() -> int:
                     for k, v in ev.runs.items():
                         runs.setdefault(k, []).extend(v)
                     per_plan[m.name] = ev.to_json()
-                    plot_unknown(ev, out / f"{part}-{world}-{m.name}.png")
+                    plot_victims(ev, out / f"{part}-{world}-{m.name}.png")
             summaries = {k: summarise_runs(v) for k, v in runs.items()}
             decisions = {k: statistics.median([r.decision_ms_median for r in v])
                          for k, v in runs.items() if any(r.decisions for r in v)}

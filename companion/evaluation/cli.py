@@ -3,7 +3,9 @@
 Exit status: 0 the victim was found (from every evaluated start, or from at least
 `--min-success-rate` of them), 1 the search failed, 2 bad input (mission, policy, mismatch).
 With `--victims random:N` it measures searches for victims at unknown positions instead
-(`unknown_cli`, docs/DESIGN.md section 9).
+(`victims_setup`, `victims`; docs/DESIGN.md section 9). Both go through one `run`: a header,
+the evaluation, its table and notes, the JSON (one shape: `summary` names the main method,
+`methods` holds every method's), the picture, the exit status of the main method.
 """
 
 from __future__ import annotations
@@ -11,6 +13,8 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -18,7 +22,7 @@ __all__ = ["configure", "format_table", "run"]
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    from companion.evaluation.unknown_cli import add_flags as add_unknown_flags
+    from companion.evaluation.victims_setup import add_flags as add_unknown_flags
     from companion.training.cli import add_world_flags
 
     parser.add_argument("mission", metavar="MISSION", help="mission YAML file")
@@ -29,7 +33,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
                              "from which the victim can be reached")
     parser.add_argument("--json", default=None, metavar="PATH", help="write the figures as JSON")
     parser.add_argument("--plot", default=None, metavar="PNG",
-                        help="write the trajectories over the heat map")
+                        help="write a picture: the trajectories over the heat map (mission "
+                             "starts); with --victims, every victim found, falsely found or "
+                             "missed, one panel per method")
     parser.add_argument("--seed", type=int, default=0,
                         help="seed of the random replacement after a wall block; with "
                              "--victims, also of the victims drawn and the searchers")
@@ -81,43 +87,135 @@ def format_table(ev: Any, per_start: bool) -> str:
     return "\n".join(lines)
 
 
+@dataclass(frozen=True)
+class _Job:
+    """One evaluation to run: its header line, the run itself, and how its result is shown."""
+
+    header: str
+    evaluate: Callable[[], Any]
+    table: Callable[[Any], str]
+    notes: Callable[[Any], list[str]]
+    plot: Callable[[Any, str], Any]
+    main_rate: Callable[[Any], float | None]
+
+
 def run(args: argparse.Namespace) -> int:
-    from companion.evaluation.evaluate import evaluate
-    from companion.evaluation.plot import plot_evaluation
-    from companion.policy import PolicyError, load_policy
-    from companion.training.cli import load_world_mission
-    from companion.training.trainer import expectation_for
-    from companion.training.world import SimWorld
+    """The one evaluation path: mission starts (known victim) or `--victims random:N`."""
+    from companion.evaluation.victims_setup import UsageError
+    from companion.policy import PolicyError
     from rf_world.errors import RfWorldError
 
-    if args.victims is not None:
-        from companion.evaluation.unknown_cli import run as run_unknown
-
-        return run_unknown(args)
-    if args.policy is None:
-        print("companion eval: --policy is required (unless --victims is given)",
-              file=sys.stderr)
-        return 2
     try:
-        mission = load_world_mission(args)
-        policy = load_policy(args.policy, expect=expectation_for(mission))
-        world = SimWorld.build(mission)
-    except (RfWorldError, PolicyError, ValueError) as exc:
+        job = _victims_job(args) if args.victims is not None else _starts_job(args)
+    except (UsageError, RfWorldError, PolicyError, ValueError) as exc:
         print(f"companion eval: {exc}", file=sys.stderr)
         return 2
-    ev = evaluate(world, policy, args.starts, seed=args.seed, baselines=not args.no_baselines)
-    print(f"companion eval: {mission.name}, policy {args.policy} ({policy.meta.algorithm}, "
-          f"{policy.meta.episodes} episodes, starts {policy.meta.extra.get('starts', '?')}), "
-          f"threshold {world.threshold_dbm:.2f} dBm, found = reading at the heading flown")
-    print(format_table(ev, per_start=args.starts == "mission"))
-    print("ratio = path / shortest path to the nearest found cell (docs/DESIGN.md section 9); "
-          "to opt. = path / shortest path that ends with a found reading at the heading flown")
+    print(job.header)
+    try:
+        ev = job.evaluate()
+    except RfWorldError as exc:
+        print(f"companion eval: {exc}", file=sys.stderr)
+        return 2
+    print(job.table(ev))
+    for line in job.notes(ev):
+        print(line)
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps(ev.to_json(), indent=1), encoding="utf-8")
         print(f"wrote {args.json}")
     if args.plot:
-        plot_evaluation(ev, args.plot)
+        job.plot(ev, args.plot)
         print(f"wrote {args.plot}")
-    s = ev.summaries["q_policy"]
-    return 0 if s.success_rate >= args.min_success_rate and s.n_starts > 0 else 1
+    rate = job.main_rate(ev)
+    return 0 if rate is not None and rate >= args.min_success_rate else 1
+
+
+def _starts_job(args: argparse.Namespace) -> _Job:
+    """The known victim (the paper's setting) from the mission's starts or every free cell."""
+    from companion.evaluation.plot import plot_evaluation
+    from companion.evaluation.starts import evaluate
+    from companion.policy import load_policy
+    from companion.training.cli import load_world_mission
+    from companion.training.trainer import expectation_for
+    from companion.training.world import SimWorld
+
+    if args.policy is None:
+        raise ValueError("--policy is required (unless --victims is given)")
+    mission = load_world_mission(args)
+    policy = load_policy(args.policy, expect=expectation_for(mission))
+    world = SimWorld.build(mission)
+    trained_from = policy.meta.extra.get("starts", "?")
+    header = (f"companion eval: {mission.name}, policy {args.policy} ({policy.meta.algorithm}, "
+              f"{policy.meta.episodes} episodes, starts {trained_from}), threshold "
+              f"{world.threshold_dbm:.2f} dBm, found = reading at the heading flown")
+
+    def notes(ev: Any) -> list[str]:
+        out = ["ratio = path / shortest path to the nearest found cell (docs/DESIGN.md section "
+               "9); to opt. = path / shortest path that ends with a found reading at the "
+               "heading flown"]
+        start = world.mission_start
+        missed = [r for r, f in zip(ev.rows["q_policy"], ev.flights["q_policy"], strict=True)
+                  if not r.success and f.start != start]
+        if missed and trained_from == "mission":
+            out.append(f"the policy was trained from uav.start only (starts: mission), and "
+                       f"{len(missed)} other start(s) failed ({missed[0].outcome}): a cell "
+                       "policy knows the way from where it learnt it. Train with --starts "
+                       "random to search from anywhere")
+        return out
+
+    def main_rate(ev: Any) -> float | None:
+        s = ev.summaries["q_policy"]
+        return s.success_rate if s.n_starts > 0 else None
+
+    return _Job(
+        header=header,
+        evaluate=lambda: evaluate(world, policy, args.starts, seed=args.seed,
+                                  baselines=not args.no_baselines),
+        table=lambda ev: format_table(ev, per_start=args.starts == "mission"),
+        notes=notes, plot=plot_evaluation, main_rate=main_rate)
+
+
+def _victims_job(args: argparse.Namespace) -> _Job:
+    """Victims nobody knows the place of, drawn at random: every method searches for each."""
+    from tqdm import tqdm
+
+    from companion.evaluation.plot import plot_victims
+    from companion.evaluation.victims import evaluate_unknown
+    from companion.evaluation.victims_setup import format_summary, prepare, training_seed
+
+    p = prepare(args)
+    mission, draw = p["mission"], p["draw"]
+    if args.policy and training_seed(Path(args.policy)) == args.world_seed:
+        print(f"companion eval: warning: --world-seed {args.world_seed} is the policy's "
+              "training seed; give the world a seed of its own", file=sys.stderr)
+    header = (f"companion eval: {mission.name}, {len(p['victims'])} random victims (seed "
+              f"{args.seed}), world seed {args.world_seed}, engine {args.world_engine}, "
+              f"shadowing {draw.sigma_db:g} dB, fading {draw.fading}"
+              f"{f' (K {draw.rician_k_db:g} dB)' if draw.fading == 'rician' else ''}, "
+              f"noise {draw.noise_db:g} dB; methods {', '.join(p['methods'])}")
+
+    def evaluate() -> Any:
+        with tqdm(total=len(p["victims"]), desc="victims", unit="victim", leave=False,
+                  disable=not sys.stderr.isatty()) as bar:
+            return evaluate_unknown(
+                mission, p["victims"], searchers=p["searchers"], methods=p["methods"],
+                seed=args.seed, world_seed=args.world_seed, draw=draw,
+                engine=args.world_engine, engine_settings=p["settings"], plan=p["plan"],
+                oracle_episodes=args.oracle_episodes, progress=bar.update)
+
+    def notes(ev: Any) -> list[str]:
+        out = []
+        lacking = ev.notes.get("victims_without_threshold_cell", [])
+        if lacking:
+            out.append(f"{len(lacking)} of {len(ev.victims)} victims have no free cell whose "
+                       f"local mean reaches the threshold ({ev.threshold_dbm:.1f} dBm) in "
+                       "their world")
+        out.append("success = declared within found_radius_m of the victim; false = declared "
+                   "elsewhere; no stop = never declared within search.max_steps; ratio = "
+                   "path / shortest path to the nearest truly-found cell, over successes")
+        return out
+
+    return _Job(header=header, evaluate=evaluate,
+                table=lambda ev: format_summary(ev.summaries()), notes=notes,
+                plot=plot_victims,
+                main_rate=lambda ev: ev.summaries()[ev.methods[0]]["success_rate"])

@@ -116,7 +116,7 @@ def run_case(label: str, mission: Any, algorithm: str, cache: dict[str, Any], *,
              episodes: int | None = None, seed: int | None = None, starts: str = "mission",
              **overrides: Any) -> Case:
     """Train on `mission` with `algorithm` (and overrides), fly the policy from the start."""
-    from companion.evaluation.evaluate import evaluate
+    from companion.evaluation.starts import evaluate
     from companion.training import TrainConfig, train
 
     world = world_for(mission, cache)
@@ -139,6 +139,6 @@ def run_case(label: str, mission: Any, algorithm: str, cache: dict[str, Any], *,
 
 
 def all_starts(world: Any, policy: Any) -> Any:
-    from companion.evaluation.evaluate import evaluate
+    from companion.evaluation.starts import evaluate
 
     return evaluate(world, policy, "all", baselines=False).summaries["q_policy"]

@@ -59,7 +59,9 @@ def test_eval_json_plot_and_exit_codes(mission_file: Path, trained_file: Path, t
                 "wall_penetrations", "flight_time_s", "compute_s", "path_xy"):
         assert key in row
     assert data["summary"]["wall_penetrations"] == 0
-    assert set(data["baselines"]) == {"greedy_rss", "shortest"}
+    assert set(data["methods"]) == {"q_policy", "greedy_rss", "shortest"}
+    assert data["summary"]["method"] == "q_policy"
+    assert data["methods"]["q_policy"]["per_start"] == data["per_start"]
     assert png.stat().st_size > 1000
     assert main(["eval", str(mission_file), "--policy", str(trained_file), "--starts", "all",
                  "--plot", str(tmp_path / "all.png")]) == 0

@@ -11,7 +11,7 @@ import pytest
 from companion.cli import main
 from companion.evaluation.oracle import OracleTrainer
 from companion.evaluation.truth import TruthWorld, WorldDraw
-from companion.evaluation.unknown import (
+from companion.evaluation.victims import (
     MIN_PATH_M,
     draw_victims,
     evaluate_unknown,

@@ -35,7 +35,10 @@ class Evaluation:
     flights: dict[str, list[Flight]]
 
     def to_json(self, with_paths: bool | None = None) -> dict[str, Any]:
-        """docs/DESIGN.md section 9: per-start figures and a `summary` (of the Q-policy) on top."""
+        """docs/DESIGN.md section 9, the shape every evaluation shares: `summary` names the main
+        method (the Q-policy when flown) with its figures, `methods` holds every method's
+        `summary` and rows; `per_start` repeats the main method's rows (the section's
+        per-start figures)."""
         m = self.world.mission
         with_paths = self.starts == "mission" if with_paths is None else with_paths
         spec = self.world.grid.spec
@@ -60,11 +63,11 @@ class Evaluation:
                              "to the nearest cell whose best-heading RSS counts as found",
             "optimum_rule": "the same grid, to a move whose reading at the heading flown "
                             "counts as found (the flight's found test)",
-            "summary": {"success_rate": s.success_rate, "mean_ratio": s.mean_ratio,
-                        "spl": s.spl, **s.to_json()},
+            "summary": {"method": main, "success_rate": s.success_rate,
+                        "mean_ratio": s.mean_ratio, "spl": s.spl, **s.to_json()},
             "per_start": rows(main),
-            "baselines": {k: {"summary": self.summaries[k].to_json(), "per_start": rows(k)}
-                          for k in self.rows if k != main},
+            "methods": {k: {"summary": self.summaries[k].to_json(), "per_start": rows(k)}
+                        for k in self.rows},
         }
         if self.policy is not None:
             meta = self.policy.meta

@@ -1,4 +1,4 @@
-"""`companion eval MISSION --victims random:N ...`: search for victims nobody knows the place of.
+"""The setup of `companion eval MISSION --victims random:N ...`: flags, methods, searchers.
 
     companion eval MISSION [--policy g.npz] --victims random:N [--seed S] [--world-seed W]
                    [--methods q_policy,infotaxis,greedy,cell_oracle,shortest]
@@ -14,12 +14,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 from typing import Any
 
 __all__ = ["UsageError", "add_flags", "format_summary", "make_searchers", "parse_victims",
-           "prepare", "resolve_methods", "run"]
+           "prepare", "resolve_methods", "training_seed"]
 
 
 class UsageError(ValueError):
@@ -73,7 +72,7 @@ def parse_victims(text: str) -> int:
 def resolve_methods(text: str | None, policy: bool, kinds: tuple[str, ...]) -> tuple[str, ...]:
     """The methods `--methods` names (default: all; q_policy only with a policy), checked
     against the factory's searcher `kinds`; UsageError names the flag."""
-    from companion.evaluation.unknown import method_names
+    from companion.evaluation.victims import method_names
 
     known = method_names(kinds)
     if "q_policy" not in known:
@@ -158,7 +157,7 @@ def prepare(args: argparse.Namespace) -> dict[str, Any]:
     import numpy as np
 
     from companion.evaluation.truth import WorldDraw
-    from companion.evaluation.unknown import draw_victims
+    from companion.evaluation.victims import draw_victims
     from companion.search import factory
     from companion.search.plan import KnownPlan
     from companion.training.cli import load_world_mission
@@ -187,7 +186,7 @@ def prepare(args: argparse.Namespace) -> dict[str, Any]:
             "draw": draw, "settings": settings, "searchers": searchers}
 
 
-def _training_seed(policy: Path) -> int | None:
+def training_seed(policy: Path) -> int | None:
     """The seed a policy file records (None when it cannot be read: the load reports that)."""
     import numpy as np
 
@@ -198,56 +197,3 @@ def _training_seed(policy: Path) -> int | None:
         return int(seed) if seed is not None else None
     except (OSError, ValueError, KeyError, TypeError):
         return None
-
-
-def run(args: argparse.Namespace) -> int:
-    from companion.evaluation.unknown import evaluate_unknown
-    from companion.evaluation.unknown_plot import plot_unknown
-    from companion.policy import PolicyError
-    from rf_world.errors import RfWorldError
-
-    try:
-        p = prepare(args)
-    except (UsageError, RfWorldError, PolicyError, ValueError) as exc:
-        print(f"companion eval: {exc}", file=sys.stderr)
-        return 2
-    mission, draw = p["mission"], p["draw"]
-    if args.policy and _training_seed(Path(args.policy)) == args.world_seed:
-        print(f"companion eval: warning: --world-seed {args.world_seed} is the policy's "
-              "training seed; give the world a seed of its own", file=sys.stderr)
-    print(f"companion eval: {mission.name}, {len(p['victims'])} random victims (seed "
-          f"{args.seed}), world seed {args.world_seed}, engine {args.world_engine}, "
-          f"shadowing {draw.sigma_db:g} dB, fading {draw.fading}"
-          f"{f' (K {draw.rician_k_db:g} dB)' if draw.fading == 'rician' else ''}, "
-          f"noise {draw.noise_db:g} dB; methods {', '.join(p['methods'])}")
-    from tqdm import tqdm
-
-    with tqdm(total=len(p["victims"]), desc="victims", unit="victim", leave=False,
-              disable=not sys.stderr.isatty()) as bar:
-        try:
-            ev = evaluate_unknown(
-                mission, p["victims"], searchers=p["searchers"], methods=p["methods"],
-                seed=args.seed, world_seed=args.world_seed, draw=draw,
-                engine=args.world_engine, engine_settings=p["settings"], plan=p["plan"],
-                oracle_episodes=args.oracle_episodes, progress=bar.update)
-        except RfWorldError as exc:
-            print(f"companion eval: {exc}", file=sys.stderr)
-            return 2
-    summaries = ev.summaries()
-    print(format_summary(summaries))
-    lacking = ev.notes.get("victims_without_threshold_cell", [])
-    if lacking:
-        print(f"{len(lacking)} of {len(ev.victims)} victims have no free cell whose local mean "
-              f"reaches the threshold ({ev.threshold_dbm:.1f} dBm) in their world")
-    print("success = declared within found_radius_m of the victim; false = declared "
-          "elsewhere; no stop = never declared within search.max_steps; ratio = path / "
-          "shortest path to the nearest truly-found cell, over successes")
-    if args.json:
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps(ev.to_json(), indent=1), encoding="utf-8")
-        print(f"wrote {args.json}")
-    if args.plot:
-        plot_unknown(ev, args.plot)
-        print(f"wrote {args.plot}")
-    main = summaries[ev.methods[0]]
-    return 0 if main["success_rate"] >= args.min_success_rate else 1
