@@ -63,7 +63,7 @@ def bench_plan(mission: Mission, args: argparse.Namespace) -> dict[str, Any]:
     victims = draw_victims(plan, args.victims, np.random.default_rng(args.seed))
     points = np.column_stack([plan.xy, np.full(plan.n_cells, mission.uav.altitude_m)])
     cand = model.cand_index[[plan.cell_of(*v) for v in victims]]
-    order1 = _predict((mission, np.array(victims), points, 1, model.floor_dbm))  # [n, S, H]
+    order1 = _predict((plan.world, np.array(victims), points, 1, model.floor_dbm))  # [n, S, H]
     orders = [mission.radio.reflections if o == "mission" else int(o) for o in args.orders]
     ours_cols = [f"ours {o}" for o in dict.fromkeys(orders)]
     out: dict[str, Any] = {"plan": mission.name, "diffuse_db": model.meta.get("diffuse_db"),

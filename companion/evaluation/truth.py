@@ -30,7 +30,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from companion.search.factory import found_threshold
+from companion.search.levels import found_threshold
 from companion.search.plan import KnownPlan
 from rf_world.mission import Mission
 from rf_world.radio.stochastic import ShadowingField, sample_rss_dbm

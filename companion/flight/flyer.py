@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import importlib
 import json
-import math
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -124,15 +123,16 @@ def build_searcher(kind: str, mission_path: str | Path, *, policy: str | Path | 
     """The searcher `kind` for the plan of the mission at `mission_path`.
 
     ValueError on bad input, naming `--searcher`, the policy, or the mission's file and key."""
-    from companion.search.factory import SEARCHER_KINDS, found_threshold, make_searcher
+    from companion.search.factory import SEARCHER_KINDS, make_searcher
     from companion.search.plan import KnownPlan
+    from rf_world.compiled import compile_mission
     from rf_world.errors import RfWorldError
 
     try:
         mission = plan_mission(mission_path)
     except RfWorldError as exc:
         raise ValueError(str(exc)) from exc
-    plan = KnownPlan.of(mission)
+    plan = KnownPlan.of(compile_mission(mission))  # compiled once, handed on as a whole
     if expect_grid is not None and plan.grid.differences(expect_grid):
         raise ValueError(f"{mission_path}: the plan's grid and the flight mission's differ: "
                          + "; ".join(plan.grid.differences(expect_grid)))
@@ -143,16 +143,13 @@ def build_searcher(kind: str, mission_path: str | Path, *, policy: str | Path | 
                          f"{', '.join(SEARCHER_KINDS)}, or MODULE:FUNCTION)")
     else:
         try:
-            searcher = make_searcher(kind, mission, policy=None if policy is None
+            searcher = make_searcher(kind, plan.world, policy=None if policy is None
                                      else Path(policy), plan=plan)
         except (ValueError, RfWorldError) as exc:
             where = f"--policy {policy}" if policy is not None else f"--searcher {kind}"
             raise ValueError(f"{where}: {exc}") from exc
     _warm_up(searcher, plan.start_cell)
-    try:
-        threshold = float(found_threshold(mission))
-    except Exception:  # noqa: BLE001 - only reported; a searcher decides by its own rule
-        threshold = math.nan
+    threshold = plan.world.search_threshold_dbm  # only reported: a searcher decides itself
     label = kind if policy is None else f"{kind} ({policy})"
     n_cells = int(plan.free.sum())
     return FlownSearcher(searcher=searcher, grid=plan.grid, threshold_dbm=threshold,

@@ -14,19 +14,23 @@ from pathlib import Path
 from companion.search.api import Searcher
 from companion.search.greedy import GreedyAscent
 from companion.search.kinds import SEARCHER_KINDS
-from companion.search.levels import found_threshold
 from companion.search.plan import KnownPlan
+from rf_world.compiled import CompiledMission
 from rf_world.mission import Mission
 
-__all__ = ["SEARCHER_KINDS", "found_threshold", "make_searcher"]
+__all__ = ["SEARCHER_KINDS", "make_searcher"]
 
 
 
-def make_searcher(kind: str, mission: Mission, *, policy: Path | None = None,
+def make_searcher(kind: str, mission: Mission | CompiledMission, *, policy: Path | None = None,
                   plan: KnownPlan | None = None, cache_dir: str | None = None) -> Searcher:
-    """A searcher of `kind` for `mission`'s plan; ValueError names an unknown kind."""
+    """A searcher of `kind` for `mission`'s plan; ValueError names an unknown kind.
+
+    Everything it needs is read from the compiled mission of `plan` (made here when not
+    given): the grid, the threshold, the plan model's inputs, the receiver."""
     plan = plan or KnownPlan.of(mission)
-    threshold = found_threshold(mission)
+    world = plan.world
+    threshold = world.search_threshold_dbm
     if kind == "greedy":
         return GreedyAscent(plan=plan, threshold_dbm=threshold)
     if kind in ("q", "descent", "infotaxis", "sa_infotaxis"):
@@ -34,14 +38,14 @@ def make_searcher(kind: str, mission: Mission, *, policy: Path | None = None,
         from companion.search.model import plan_model_for
         from companion.search.searchers import DescentSearcher, InfotaxisSearcher, QSearcher
 
-        model = plan_model_for(mission, plan=plan, cache_dir=cache_dir)
-        sens = mission.uav.receiver.sensitivity_dbm
+        model = plan_model_for(world, plan=plan, cache_dir=cache_dir)
+        sens = world.mission.uav.receiver.sensitivity_dbm
         if kind == "q":
             if policy is None:
                 raise ValueError("the q searcher needs a policy file (--policy g.npz)")
             from companion.search.training import load_random_policy
 
-            q, meta = load_random_policy(policy, mission)
+            q, meta = load_random_policy(policy, world.mission)
             return QSearcher(plan=plan, model=model, q=q, encoder=meta["encoder"],
                              params=BeliefParams(**meta["belief"]), sensitivity_dbm=sens,
                              threshold_dbm=threshold, tabu=float(meta["hyper"]["tabu"]))

@@ -3,8 +3,9 @@
 
 from __future__ import annotations
 
+from rf_world.compiled import CompiledMission
 from rf_world.mission import Mission
-from rf_world.radio.threshold import found_threshold_dbm
+from rf_world.radio.threshold import search_threshold_dbm
 
 __all__ = ["MIN_VICTIM_PATH_M", "found_threshold"]
 
@@ -13,12 +14,10 @@ MIN_VICTIM_PATH_M = 10.0
 section 9.2)."""
 
 
-def found_threshold(mission: Mission) -> float:
-    """The found threshold an unknown-victim searcher uses (dBm, docs/DESIGN.md section 4.5).
-
-    `search.found_threshold_dbm` when the mission sets it, else the ring rule, even where the
-    mission keeps the paper's rule for the reproduction of its cell policy (the paper's -21 dBm
-    is not reached behind a directional phone)."""
-    if mission.search.found_threshold_dbm is None:
-        mission = mission.with_changes(search={"found_rule": "ring"})
-    return float(found_threshold_dbm(mission))
+def found_threshold(mission: Mission | CompiledMission) -> float:
+    """The found threshold an unknown-victim searcher uses (dBm, docs/DESIGN.md section 4.5):
+    `search.found_threshold_dbm` when the mission sets it, else the ring rule
+    (`rf_world.radio.threshold.search_threshold_dbm`; compiled once in a `CompiledMission`)."""
+    if isinstance(mission, CompiledMission):
+        return mission.search_threshold_dbm
+    return search_threshold_dbm(mission)

@@ -46,10 +46,9 @@ from numpy.typing import NDArray
 
 from companion.search.paths import all_path_lengths
 from companion.search.plan import KnownPlan
-from rf_world.geometry import FloorPlanGeometry
+from rf_world.compiled import CompiledMission, compile_mission
 from rf_world.maps import default_cache_dir
 from rf_world.mission import Mission
-from rf_world.radio.scene import RadioScene
 
 __all__ = ["DIFFUSE_GRID_DB", "MODEL_VERSION", "STEP_DB", "PlanModel", "diffuse_floor",
            "plan_model_for", "plan_model_key"]
@@ -103,23 +102,17 @@ def plan_model_key(mission: Mission) -> str:
     return hashlib.sha256(json.dumps(keep, sort_keys=True).encode()).hexdigest()[:20]
 
 
-def _model_mission(mission: Mission, xy: tuple[float, float], reflections: int) -> Mission:
-    return mission.with_changes(victim={"position": [float(xy[0]), float(xy[1])]},
-                                radio={"reflections": reflections,
-                                       "shadowing": {"sigma_db": 0.0}})
-
-
-def _predict(args: tuple[Mission, NDArray[np.float64], NDArray[np.float64], int, float]
-             ) -> NDArray[np.uint8]:
-    """Worker: uint8 codes [len(victims), S, H] for victims at `victims_xy`."""
-    mission, victims_xy, points, reflections, floor = args
-    geometry = FloorPlanGeometry(mission.floorplan)
-    headings = _headings(mission)
+def _predict(args: tuple[CompiledMission, NDArray[np.float64], NDArray[np.float64], int,
+                         float]) -> NDArray[np.uint8]:
+    """Worker: uint8 codes [len(victims), S, H] for the mission's phone at `victims_xy`, the
+    walls and antennas of the compiled mission, reflections of order `reflections`."""
+    world, victims_xy, points, reflections, floor = args
+    headings = _headings(world.rx_antenna.directional)
     out = np.empty((len(victims_xy), points.shape[0], len(headings)), dtype=np.uint8)
     for i, xy in enumerate(victims_xy):
-        scene = RadioScene(_model_mission(mission, (xy[0], xy[1]), reflections),
-                           geometry=geometry)
-        out[i] = _encode(scene.mean_rss_dbm(points, headings[None, :]), floor)
+        rss = world.phone_mean_rss_dbm((xy[0], xy[1]), points, headings[None, :],
+                                       reflections=reflections)
+        out[i] = _encode(rss, floor)
     return out
 
 
@@ -169,20 +162,22 @@ def _encode(rss: NDArray[np.float64], floor: float) -> NDArray[np.uint8]:
     return np.clip(code, 0, 255).astype(np.uint8)
 
 
-def _headings(mission: Mission) -> NDArray[np.float64]:
-    directional = mission.uav.receiver.antenna.pattern == "directional"
+def _headings(directional: bool) -> NDArray[np.float64]:
     return np.arange(8, dtype=np.float64) * 45.0 if directional else np.zeros(1)
 
 
-def _build(mission: Mission, plan: KnownPlan, *, workers: int, progress: bool) -> PlanModel:
+def _build(plan: KnownPlan, key: str, *, workers: int, progress: bool) -> PlanModel:
+    world = plan.world
+    mission = world.mission
     reach = plan.reachable_from(plan.start_cell) & plan.free
     cand = np.flatnonzero(reach)
     floor = mission.uav.receiver.sensitivity_dbm - 10.0
     points = np.column_stack([plan.xy, np.full(plan.n_cells, mission.uav.altitude_m)])
     order = mission.radio.reflections
     chunks = np.array_split(cand, max(1, min(len(cand), workers * 8)))
-    pred = np.empty((plan.n_cells, len(_headings(mission)), len(cand)), dtype=np.uint8)
-    jobs = [(mission, plan.xy[c], points, 1, floor) for c in chunks]
+    pred = np.empty((plan.n_cells, len(_headings(world.rx_antenna.directional)), len(cand)),
+                    dtype=np.uint8)
+    jobs = [(world, plan.xy[c], points, 1, floor) for c in chunks]
     bar = None
     if progress:
         from tqdm import tqdm
@@ -208,11 +203,11 @@ def _build(mission: Mission, plan: KnownPlan, *, workers: int, progress: bool) -
     if order != 1:
         rng = np.random.default_rng(0)
         pick = rng.choice(len(cand), size=min(_CALIBRATION_VICTIMS, len(cand)), replace=False)
-        full = _predict((mission, plan.xy[cand[pick]], points, order, floor))
+        full = _predict((world, plan.xy[cand[pick]], points, order, floor))
         diffuse, bias, fits = _calibrate(full, pred[:, :, pick], floor, pred.shape[1] > 1)
         pred = diffuse_floor(pred, floor, diffuse)
     dist = all_path_lengths(plan.next_state, plan.step_m, cand)
-    meta = {"version": MODEL_VERSION, "mission": mission.name, "key": plan_model_key(mission),
+    meta = {"version": MODEL_VERSION, "mission": mission.name, "key": key,
             "reflections_model": 1, "reflections_mission": order, "bias_db": bias,
             "diffuse_db": diffuse, "calibration_rmse_db": fits,
             "floor_dbm": floor, "step_db": STEP_DB, "n_cand": int(len(cand))}
@@ -220,29 +215,34 @@ def _build(mission: Mission, plan: KnownPlan, *, workers: int, progress: bool) -
                      dist_m=dist, meta=meta)
 
 
-def _cache_file(mission: Mission, cache_dir: str | os.PathLike[str] | None) -> Path:
+def _cache_file(name: str, key: str, cache_dir: str | os.PathLike[str] | None) -> Path:
     base = Path(cache_dir) if cache_dir is not None else default_cache_dir()
-    return base / "plan-models" / f"{mission.name}-{plan_model_key(mission)}.npz"
+    return base / "plan-models" / f"{name}-{key}.npz"
 
 
-def plan_model_for(mission: Mission, *, cache_dir: str | os.PathLike[str] | None = None,
+def plan_model_for(mission: Mission | CompiledMission, *,
+                   cache_dir: str | os.PathLike[str] | None = None,
                    plan: KnownPlan | None = None, workers: int | None = None,
                    progress: bool = False) -> PlanModel:
-    """The mission's plan model, from the cache when there, else built and cached."""
-    path = _cache_file(mission, cache_dir)
+    """The mission's plan model, from the cache when there, else built and cached. `plan`,
+    when given, must be the mission's (it holds the compiled mission the model is built on)."""
+    if plan is None:
+        world = mission if isinstance(mission, CompiledMission) else compile_mission(mission)
+        plan = KnownPlan.of(world)
+    key = plan_model_key(plan.world.mission)
+    path = _cache_file(plan.world.mission.name, key, cache_dir)
     if path.exists():
         try:
             with np.load(path, allow_pickle=False) as z:
                 meta = json.loads(str(z["meta"]))
-                if meta.get("key") == plan_model_key(mission):
+                if meta.get("key") == key:
                     return PlanModel(pred_u8=z["pred_u8"], floor_dbm=float(meta["floor_dbm"]),
                                      bias_db=float(meta["bias_db"]), cand=z["cand"],
                                      dist_m=z["dist_m"], meta=meta)
         except (OSError, ValueError, KeyError):
             pass
-    plan = plan or KnownPlan.of(mission)
     workers = workers or min(2, os.cpu_count() or 1)
-    model = _build(mission, plan, workers=workers, progress=progress)
+    model = _build(plan, key, workers=workers, progress=progress)
     with contextlib.suppress(OSError):
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_suffix(f".tmp{os.getpid()}.npz")

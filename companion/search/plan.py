@@ -14,6 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from companion.policy import GridMeta
+from rf_world.compiled import CompiledMission, compile_mission
 from rf_world.grid import SearchGrid
 from rf_world.mission import Mission
 from sar_common.actions import N_ACTIONS, step_length_m
@@ -23,9 +24,10 @@ __all__ = ["KnownPlan"]
 
 @dataclass(frozen=True, eq=False)
 class KnownPlan:
-    """One mission's plan as navigation cells (state iy*nx + ix of `grid`)."""
+    """One mission's plan as navigation cells (state iy*nx + ix of `grid`), with the compiled
+    mission (`world`) it was made from."""
 
-    mission: Mission
+    world: CompiledMission
     grid: GridMeta
     free: NDArray[np.bool_]            # [S]
     next_state: NDArray[np.int64]      # [S, 8], -1 where the move is not allowed
@@ -33,15 +35,21 @@ class KnownPlan:
     search_grid: SearchGrid            # rf_world's: the wall rule and its shortest paths
 
     @classmethod
-    def of(cls, mission: Mission) -> KnownPlan:
-        sg = SearchGrid(mission)
-        grid = GridMeta.aligned(mission.floorplan.size_m, mission.grid.spacing_m,
-                                (mission.uav.start[0], mission.uav.start[1]))
+    def of(cls, source: Mission | CompiledMission) -> KnownPlan:
+        """The plan of a compiled mission (a parsed one is compiled here)."""
+        world = source if isinstance(source, CompiledMission) else compile_mission(source)
+        sg, m = world.grid, world.mission
+        grid = GridMeta.aligned(m.floorplan.size_m, m.grid.spacing_m,
+                                (m.uav.start[0], m.uav.start[1]))
         if grid.shape != sg.spec.shape:
             raise ValueError(f"grid shapes disagree: {grid.shape} vs {sg.spec.shape}")
         xy = sg.spec.centers().reshape(-1, 2).astype(np.float64)
-        return cls(mission=mission, grid=grid, free=sg.free.reshape(-1).copy(),
+        return cls(world=world, grid=grid, free=sg.free.reshape(-1).copy(),
                    next_state=sg.next_state.copy(), xy=xy, search_grid=sg)
+
+    @property
+    def mission(self) -> Mission:
+        return self.world.mission
 
     @property
     def n_cells(self) -> int:

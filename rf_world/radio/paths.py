@@ -26,6 +26,7 @@ patches of points); the scene arrays are built once per `Propagator`.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -74,8 +75,14 @@ class Surfaces:
     def from_mission(cls, mission: Mission, geometry: FloorPlanGeometry | None = None
                      ) -> Surfaces:
         geo = geometry or FloorPlanGeometry(mission.floorplan)
-        return cls(panels=geo.panels(), size_m=tuple(mission.floorplan.size_m),  # type: ignore[arg-type]
-                   height_m=mission.floorplan.wall_height_m)
+        return cls.of_plan(geo, mission.floorplan.size_m, mission.floorplan.wall_height_m)
+
+    @classmethod
+    def of_plan(cls, geometry: FloorPlanGeometry, size_m: Sequence[float],
+                height_m: float) -> Surfaces:
+        """The plan's walls, floor and ceiling (`size_m` x, y extent; `height_m` ceiling)."""
+        return cls(panels=geometry.panels(), size_m=(float(size_m[0]), float(size_m[1])),
+                   height_m=height_m)
 
     @classmethod
     def of(cls, walls: list[tuple[tuple[float, float], tuple[float, float], float, str]],

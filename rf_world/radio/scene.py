@@ -40,25 +40,32 @@ class RadioScene:
     """The radio model of a mission: walls, victim transmitter, receiver antenna, randomness.
 
     `reflections` and `combine` default to the mission's `radio` section; `parallel` runs
-    large batches on numba threads (see `Propagator`).
+    large batches on numba threads (see `Propagator`). The parts a compiled mission already
+    holds (`rf_world.compiled`: geometry, surfaces, transmitter, receiver antenna, threshold)
+    are taken as given instead of derived again.
     """
 
     def __init__(self, mission: Mission, *, reflections: int | None = None,
                  combine: str | None = None,
-                 geometry: FloorPlanGeometry | None = None, parallel: bool = False) -> None:
+                 geometry: FloorPlanGeometry | None = None, parallel: bool = False,
+                 surfaces: Surfaces | None = None, transmitter: Transmitter | None = None,
+                 rx_antenna: AntennaPattern | None = None,
+                 threshold_dbm: float | None = None) -> None:
         self.mission = mission
         radio = mission.radio
         self.reflections = radio.reflections if reflections is None else int(reflections)
         self.combine = radio.combine if combine is None else combine
         self.geometry = geometry or FloorPlanGeometry(mission.floorplan)
-        self.surfaces = Surfaces.from_mission(mission, self.geometry)
-        self.transmitter = Transmitter.from_mission(mission)
-        self.rx_antenna = AntennaPattern.from_mission(mission.uav.receiver.antenna)
+        self.surfaces = surfaces or Surfaces.from_mission(mission, self.geometry)
+        self.transmitter = transmitter or Transmitter.from_mission(mission)
+        self.rx_antenna = rx_antenna or AntennaPattern.from_mission(
+            mission.uav.receiver.antenna)
         self.propagator = Propagator(self.surfaces, self.transmitter, self.rx_antenna,
                                      reflections=self.reflections,
                                      combine=self.combine,  # type: ignore[arg-type]
                                      parallel=parallel)
-        self.threshold_dbm = found_threshold_dbm(mission)
+        self.threshold_dbm = found_threshold_dbm(mission) if threshold_dbm is None \
+            else threshold_dbm
 
     @cached_property
     def shadowing(self) -> ShadowingField | None:

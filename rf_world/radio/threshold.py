@@ -19,7 +19,7 @@ from rf_world.radio.antennas import AntennaPattern, zenith_deg
 from rf_world.radio.freespace import found_threshold_dbm as paper_threshold_dbm
 from rf_world.radio.freespace import friis_rss_dbm
 
-__all__ = ["RING_POINTS", "found_threshold_dbm", "ring_threshold_dbm"]
+__all__ = ["RING_POINTS", "found_threshold_dbm", "ring_threshold_dbm", "search_threshold_dbm"]
 
 RING_POINTS = 72  # points on the found circle when the victim's antenna is directional
 
@@ -52,4 +52,13 @@ def found_threshold_dbm(mission: Mission) -> float:
     if s.found_rule == "paper":
         v = mission.victim
         return paper_threshold_dbm(v.tx_power_dbm, v.frequency_hz, s.found_radius_m)
+    return ring_threshold_dbm(mission)
+
+
+def search_threshold_dbm(mission: Mission) -> float:
+    """The level a searcher for an unknown victim stops at (dBm): the override, else the ring
+    rule, even where the mission keeps the paper's rule for the reproduction of its cell
+    policy (the paper's -21 dBm is not reached behind a directional phone)."""
+    if mission.search.found_threshold_dbm is not None:
+        return float(mission.search.found_threshold_dbm)
     return ring_threshold_dbm(mission)

@@ -136,9 +136,10 @@ def test_the_flight_path_imports_nothing_of_the_simulation() -> None:
 
 
 def test_only_the_searchers_plan_reaches_the_simulation_from_the_flight() -> None:
-    """What the searcher module imports of rf_world: the mission schema and its error only."""
+    """What the searcher module imports of rf_world: the mission schema, its compiled form
+    and its error only."""
     reached = {f.split(" -> ")[1] for f in offenders(SEARCHER_PLAN, ("rf_world",))}
-    assert reached <= {"rf_world.mission", "rf_world.errors"}, reached
+    assert reached <= {"rf_world.mission", "rf_world.compiled", "rf_world.errors"}, reached
 
 
 def test_no_import_cycle() -> None:
