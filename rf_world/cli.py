@@ -98,7 +98,7 @@ def _serve(argv: Sequence[str]) -> int:
     parser = argparse.ArgumentParser(prog="rf-world serve",
                                      description="The emulated RF receiver: RSS over Zenoh.")
     serve.configure(parser)
-    args = parser.parse_args(list(argv))
+    args = parser.parse_args(serve.victim_argv(argv))
     return int(serve.run(args))
 
 

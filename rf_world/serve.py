@@ -5,6 +5,14 @@ Follows the simulated ground truth `sar/<uav>/sim/pose` and answers every pose w
 centre), with the mission's shadowing field, fading and receiver noise drawn from a generator
 seeded by `--seed` (default: the mission's `radio.seed`).
 
+Several victims with ids (`victims:`, or repeated `--victim`): the receiver hears frames, not a
+number (`rf_world.frames`). Each pose closes a step, the sim time since the previous pose; the
+step publishes one sample per victim, in the mission's order, all with the pose's `t` and
+consecutive `seq`, each with `tx_id`, `rss_dbm` the last frame of that phone decoded in the
+step (null: not heard), and the emulator's truth `frames_sent` / `frames_lost` (frames of that
+phone that ended in the step / of those, lost to collisions). A mission with one victim and no
+id is served as before: one sample per pose, no `tx_id`, no frame counters.
+
 It is a thin shell around `rf_world.radio.RadioScene`. Poses arrive on Zenoh's threads; one
 worker thread computes on the newest pose only, so a burst of poses never builds a backlog and
 the reading published is always for where the drone is now. A malformed pose is logged and
@@ -15,9 +23,10 @@ dropped; a silent pose topic gets a clear log line. A liveliness token
 from __future__ import annotations
 
 import argparse
+import json
 import logging
-import math
 import signal
+import sys
 import threading
 import time
 from dataclasses import dataclass, field
@@ -29,6 +38,7 @@ import numpy as np
 from rf_world.engines import add_engine_args, engine_settings
 from rf_world.errors import EngineError, MissionError
 from rf_world.mission import Mission, load_mission
+from rf_world.victim_flags import victim_argv, with_victim_flag, with_victim_flags
 from sar_common.logs import configure_logging, parse_level
 from sar_common.zenoh import (
     DEFAULT_UAV,
@@ -42,7 +52,8 @@ from sar_common.zenoh import (
     rss_key,
 )
 
-__all__ = ["Receiver", "ReceiverStats", "configure", "run"]
+__all__ = ["Receiver", "ReceiverStats", "configure", "run", "victim_argv", "with_victim_flag",
+           "with_victim_flags"]
 
 PROCESS = "rf-world"
 
@@ -56,6 +67,8 @@ class ReceiverStats:
     coalesced: int = 0
     published: int = 0
     compute_s: list[float] = field(default_factory=list)
+    frames_sent: dict[str, int] = field(default_factory=dict)   # per id, with several victims
+    frames_lost: dict[str, int] = field(default_factory=dict)   # per id: lost to collisions
 
 
 class Receiver:
@@ -66,21 +79,32 @@ class Receiver:
                  silence_s: float = 3.0, engine: str = "fast", engine_settings: Any = None,
                  cache_dir: Any = None, pose_from_zenoh: bool = True) -> None:
         # Imported here so that `rf-world --help` stays light.
+        from rf_world.frames import AirParams, phones_of
         from rf_world.radio import RadioScene
 
         self.mission = mission
         self.uav = uav
-        self.scene = RadioScene(mission)
+        # One scene per victim, each the mission with that victim alone (today's maps).
+        one = mission.one_victim_form
+        self.scenes = [RadioScene(mission if one else mission.single_victim(i))
+                       for i in range(len(mission.victims))]
+        self.scene = self.scenes[0]
         # The truth: our model at the exact pose, or another engine's grid interpolated there
         # (`rf_world.engines.grid_truth`); shadowing, fading and noise are ours either way.
         self.engine = engine
-        self.truth: Any = self.scene
+        self.truths: list[Any] = list(self.scenes)
         if engine != "fast":
             from rf_world.engines.grid_truth import GridTruth
             from rf_world.maps import default_cache_dir
 
-            self.truth = GridTruth.for_engine(self.scene, engine, engine_settings,
-                                              cache_dir or default_cache_dir())
+            self.truths = [GridTruth.for_engine(sc, engine, engine_settings,
+                                                cache_dir or default_cache_dir())
+                           for sc in self.scenes]
+        self.truth = self.truths[0]
+        self.frames = not one   # per-id frames, else today's one reading per pose
+        self.phones = phones_of(mission)
+        self.air_params = AirParams.of(mission)
+        self._air: Any = None   # rf_world.frames.AirState once the first pose arrived
         self.antenna = mission.uav.receiver.antenna.pattern
         self.frequency_hz = float(mission.victim.frequency_hz)
         self.stats = ReceiverStats()
@@ -103,8 +127,9 @@ class Receiver:
     def warm_up(self) -> None:
         """Evaluate the model once (JIT compilation happens here, not on the first pose)."""
         x0, y0 = self.mission.uav.start
-        self.truth.rss_dbm([[x0, y0, self.mission.uav.altitude_m]], [0.0],
-                           rng=np.random.default_rng(0))
+        for truth in self.truths:
+            truth.rss_dbm([[x0, y0, self.mission.uav.altitude_m]], [0.0],
+                          rng=np.random.default_rng(0))
 
     def start(self) -> None:
         self.warm_up()
@@ -118,6 +143,12 @@ class Receiver:
                        self.uav, pose_key(self.uav), rss_key(self.uav), self.engine, self.antenna,
                        self.frequency_hz, self.mission.radio.shadowing.sigma_db,
                        self.mission.radio.fading, self.mission.radio.noise_db)
+        if self.frames:
+            self._log.info("frames of %d phones (%s), capture threshold %.1f dB, noise floor "
+                           "%.1f dBm", len(self.phones), ", ".join(
+                               f"{p.id} {p.frames_per_s:g}/s x {p.airtime_s * 1e3:g} ms"
+                               for p in self.phones),
+                           self.air_params.capture_db, self.air_params.noise_dbm)
 
     def stop(self) -> None:
         with self._lock:
@@ -188,6 +219,9 @@ class Receiver:
             self._publish(pose)
 
     def _publish(self, pose: Pose) -> None:
+        if self.frames:
+            self._publish_frames(pose)
+            return
         t0 = time.perf_counter()
         rss: float | None = float(self.truth.rss_dbm([[pose.x, pose.y, pose.z]],
                                                      [pose.heading_deg], rng=self._rng)[0])
@@ -201,14 +235,46 @@ class Receiver:
         if len(self.stats.compute_s) < 10000:
             self.stats.compute_s.append(time.perf_counter() - t0)
 
+    def _publish_frames(self, pose: Pose) -> None:
+        """One step of `rf_world.frames` up to the pose's time: one sample per victim."""
+        from rf_world.frames import advance, start_air
+
+        t0 = time.perf_counter()
+        pts = [[pose.x, pose.y, pose.z]]
+        mean = [float(truth.rss_dbm(pts, [pose.heading_deg], include_random=False)[0]
+                      + scene.shadowing_db(pts)[0])
+                for truth, scene in zip(self.truths, self.scenes, strict=True)]
+        if self._air is None:
+            self._air = start_air(self.phones, pose.t, self._rng)
+        self._air, step = advance(self._air, self.phones, pose.t, mean, self._rng,
+                                  self.air_params)
+        for k, phone in enumerate(self.phones):
+            rss = step.last_rss_dbm[k]
+            self._seq += 1
+            out = RssSample(t=pose.t, seq=self._seq,
+                            rss_dbm=None if np.isnan(rss) else float(rss),
+                            frequency_hz=phone.channel_hz, heading_deg=pose.heading_deg,
+                            antenna=self.antenna, tx_id=phone.id)
+            sent, lost = int(step.sent[k]), int(step.collided[k])
+            payload = {**json.loads(out.to_json()), "frames_sent": sent, "frames_lost": lost}
+            self._pub.put(json.dumps(payload).encode())
+            self.stats.published += 1
+            self.stats.frames_sent[phone.id] = self.stats.frames_sent.get(phone.id, 0) + sent
+            self.stats.frames_lost[phone.id] = self.stats.frames_lost.get(phone.id, 0) + lost
+        if len(self.stats.compute_s) < 10000:
+            self.stats.compute_s.append(time.perf_counter() - t0)
+
 
 def configure(parser: argparse.ArgumentParser) -> None:
     """Arguments of `rf-world serve`."""
     parser.add_argument("mission", help="mission YAML file")
     parser.add_argument("--uav", default=DEFAULT_UAV, help="drone id in the Zenoh keys")
-    parser.add_argument("--victim", metavar="X,Y",
-                        help="the victim's true position, plan metres (default: the mission's "
-                             "victim.position; needed when the mission has none)")
+    parser.add_argument("--victim", metavar="[ID@]X,Y", action="append", default=None,
+                        help="a victim's true position, plan metres, with an optional id "
+                             "(a MAC address, phone-1, ...); repeatable, one per victim, ids "
+                             "phone-1, phone-2, ... where none is given (default: the "
+                             "mission's victims; needed when one has no position). Several "
+                             "victims are heard as frames, one sample per id per pose")
     parser.add_argument("--seed", type=int, default=None,
                         help="seed of fading and noise (default: the mission's radio.seed)")
     parser.add_argument("--silence-s", type=float, default=3.0,
@@ -240,7 +306,7 @@ def run(args: argparse.Namespace) -> int:
     configure_logging("rf-world", level)
     log = logging.getLogger("rf_world.serve")
     try:
-        mission = with_victim_flag(load_mission(args.mission), args.victim)
+        mission = with_victim_flags(load_mission(args.mission), args.victim)
     except MissionError as exc:
         print(f"rf-world serve: {exc}", flush=True)
         return 2
@@ -296,34 +362,12 @@ def run(args: argparse.Namespace) -> int:
             s = receiver.stats
             log.info("stopping: %d poses, %d samples published, %d malformed dropped",
                      s.poses, s.published, s.malformed)
+            for vid, sent in s.frames_sent.items():
+                log.info("frames of %s: %d sent, %d lost to collisions", vid, sent,
+                         s.frames_lost.get(vid, 0))
     finally:
         session.close()
     return 0
-
-
-def with_victim_flag(mission: Mission, victim: str | None) -> Mission:
-    """The mission with the truth of `--victim X,Y` (plan metres) placed in it, validated like
-    the file (inside the plan, not in a wall); ValueError naming the flag."""
-    if victim is None:
-        if mission.victim.position is None:
-            raise ValueError(f"{mission.name}: the mission has no victim.position: pass "
-                             "--victim X,Y (plan metres), the truth this receiver serves")
-        return mission
-    parts = victim.split(",")
-    try:
-        if len(parts) != 2:
-            raise ValueError
-        xy = (float(parts[0]), float(parts[1]))
-    except ValueError:
-        raise ValueError(f"--victim: expected X,Y in plan metres (e.g. 55,38), got "
-                         f"{victim!r}") from None
-    w, h = mission.floorplan.size_m
-    if not all(map(math.isfinite, xy)) or not (0 <= xy[0] <= w and 0 <= xy[1] <= h):
-        raise ValueError(f"--victim {victim}: outside the plan (0..{w:g}, 0..{h:g})")
-    try:
-        return mission.with_victim(xy)
-    except MissionError as exc:
-        raise ValueError(f"--victim {victim}: {exc.problem}") from exc
 
 
 def _pose_source(args: argparse.Namespace) -> tuple[Any, Any]:
@@ -353,7 +397,7 @@ def _pose_source(args: argparse.Namespace) -> tuple[Any, Any]:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="rf-world serve", description=__doc__.splitlines()[0])
     configure(parser)
-    return run(parser.parse_args(argv))
+    return run(parser.parse_args(victim_argv(sys.argv[1:] if argv is None else argv)))
 
 
 if __name__ == "__main__":

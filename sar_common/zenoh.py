@@ -142,6 +142,7 @@ class RssSample:
 
     `rss_dbm` is None (JSON null) when the receiver reports no signal: the reading was below its
     sensitivity (DESIGN section 4). That is a valid sample, not a silent receiver.
+    `tx_id`: the transmitter heard (issue 18); absent (None) means the one victim of today.
     """
 
     t: float
@@ -150,9 +151,13 @@ class RssSample:
     frequency_hz: float
     heading_deg: float
     antenna: Literal["omni", "directional"]
+    tx_id: str | None = None
 
     def to_json(self) -> bytes:
-        return json.dumps(asdict(self)).encode()
+        d = asdict(self)
+        if d["tx_id"] is None:
+            del d["tx_id"]
+        return json.dumps(d).encode()
 
     @classmethod
     def from_json(cls, payload: bytes | str, key: str = "rf/rss") -> RssSample:
@@ -164,4 +169,12 @@ class RssSample:
         return cls(t=_number(key, d, "t"), seq=_integer(key, d, "seq"),
                    rss_dbm=None if d.get("rss_dbm", 0.0) is None else _number(key, d, "rss_dbm"),
                    frequency_hz=_number(key, d, "frequency_hz"),
-                   heading_deg=_number(key, d, "heading_deg"), antenna=antenna)
+                   heading_deg=_number(key, d, "heading_deg"), antenna=antenna,
+                   tx_id=_optional_str(key, d, "tx_id"))
+
+
+def _optional_str(key: str, data: dict[str, Any], name: str) -> str | None:
+    v = data.get(name)
+    if v is not None and (not isinstance(v, str) or not v):
+        raise PayloadError(key, f"field {name!r} must be a non-empty string, got {v!r}")
+    return v
