@@ -45,6 +45,10 @@ def _generate_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -
     p.add_argument("--seed", type=int, required=True, help="seed of the first building (>= 0)")
     p.add_argument("--count", type=int, default=1, help="how many buildings (default: 1)")
     p.add_argument("--out", type=Path, required=True, help="output directory")
+    p.add_argument("--victims", type=int, default=1, metavar="K",
+                   help="phones per building, at least 5 m apart, ids phone-1 .. phone-K "
+                        "(default: 1, the one-victim mission; K > 1 names files "
+                        "<kind>-s<seed>-k<K>)")
 
 
 def _build_parser() -> argparse.ArgumentParser:
@@ -124,7 +128,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             from rf_world.generate import GenerateError, write_buildings
 
             try:
-                files = write_buildings(args.kind, args.seed, args.count, args.out)
+                files = write_buildings(args.kind, args.seed, args.count, args.out,
+                                        victims=args.victims)
             except GenerateError as exc:
                 print(f"rf-world generate: {exc}", file=sys.stderr)
                 return 2

@@ -75,13 +75,22 @@ def split_widths(rng: np.random.Generator, length: int, lo: int, hi: int, *,
 
 
 def mission_data(b: Building, *, name: str, victim: tuple[float, float],
-                 radio_seed: int) -> dict[str, Any]:
-    """The mission mapping (tuples for sequences, as `rf_world.mission` parses them)."""
+                 radio_seed: int, more: tuple[tuple[float, float], ...] = ()) -> dict[str, Any]:
+    """The mission mapping (tuples for sequences, as `rf_world.mission` parses them).
+
+    `more`: further victims; with any, the mission has `victims:` `phone-1` (at `victim`),
+    `phone-2`, ... instead of the one-victim `victim:`."""
     walls = tuple({"from": a, "to": c, "thickness_m": ws.thickness_m, "material": ws.material}
                   for a, c, ws in b.layout.walls(b.spec))
     openings = tuple({"kind": op.kind, "center": op.center, "width_m": op.width_m,
                       "material": op.material, "thickness_m": op.thickness_m}
                      for op in b.layout.openings)
+    phone = {"height_m": VICTIM_HEIGHT_M, "tx_power_dbm": TX_POWER_DBM,
+             "frequency_hz": FREQUENCY_HZ, "antenna": {"pattern": "omni"}}
+    victims: dict[str, Any] = {"victim": {"position": victim, **phone}}
+    if more:
+        victims = {"victims": tuple({"id": f"phone-{i + 1}", "position": xy, **phone}
+                                    for i, xy in enumerate((victim, *more)))}
     return {
         "name": name,
         "floorplan": {
@@ -91,9 +100,7 @@ def mission_data(b: Building, *, name: str, victim: tuple[float, float],
             "walls": walls,
             "openings": openings,
         },
-        "victim": {"position": victim, "height_m": VICTIM_HEIGHT_M,
-                   "tx_power_dbm": TX_POWER_DBM, "frequency_hz": FREQUENCY_HZ,
-                   "antenna": {"pattern": "omni"}},
+        **victims,
         "uav": {"start": b.start_m, "altitude_m": ALTITUDE_M, "speed_mps": 1.0,
                 "radius_m": 0.3, "receiver": {"antenna": {"pattern": "directional"}}},
         "grid": {"spacing_m": 1.0},
@@ -125,10 +132,15 @@ def mission_yaml(data: dict[str, Any], header: list[str]) -> str:
     """The mission as YAML text: one section per block, one wall or opening per line."""
     lines = [f"# {h}" if h else "#" for h in header]
     lines.append(f"name: {data['name']}")
-    for section in ("floorplan", "victim", "uav", "grid", "search", "radio"):
+    victims = "victims" if "victims" in data else "victim"
+    for section in ("floorplan", victims, "uav", "grid", "search", "radio"):
         body = data[section]
         if section in ("grid", "search", "radio"):
             lines.append(f"{section}: {_flow(body)}")
+            continue
+        if section == "victims":
+            lines.append("victims:")
+            lines.extend(f"  - {_flow(item)}" for item in body)
             continue
         lines.append(f"{section}:")
         for key, value in body.items():

@@ -22,7 +22,7 @@ _THICK_M = 0.5  # slabs at least this thick (racks) are drawn to scale as filled
 
 
 def plot_plan(mission: Mission, path: str | os.PathLike[str], *, dpi: int = 80) -> Path:
-    """Write the plan of `mission` (walls by material, doors, windows, start, victim)."""
+    """Write the plan of `mission` (walls by material, doors, windows, start, victims)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -36,6 +36,15 @@ def plot_plan(mission: Mission, path: str | os.PathLike[str], *, dpi: int = 80) 
     thin = [wl.model_dump(by_alias=True) for wl in mission.floorplan.walls
             if wl.thickness_m < _THICK_M]
     draw_plan(ax, mission.with_changes(floorplan={"walls": thin}), legend=False)
+    for v in mission.victims[1:]:  # draw_plan draws the first
+        if v.position is not None:
+            ax.plot(*v.position, marker="*", markersize=14, color="red",
+                    markeredgecolor="white", linestyle="none", zorder=6)
+    if len(mission.victims) > 1:
+        for vid, v in zip(mission.victim_ids(), mission.victims, strict=True):
+            if v.position is not None:
+                ax.annotate(vid, v.position, xytext=(6, 6), textcoords="offset points",
+                            fontsize=7, color="red", zorder=7)
     geo = FloorPlanGeometry(mission.floorplan)
     used: list[str] = []
     for piece, corners in zip([p for p in geo.pieces if p.blocks_flight],
