@@ -251,7 +251,10 @@ class Mission(FrozenModel):
         v = self.victims[index].model_dump(mode="python")
         v.pop("id", None)
         v.pop("traffic", None)
-        return self.with_changes(victims=(v,))
+        data = self.model_dump(mode="python", by_alias=True)
+        data.pop("victims", None)
+        data["victim"] = v
+        return parse_mission(_tuplify(data), source=f"<{self.name} victim {index}>")
 
     def with_changes(self, **sections: Any) -> Mission:
         """A copy with whole sections or nested fields replaced, re-validated.

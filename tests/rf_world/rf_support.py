@@ -1,7 +1,13 @@
-"""Builders shared by the rf_world tests: small missions and the paper plans' paths."""
+"""Builders shared by the rf_world tests: small missions, the paper plans' paths, a child
+process."""
 
 from __future__ import annotations
 
+import contextlib
+import os
+import signal
+import subprocess
+from pathlib import Path
 from typing import Any
 
 from testkit import REPO
@@ -25,3 +31,30 @@ def small_mission(**sections: Any) -> Mission:
     }
     mission = parse_mission(base, source="<test>")
     return mission.with_changes(**sections) if sections else mission
+
+
+class Process:
+    """A child process in its own process group, its output kept in a file; `stop()` ends it."""
+
+    def __init__(self, args: list[str], log: Path) -> None:
+        self.args = args
+        self.log_path = log
+        self._log = open(log, "wb")  # noqa: SIM115 - closed in stop()
+        self.proc = subprocess.Popen(args, stdout=self._log, stderr=subprocess.STDOUT,
+                                     cwd=REPO, start_new_session=True,
+                                     env={**os.environ, "PYTHONUNBUFFERED": "1"})
+
+    def text(self) -> str:
+        return self.log_path.read_text(errors="replace")
+
+    def stop(self) -> None:
+        if self.proc.poll() is None:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(self.proc.pid, signal.SIGTERM)
+            try:
+                self.proc.wait(10)
+            except subprocess.TimeoutExpired:
+                with contextlib.suppress(ProcessLookupError):
+                    os.killpg(self.proc.pid, signal.SIGKILL)
+                self.proc.wait()
+        self._log.close()
