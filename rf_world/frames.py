@@ -45,12 +45,14 @@ from numpy.typing import NDArray
 from rf_world.mission import Mission
 from rf_world.radio.stochastic import FadingKind, fading_power_gain
 
-__all__ = ["CAPTURE_THRESHOLD_DB", "COLLIDED", "DECODED", "WEAK", "AirParams", "AirState",
+__all__ = ["CAPTURE_THRESHOLD_DB", "COLLIDED", "DECODED", "MAX_STEP_S", "WEAK", "AirParams",
+           "AirState",
            "Phone", "StepFrames", "advance", "decode", "phones_of", "start_air",
            "wait_rate_per_s"]
 
 CAPTURE_THRESHOLD_DB = 10.0
 DECODED, COLLIDED, WEAK = 0, 1, 2  # a frame's outcome; WEAK: below the noise floor alone
+MAX_STEP_S = 10.0  # a longer step (poses stopped for a while) restarts the air: bounded work
 
 
 @dataclass(frozen=True)
@@ -145,10 +147,11 @@ def advance(state: AirState, phones: Sequence[Phone], t_s: float, mean_dbm: Sequ
     """The step (state.t_s, t_s]: draw the frames that start in it at received local means
     `mean_dbm` (one per phone, dBm, at this step's pose), decide those that end in it.
 
-    Time going backwards restarts the air (nothing carried over) at `t_s`.
+    Time going backwards (a restarted autopilot), or a gap over `MAX_STEP_S`, restarts the air
+    (nothing carried over, nothing decided) at `t_s`.
     """
     n = len(phones)
-    if t_s < state.t_s:
+    if t_s < state.t_s or t_s - state.t_s > MAX_STEP_S:
         state = start_air(phones, t_s, rng)
     airtime = np.array([p.airtime_s for p in phones])
     rates = np.array([wait_rate_per_s(p) for p in phones])

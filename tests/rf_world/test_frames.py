@@ -12,6 +12,7 @@ from rf_world.frames import (
     CAPTURE_THRESHOLD_DB,
     COLLIDED,
     DECODED,
+    MAX_STEP_S,
     WEAK,
     AirParams,
     AirState,
@@ -158,6 +159,10 @@ def test_readings_are_per_id_and_null_when_not_heard() -> None:
     # Time going backwards (a restarted autopilot) starts the air again.
     state2, step2 = advance(state, phones, 1.0, [-70.0, -99.0, -60.0], rng, params)
     assert isinstance(state2, AirState) and step2.sent.sum() == 0 and state2.t_s == 1.0
+    # So does a gap too long to simulate frame by frame (poses stopped for an hour).
+    state3, step3 = advance(state2, phones, 3600.0, [-70.0, -99.0, -60.0], rng, params)
+    assert step3.sent.sum() == 0 and state3.t_s == 3600.0
+    assert state3.next_start_s.min() >= 3600.0 > MAX_STEP_S
 
 
 def test_seeded_and_noise_as_the_one_reading_model() -> None:
