@@ -59,9 +59,13 @@ def settings_meta(engine: str, settings: Any = None) -> dict[str, Any]:
 def engine_mean_dbm(engine: str, mission: Any, settings: Any = None,
                     cache_dir: Any = None) -> Any:
     """The deterministic local mean (dBm) [ny * nx, H] of an engine other than "fast" on the
-    mission's grid (row-major cell centres, the headings of its receiver)."""
+    mission's grid (row-major cell centres, the headings of its receiver), for its first
+    victim alone (`Mission.single_victim`: a one-victim mission is itself)."""
     check_engine(engine)
     from pathlib import Path
+
+    if not mission.one_victim_form:
+        mission = mission.single_victim(0)
 
     from rf_world.engines.sionna_engine import grid_mean_dbm
 
