@@ -81,7 +81,8 @@ class Traffic(FrozenModel):
     of one or two per channel per scan, a scan every few seconds (screen on, no network) to
     minutes (screen off) (Hu et al., "Is There WiFi Yet?", arXiv:1502.01222, 2015; Freudiger,
     "How talkative is your mobile device?", ACM WiSec 2015). 2 frames/s is the active end: a
-    phone that has lost its network and keeps looking for one. Set it per phone.
+    phone that has lost its network and keeps looking for one. Set it per phone. It matters
+    where victims have ids (heard as frames); one victim without an id is read every pose.
     """
 
     frames_per_s: Positive = 2.0   # mean frames per second on the receiver's channel
