@@ -21,7 +21,7 @@ import json
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -97,25 +97,13 @@ def policy_victims(path: str | Path) -> str:
 
 
 def plan_mission(path: str | Path) -> Mission:
-    """The mission at `path` as the flight may know it: `victim.position` dropped unread.
+    """The mission at `path` as the flight may know it: every victim's position dropped
+    unread (`victim.position`, `victims[i].position`).
 
     Raises `rf_world.errors.MissionError` naming the file and key."""
-    import yaml
+    from rf_world.mission import load_mission
 
-    from rf_world.errors import MissionError
-    from rf_world.mission import parse_mission
-    from sar_common.yaml12 import load_yaml
-
-    source = str(path)
-    try:
-        data = load_yaml(Path(path).read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise MissionError(source, "<file>", None, f"cannot read: {exc.strerror}") from exc
-    except yaml.YAMLError as exc:
-        raise MissionError(source, "<yaml>", None, f"not valid YAML: {exc}") from exc
-    if isinstance(data, dict) and isinstance(data.get("victim"), dict):
-        data["victim"] = {k: v for k, v in data["victim"].items() if k != "position"}
-    return parse_mission(_tuples(data), source=source)
+    return load_mission(path, redact_positions=True)
 
 
 def build_searcher(kind: str, mission_path: str | Path, *, policy: str | Path | None,
@@ -182,12 +170,3 @@ def _custom(spec: str, mission: Mission) -> Searcher:
             raise ValueError(f"--searcher {spec}: what it returned has no {attr!r} "
                              "(not a companion.search.Searcher)")
     return searcher
-
-
-def _tuples(value: Any) -> Any:
-    """Sequences as tuples, as rf_world's own loader reads them."""
-    if isinstance(value, dict):
-        return {k: _tuples(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return tuple(_tuples(v) for v in value)
-    return value

@@ -95,8 +95,9 @@ class PlanModel:
 def plan_model_key(mission: Mission) -> str:
     """What the model depends on: plan, grid, start, heights, transmitter, receiver, band."""
     d = mission.model_dump(mode="json")
+    phone = d["victim"] if "victim" in d else d["victims"][0]  # the model's phone: the first
     keep = {"floorplan": d["floorplan"], "grid": d["grid"], "uav": d["uav"],
-            "victim": {k: v for k, v in d["victim"].items() if k != "position"},
+            "victim": {k: v for k, v in phone.items() if k != "position"},
             "reflections": d["radio"]["reflections"], "combine": d["radio"]["combine"],
             "version": MODEL_VERSION}
     return hashlib.sha256(json.dumps(keep, sort_keys=True).encode()).hexdigest()[:20]

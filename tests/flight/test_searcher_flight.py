@@ -248,3 +248,19 @@ def test_searcher_resumes_after_an_autopilot_restart(tmp_path: Path) -> None:
     # The path in metres shows the jump back to the take-off point.
     start = list(plan.xy[plan.start_cell])
     assert summary["path_xy"][0] == start and summary["path_xy"].count(start) == 2
+
+
+def test_the_flights_plan_of_several_victims_has_no_position(tmp_path: Path) -> None:
+    """Every victim's position is dropped before the flight's mission is parsed, and the plan
+    model's key is that of the first phone's radio, without its position."""
+    from companion.search.model import plan_model_key
+
+    data = yaml.safe_load(FP2.read_text())
+    one = data.pop("victim")
+    data["victims"] = [{**one, "id": "phone-a"}, {**one, "id": "phone-b", "position": [10, 30]}]
+    path = tmp_path / "two.yaml"
+    path.write_text(yaml.safe_dump(data))
+    plan = plan_mission(path)
+    assert [v.position for v in plan.victims] == [None, None]
+    assert [v.id for v in plan.victims] == ["phone-a", "phone-b"]
+    assert len(plan_model_key(plan)) == 20
