@@ -37,7 +37,10 @@ def build_parser() -> argparse.ArgumentParser:
                     help="simulated time runs K times faster than wall time (default 1)")
     ap.add_argument("--link", action="append", default=None, metavar="URL",
                     help="MAVLink link, repeatable: udpout://HOST:PORT[?bind=PORT] (we send "
-                         "first) or udpin://HOST:PORT (we listen; port 0 = any). Default: "
+                         "first), udpin://HOST:PORT (we listen; port 0 = any), "
+                         "tcpin://HOST:PORT (we listen and send to every connection, as "
+                         "ArduPilot SITL's TCP ports do) or "
+                         "tcp://HOST:PORT (we connect, again after a loss). Default: "
                          + " and ".join(DEFAULT_LINKS))
     ap.add_argument("--uav", default="uav1", help="UAV id in the Zenoh keys (default uav1)")
     try:
