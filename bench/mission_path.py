@@ -3,7 +3,8 @@ it comes back to a module it has already left.
 
 Traces `companion.flight.flyer.build_searcher(KIND, MISSION)` with an empty cache (the plan model
 is built), recording every call of the project's code that receives the mission, parsed
-(`rf_world.mission.Mission`) or compiled (`rf_world.compiled.CompiledMission`). Consecutive
+(`rf_world.mission.Mission`) or compiled (`rf_world.compiled.CompiledMission`), except the
+getters of their properties (reading a part is not deriving it). Consecutive
 calls in one module are one stay; a stay in a module the mission had already left is a return
 (returns = stays - modules). A mission compiled once and handed on as parts comes back seldom.
 
@@ -38,6 +39,9 @@ def trace_build(mission_path: str, kind: str) -> dict[str, Any]:
     except ImportError:  # a tree from before flight/searchers.py was renamed
         from companion.flight.searchers import build_searcher  # type: ignore[no-redef]
 
+    # A property of the mission is read, not derived: its getter is not a stay.
+    getters = {v.fget.__code__ for c in carriers for k in dir(c)
+               if isinstance(v := getattr(c, k, None), property) and v.fget is not None}
     calls: list[tuple[str, str]] = []
 
     def tracer(frame: Any, event: str, arg: Any) -> None:
@@ -47,6 +51,8 @@ def trace_build(mission_path: str, kind: str) -> dict[str, Any]:
         if not module.startswith(PROJECT):
             return None
         code = frame.f_code
+        if code in getters:
+            return None
         names = code.co_varnames[:code.co_argcount + code.co_kwonlyargcount]
         if any(isinstance(frame.f_locals.get(n), carriers) for n in names):
             calls.append((module, code.co_name))

@@ -155,3 +155,13 @@ def test_the_cycle_finder_finds_a_cycle_in_a_function(tmp_path: Path) -> None:
     source.write_text("def f():\n    from .geometry import X\n")
     assert {"rf_world.geometry", "rf_world.geometry.X"} <= set(
         imported("rf_world.mission", source))
+
+
+MAX_MODULE_LINES = 500
+
+
+def test_no_package_module_is_over_500_lines() -> None:
+    """Modules of a few hundred lines with names that say what they hold (STYLE)."""
+    long = {name: n for name, path in modules().items()
+            if (n := len(path.read_text(encoding="utf-8").splitlines())) > MAX_MODULE_LINES}
+    assert long == {}

@@ -292,3 +292,20 @@ def test_push_reading_keeps_the_strongest_of_the_last_few() -> None:
                                              np.nan, np.nan)]
     want = [np.nan, -40.0, -30.0, -30.0, -30.0, -45.0, -45.0, np.nan]
     assert np.array_equal(np.array(got), np.array(want), equal_nan=True)
+
+
+def test_the_mission_is_compiled_once_on_the_searchers_path(tmp_path: Path,
+                                                           monkeypatch: pytest.MonkeyPatch
+                                                           ) -> None:
+    """Followed from the flight's searcher builder (a cold cache: the plan model is built), the
+    mission goes through each module about once: compiled once and handed on whole or as
+    parts (bench/mission_path.py; before the compiled mission: 48 stays in 9 modules, 39
+    returns on this plan)."""
+    from testkit import load_bench
+
+    mpath = tmp_path / "two-rooms.yaml"
+    mpath.write_text(yaml.safe_dump(small_mission().model_dump(mode="json", exclude_none=True)))
+    monkeypatch.setenv("SAR_CACHE_DIR", str(tmp_path / "cache"))
+    out = load_bench("mission_path").trace_build(str(mpath), "descent")
+    assert out["calls"] > 0 and out["stays"] >= out["modules"] > 3
+    assert out["returns"] <= 3, out["path"]
