@@ -8,10 +8,12 @@ import os
 import signal
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from types import FrameType
 from typing import Any
 
+from companion.sil.ardupilot import SitlBinary, SitlError, SitlRun
 from companion.sil.policy_cache import policy_for, random_victims_policy_for
 from companion.sil.stack import Child, Stack, find_mosquitto
 from companion.sil.summary import print_summary
@@ -53,6 +55,15 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--world-engine", choices=("fast", "sionna"), default="fast",
                         help="the propagation engine of rf-world serve's truth (sionna: Sionna "
                              "RT maps, the optional extra uav-rf-sar[sionna])")
+    parser.add_argument("--ardupilot-sitl", metavar="PATH",
+                        help="fly a real ArduCopter SITL binary instead of fake-autopilot "
+                             "(real time; walls are not enforced, their crossings are "
+                             "counted; companion/sil/ardupilot.py)")
+    parser.add_argument("--sitl-defaults", metavar="PARM",
+                        help="with --ardupilot-sitl: the parameter defaults it boots with "
+                             "(default: copter.parm next to the binary)")
+    parser.add_argument("--px4-sitl", metavar="PATH",
+                        help="a PX4 SITL: not supported yet (exit 2)")
     parser.add_argument("--fly-arg", action="append", default=[], metavar="ARG",
                         help="extra argument for companion fly (repeatable), e.g. "
                              "--fly-arg=--samples=3")
@@ -92,6 +103,12 @@ def run(args: argparse.Namespace) -> int:
     if not (math.isfinite(args.speed) and args.speed > 0):
         print("companion sil: --speed must be > 0", file=sys.stderr)
         return 2
+    binary = None
+    try:
+        binary = _sitl_binary(args)
+    except SitlError as exc:
+        print(f"companion sil: {exc}", file=sys.stderr)
+        return 2
     cache = Path(args.cache_dir) if args.cache_dir else \
         Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "uav-rf-sar"
     try:
@@ -100,13 +117,16 @@ def run(args: argparse.Namespace) -> int:
         print(f"companion sil: {exc}", file=sys.stderr)
         return 2
     stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
-    run_dir = Path(args.out) / f"{mission.name}-{args.personality}-{args.backend}-{stamp}"
+    personality = "ardupilot" if binary else args.personality
+    kind = "ardupilot-sitl" if binary else personality
+    run_dir = Path(args.out) / f"{mission.name}-{kind}-{args.backend}-{stamp}"
     run_dir.mkdir(parents=True, exist_ok=True)
     stack = Stack(mission_path=Path(args.mission), policy_path=policy, run_dir=run_dir,
-                  uav=args.uav, speed=args.speed, personality=args.personality,
+                  uav=args.uav, speed=1.0 if binary else args.speed, personality=personality,
                   backend=args.backend, mqtt=not args.no_mqtt, fly_args=list(args.fly_arg),
                   world_engine=args.world_engine, searcher=args.searcher, victim=args.victim)
     endpoints, observer = stack.zenoh_endpoints, None
+    sitl = None if binary is None else SitlRun(binary, stack, origin_xy=mission.uav.start)
     if args.secure:
         from companion.secure.stack import prepare, secure_endpoints
         stack.secure = prepare(run_dir, uav=stack.uav, mqtt_port=stack.mqtt_port)
@@ -121,9 +141,13 @@ def run(args: argparse.Namespace) -> int:
     code = 1
     try:
         watcher = PoseWatcher(endpoints, stack.uav, observer)
-        code, wall_s = _fly(stack, watcher, args.timeout_s)
+        code, wall_s = _fly(stack, watcher, args.timeout_s,
+                            None if sitl is None else sitl.start_autopilot)
         stack.stop_all()  # first, so that the autopilot's closing statistics are in its log
-        code = print_summary(args, truth, stack, watcher, code, wall_s)
+        if sitl is not None:
+            sitl.close()  # the .tlog complete; the flown path is the SITL's own positions
+        code = print_summary(args, truth, stack, watcher if sitl is None else sitl.telemetry,
+                             code, wall_s)
     except KeyboardInterrupt:
         print("\ncompanion sil: interrupted; stopping the stack", file=sys.stderr)
         code = 1
@@ -132,6 +156,8 @@ def run(args: argparse.Namespace) -> int:
         code = 1
     finally:
         stack.stop_all()
+        if sitl is not None:
+            sitl.close()
         if watcher is not None:
             watcher.close()
         signal.signal(signal.SIGTERM, previous)
@@ -154,11 +180,30 @@ def _what_flies(args: argparse.Namespace, mission: Any, cache: Path) -> Path | N
     return policy_for(mission, args.policy, cache)
 
 
-def _fly(stack: Stack, watcher: PoseWatcher, timeout_s: float) -> tuple[int, float]:
+def _sitl_binary(args: argparse.Namespace) -> SitlBinary | None:
+    """The checked `SitlBinary` of `--ardupilot-sitl` (None: fake-autopilot); SitlError."""
+    if args.px4_sitl is not None:
+        raise SitlError(f"--px4-sitl {args.px4_sitl}: PX4 SITL is not supported yet (its "
+                        "simulator, Gazebo or jMAVSim, is started apart; fly it by hand as the "
+                        "README shows)")
+    if args.ardupilot_sitl is None:
+        if args.sitl_defaults is not None:
+            raise SitlError("--sitl-defaults needs --ardupilot-sitl")
+        return None
+    if args.secure:
+        raise SitlError("--secure with --ardupilot-sitl: the SITL has no signing key set up")
+    return SitlBinary.resolve(args.ardupilot_sitl, args.sitl_defaults)
+
+
+def _fly(stack: Stack, watcher: PoseWatcher, timeout_s: float,
+         start_autopilot: Callable[[], Child] | None = None) -> tuple[int, float]:
+    """Start the stack (the autopilot: fake-autopilot, or `start_autopilot` returning once it
+    is ready), fly, and return (the companion's exit code, wall seconds)."""
     cmds = stack.commands(find_mosquitto())
-    print(f"companion sil: {stack.mission_path} ({stack.personality} x {stack.backend}, "
-          f"speed {stack.speed:g}); run directory {stack.run_dir}")
-    print(f"  Zenoh {stack.zenoh_endpoint}, MAVLink udp 127.0.0.1:{stack.mavlink_port}, "
+    print(f"companion sil: {stack.mission_path} ({stack.autopilot} {stack.personality} x "
+          f"{stack.backend}, speed {stack.speed:g}); run directory {stack.run_dir}")
+    link = stack.companion_link or f"udp 127.0.0.1:{stack.mavlink_port}"
+    print(f"  Zenoh {stack.zenoh_endpoint}, MAVLink {link}, "
           + (f"MQTT 127.0.0.1:{stack.mqtt_port}" if "mosquitto" in cmds else
              "no MQTT broker (mosquitto not installed or --no-mqtt)"))
     if stack.secure is not None:
@@ -169,8 +214,11 @@ def _fly(stack: Stack, watcher: PoseWatcher, timeout_s: float) -> tuple[int, flo
         stack.start("mosquitto", cmds["mosquitto"])
     rf = stack.start("rf-world", cmds["rf-world"])
     _wait(lambda: "rf-world" in watcher.alive, 60, "rf-world serve", rf)
-    ap = stack.start("autopilot", cmds["autopilot"])
-    _wait(lambda: "fake-autopilot" in watcher.alive, 30, "fake-autopilot", ap)
+    if start_autopilot is not None:
+        ap = start_autopilot()
+    else:
+        ap = stack.start("autopilot", cmds["autopilot"])
+        _wait(lambda: "fake-autopilot" in watcher.alive, 30, "fake-autopilot", ap)
     t0 = time.monotonic()
     fly = stack.start("companion", cmds["companion"])
     progress = FlightProgress(stack.run_dir, sys.stdout)

@@ -38,10 +38,10 @@ class Child:
     proc: subprocess.Popen[bytes] | None = None
     _fh: Any = None
 
-    def start(self, env: dict[str, str] | None = None) -> None:
+    def start(self, env: dict[str, str] | None = None, cwd: Path | None = None) -> None:
         self._fh = open(self.log_path, "wb")  # noqa: SIM115 - closed in stop()
         self.proc = subprocess.Popen(self.args, stdout=self._fh, stderr=subprocess.STDOUT,
-                                     stdin=subprocess.DEVNULL, start_new_session=True,
+                                     stdin=subprocess.DEVNULL, start_new_session=True, cwd=cwd,
                                      env={**os.environ, "PYTHONUNBUFFERED": "1", **(env or {})})
 
     def alive(self) -> bool:
@@ -112,6 +112,13 @@ class Stack:
     children: list[Child] = field(default_factory=list)
     secure: Any = None
     """`companion.secure.files.SecureFiles` of a `--secure` run (None: plain links)."""
+    autopilot: str = "fake-autopilot"
+    """What flies: fake-autopilot (started from `commands()`) or ardupilot-sitl (a real SITL,
+    `companion.sil.ardupilot`)."""
+    pose_from: str | None = None
+    """rf-world serve's `--pose-from` (None: the autopilot's Zenoh pose)."""
+    companion_link: str | None = None
+    """companion fly's `--link` (None: udpin on `mavlink_port`, where fake-autopilot sends)."""
 
     @property
     def zenoh_endpoint(self) -> str:
@@ -138,7 +145,8 @@ class Stack:
             cmds["mosquitto"] = [mosquitto, "-c", str(conf)]
         cmds["rf-world"] = [_bin("rf-world"), "serve", m, "--uav", self.uav,
                             "--zenoh-listen", z, "--engine", self.world_engine,
-                            *(["--victim", self.victim] if self.victim else [])]
+                            *(["--victim", self.victim] if self.victim else []),
+                            *(["--pose-from", self.pose_from] if self.pose_from else [])]
         cmds["autopilot"] = [_bin("fake-autopilot"), m, "--personality", self.personality,
                              "--speed", f"{self.speed:g}", "--uav", self.uav,
                              "--link", f"udpout://127.0.0.1:{self.mavlink_port}",
@@ -146,7 +154,8 @@ class Stack:
                              "--tlog", str(self.run_dir / "autopilot.tlog")]
         what = [*(["--policy", str(self.policy_path)] if self.policy_path else []),
                 *(["--searcher", self.searcher] if self.searcher else [])]
-        cmds["companion"] = [_bin("companion"), "fly", *what, "--mission", m, "--link", f"udpin://127.0.0.1:{self.mavlink_port}",
+        cmds["companion"] = [_bin("companion"), "fly", *what, "--mission", m, "--link",
+                             self.companion_link or f"udpin://127.0.0.1:{self.mavlink_port}",
                              "--backend", self.backend, "--uav", self.uav,
                              "--mqtt", f"mqtt://127.0.0.1:{self.mqtt_port}",
                              "--zenoh-connect", z, "--out", str(self.run_dir),

@@ -8,12 +8,21 @@ import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
+
+import numpy as np
 
 from companion.sil.stack import Stack
-from companion.sil.watch import PoseWatcher, wall_penetrations
+from companion.sil.watch import wall_penetrations
 
 __all__ = ["Judged", "judge", "print_summary"]
+
+
+class FlownPath(Protocol):
+    """Where the drone really went: `PoseWatcher` (fake-autopilot's ground truth on Zenoh) or
+    `SitlTelemetry` (a real SITL's LOCAL_POSITION_NED)."""
+
+    def xy(self) -> np.ndarray: ...
 
 
 @dataclass(frozen=True)
@@ -39,7 +48,7 @@ def judge(flight: dict[str, Any], victim_xy: tuple[float, float],
     return Judged(outcome, outcome == "found", err)
 
 
-def print_summary(args: argparse.Namespace, mission: Any, stack: Stack, watcher: PoseWatcher,
+def print_summary(args: argparse.Namespace, mission: Any, stack: Stack, watcher: FlownPath,
                   code: int, wall_s: float) -> int:
     """Print the table (and write `--json`) for `mission`, whose victim is the truth; the exit
     status: the companion's, or 1 for a false find."""
@@ -51,6 +60,7 @@ def print_summary(args: argparse.Namespace, mission: Any, stack: Stack, watcher:
         flight = {"outcome": "failed", "reason": "no flight summary (see companion.log)"}
     xy = watcher.xy()
     pen = wall_penetrations(mission, xy)
+    sitl = stack.autopilot != "fake-autopilot"
     vx, vy = mission.victim_xy()
     radius = float(mission.search.found_radius_m)
     verdict = judge(flight, (vx, vy), radius)
@@ -71,7 +81,8 @@ def print_summary(args: argparse.Namespace, mission: Any, stack: Stack, watcher:
     ap_stats = _autopilot_stats(stack.run_dir / "autopilot.log")
     rows = [
         ("mission", f"{mission.name} ({args.mission})"),
-        ("autopilot x backend", f"{stack.personality} x {stack.backend}, speed {stack.speed:g}"),
+        ("autopilot x backend", f"ArduCopter SITL (real time) x {stack.backend}" if sitl else
+         f"{stack.personality} x {stack.backend}, speed {stack.speed:g}"),
         ("outcome", outcome),
         ("steps", flight.get("steps")),
         ("path flown", f"{path_m:.2f} m (shortest {shortest:.2f} m, "
@@ -83,7 +94,9 @@ def print_summary(args: argparse.Namespace, mission: Any, stack: Stack, watcher:
         ("RSS at the end", "no signal" if flight.get("rss_dbm") is None else
          f"{flight['rss_dbm']:.2f} dBm (threshold {flight.get('threshold_dbm', math.nan):.2f})"),
         ("wall blocks", flight.get("wall_blocks")),
-        ("wall penetrations", f"{pen} (checked on {len(xy)} ground-truth poses)"),
+        ("wall penetrations", f"{pen} (checked on {len(xy)} ground-truth poses)") if not sitl else
+        ("wall crossings", f"{pen} (the SITL's own path, {len(xy)} LOCAL_POSITION_NED; it does "
+                           "not know the walls)"),
         ("search time", f"{flight.get('search_wall_s', 0):.1f} s wall, "
                         f"{flight.get('search_sim_s') or 0:.1f} s sim"),
         ("stack wall time", f"{wall_s:.1f} s (companion start to exit)"),
@@ -119,14 +132,16 @@ def print_summary(args: argparse.Namespace, mission: Any, stack: Stack, watcher:
             "decide_ms": dec, "cells": flight.get("cells"), "path_xy": flight.get("path_xy"),
             "failsafes": flight.get("failsafes"),
         }
+        figures: dict[str, Any] = {"success_rate": 1.0 if success else 0.0,
+                                   "false_find_rate": 1.0 if per_start["false_find"] else 0.0,
+                                   "mean_ratio": per_start["ratio"], "spl": per_start["spl"],
+                                   "wall_penetrations": pen}
+        if sitl:  # the flown path is the SITL's LOCAL_POSITION_NED; walls are ours only
+            figures.update(wall_crossings=pen, positions_checked=len(xy))
         out = {"mission": {"name": mission.name, "sha256": mission.sha256},
                "personality": stack.personality, "backend": stack.backend,
-               "speed": stack.speed, "per_start": [per_start],
-               "summary": {"success_rate": 1.0 if success else 0.0,
-                           "false_find_rate": 1.0 if per_start["false_find"] else 0.0,
-                           "mean_ratio": per_start["ratio"], "spl": per_start["spl"],
-                           "wall_penetrations": pen},
-               "run_dir": str(stack.run_dir), "exit_code": code}
+               "speed": stack.speed, "per_start": [per_start], "summary": figures,
+               "autopilot": stack.autopilot, "run_dir": str(stack.run_dir), "exit_code": code}
         if stack.secure is not None:
             out["secure"] = stack.secure.ground_info()
         Path(args.json).write_text(json.dumps(out, indent=2))

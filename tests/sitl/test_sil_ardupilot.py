@@ -1,0 +1,70 @@
+"""`companion sil --ardupilot-sitl`: the whole stack against a real ArduCopter SITL, the victim
+unknown to the companion, judged on the truth, no wall crossed by the SITL's own path."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+from pymavlink import mavutil
+from sitl_support import START
+from testkit import REPO, console_script
+
+from companion.flight.searchers import build_searcher
+from companion.sil import wall_penetrations
+from rf_world.mission import load_mission
+
+pytestmark = pytest.mark.timeout(420)
+
+VICTIM = (9.0, 5.0)
+"""In the second room, through the door from the start (3, 5)."""
+SIL = [console_script("companion"), "sil"]
+
+
+def test_a_search_against_the_real_sitl_finds_the_victim(
+        tmp_path: Path, sitl_path: Path, plan_path: Path) -> None:
+    out_json = tmp_path / "sil.json"
+    # The descent searcher's plan model is built (and cached) here, not in the flight's time.
+    build_searcher("descent", plan_path, policy=None)
+    res = subprocess.run([*SIL, str(plan_path), "--ardupilot-sitl", str(sitl_path),
+                          "--victim", f"{VICTIM[0]:g},{VICTIM[1]:g}", "--searcher", "descent",
+                          "--backend", "pymavlink", "--no-mqtt", "--json", str(out_json),
+                          "--out", str(tmp_path / "runs"), "--timeout-s", "240"],
+                         capture_output=True, text=True, cwd=REPO, timeout=400)
+    log = res.stdout[-4000:] + res.stderr[-3000:]
+    assert res.returncode == 0, log
+    figures = json.loads(out_json.read_text())
+    assert figures["autopilot"] == "ardupilot-sitl"
+    summary, flight = figures["summary"], figures["per_start"][0]
+    mission = load_mission(plan_path)
+    assert summary["success_rate"] == 1.0 and flight["outcome"] == "found", log
+    assert math.dist(flight["estimate_xy"], VICTIM) <= mission.search.found_radius_m
+    assert summary["wall_crossings"] == 0 and summary["positions_checked"] > 100, summary
+    # The .tlog is the SITL's own record: its LOCAL_POSITION_NED went through the door.
+    run_dir = Path(figures["run_dir"])
+    log_file = mavutil.mavlink_connection(str(run_dir / "autopilot.tlog"))
+    xy = []
+    while (m := log_file.recv_match(type="LOCAL_POSITION_NED")) is not None:
+        xy.append((START[0] + m.y, START[1] + m.x))
+    assert len(xy) >= summary["positions_checked"] * 0.9
+    assert max(x for x, _ in xy) > 7.0  # in the second room
+    assert wall_penetrations(mission, np.array(xy)) == 0
+    assert (run_dir / "companion.log").exists() and (run_dir / "rf-world.log").exists()
+
+
+def test_a_missing_or_non_executable_binary_is_bad_input(tmp_path: Path,
+                                                         plan_path: Path) -> None:
+    not_exe = tmp_path / "arducopter"
+    not_exe.write_text("#!/bin/sh\n")
+    for path, problem in ((tmp_path / "nowhere", "no such file"),
+                          (not_exe, "not executable")):
+        res = subprocess.run([*SIL, str(plan_path), "--victim", "9,5", "--ardupilot-sitl",
+                              str(path), "--out", str(tmp_path / "runs")],
+                             capture_output=True, text=True, cwd=REPO, timeout=60)
+        assert res.returncode == 2, res.stderr
+        assert f"--ardupilot-sitl {path}: {problem}" in res.stderr
+    assert not (tmp_path / "runs").exists()  # nothing started, nothing written
