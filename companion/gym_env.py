@@ -11,37 +11,14 @@ The drone moves between the navigation cells of the mission's known plan with th
 step rules (`companion.world.transition`: the move table, a move into a wall replaced by a
 random other allowed action as in the paper's Algorithm 1, the reading at the heading flown).
 
-Actions, `Discrete(9)`: 0..7 the moves N, NE, E, SE, S, SW, W, NW (DESIGN section 2), 8 declare
-the victim found here (ends the episode).
-
-Observations, a `Dict` of what the drone observes, never the victim's position:
-- `rss_dbm`: `Box(sensitivity, 30, (1,), float32)`, the reading after the last move (dBm) with
-  the world's shadowing, fading and noise, clipped below at the receiver's sensitivity;
-- `no_signal`: `Discrete(2)`, 1 when the reading is below the sensitivity (no signal);
-- `heading`: `Discrete(8)`, the action last flown (the receiver's boresight);
-- `cell`: `Discrete(n_cells)`, the navigation cell on the known plan (iy*nx + ix);
-- `blocked`: `Discrete(2)`, 1 when the chosen move met a wall (and was replaced).
-At reset the drone yaws once around and reports its best heading, as in training.
-
-Reward: the paper's RSS difference in dB between the cell reached and the last (the local mean:
-path model plus shadowing, without the per-sample fading and noise, no signal counting as the
-sensitivity), plus `found_bonus` for a declaration within `search.found_radius_m` of the victim
-(judged on the truth) or minus `false_find_penalty` for one farther away. Episodes are truncated
-after `search.max_steps` actions.
-
-Victims: `"mission"` puts the victim where the mission says; `"random"` draws one per reset from
-`np_random` among free cells reachable from the start and at least 10 m of path away (DESIGN
-section 9). The world's random draws (a fresh shadowing field per reset, fading and noise per
-reading) come from `np_random` too, so `reset(seed=...)` makes an episode reproducible. The mean
-RSS for a victim is rf_world's map (`rf_world.maps.map_for`, cached on disk) of the mission with
-the victim there and the shadowing and sensitivity taken out (they are applied here), kept in an
-in-memory LRU as well.
+The class docstring says what `reset` and `step` return. The truth of an episode (a victim and
+one realisation of the radio) is `companion.evaluation.truth.TruthWorld`, the one the
+evaluation judges every searcher in.
 """
 
 from __future__ import annotations
 
 import math
-from collections import OrderedDict
 from os import PathLike
 from pathlib import Path
 from typing import Any, Literal
@@ -51,6 +28,8 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
+from companion.evaluation.truth import TruthWorld, WorldDraw
+from companion.search.factory import found_threshold
 from companion.search.levels import MIN_VICTIM_PATH_M
 from companion.search.plan import KnownPlan
 from companion.world.transition import (
@@ -60,9 +39,7 @@ from companion.world.transition import (
     reading,
     replacement,
 )
-from rf_world.maps import map_for
 from rf_world.mission import Mission, load_mission
-from rf_world.radio.stochastic import ShadowingField, sample_rss_dbm
 
 __all__ = ["ENV_ID", "FOUND", "SearchEnv", "register"]
 
@@ -70,18 +47,66 @@ ENV_ID = "uav_rf_sar/Search-v0"
 FOUND = 8
 """The action that declares the victim found."""
 RSS_HIGH_DBM = 30.0
-_NO_SENSITIVITY_DBM = -400.0  # the mean map keeps every level; the sensitivity is applied here
 
 
 class SearchEnv(gymnasium.Env[dict[str, Any], np.int64]):
-    """The search of one mission's known plan (see the module docstring)."""
+    """The search of one mission's known plan for a victim the drone does not know.
+
+    ## Action Space
+    `Discrete(9)`: 0..7 the moves N, NE, E, SE, S, SW, W, NW (DESIGN section 2) to the next
+    navigation cell, 8 (`FOUND`) declare the victim found here, which ends the episode. A move
+    into a wall is replaced by a random other allowed move (the paper's Algorithm 1).
+
+    ## Observation Space
+    A `Dict` of what the drone observes, never the victim's position: `rss_dbm` (`Box`, dBm,
+    the reading after the last move with the world's shadowing, fading and noise, clipped
+    below at the receiver's sensitivity), `no_signal` (1: below the sensitivity), `heading`
+    (the move last flown: the receiver's boresight), `cell` (the navigation cell on the known
+    plan, iy*nx + ix), `blocked` (1: the chosen move met a wall and was replaced). At reset the
+    drone yaws once around and reports its best heading.
+
+    ## Rewards
+    The paper's RSS difference in dB between the cell reached and the last (local means: path
+    model plus shadowing, no fading or noise; no signal counts as the sensitivity), plus
+    `found_bonus` for a declaration within `search.found_radius_m` of the victim (judged on the
+    truth) or minus `false_find_penalty` for one farther away.
+
+    ## Episode End
+    Terminated by `FOUND`; truncated after `search.max_steps` actions.
+
+    ## Info
+    `xy` (the cell's centre, plan metres), `steps`, `path_m`, `wall_blocks`, and `action_mask`
+    (`int8[9]`, Gymnasium's convention, e.g. `env.action_space.sample(mask=info["action_mask"])`):
+    1 for each move that does not meet a wall on the known plan, and 1 for `FOUND` only where
+    the last reading reaches the mission's found threshold (`threshold_dbm`, derived from the
+    mission as the stop rule's level, not from the truth). `step` adds `flown_action` after a
+    move, and `declared`, `success`, `false_find` after a declaration (the outcome, judged on the
+    truth, known once the episode is over). With `info_truth=True` it also holds the truth:
+    `victim_xy` and `distance_m` (horizontal, cell centre to victim); leave it off for training,
+    or the victim leaks into what a learner sees.
+
+    ## What a random policy does
+    `FOUND` is one action in nine: uniform random actions (`env.action_space.sample()`) end an
+    episode after 9 steps on average, nearly always with a false find, so RL code that explores
+    uniformly learns first that declaring is bad. Sampling with the mask declares only where
+    the reading passes the threshold: such a random walk runs until then or `max_steps`
+    (`tests/companion_training/test_gym_env.py` measures both).
+
+    ## Victims and the world
+    `victims="mission"` puts the victim where the mission says; `"random"` draws one per reset
+    from `np_random` among free cells reachable from the start and at least 10 m of path away
+    (DESIGN section 9). Each reset builds the episode's `TruthWorld` with a world seed drawn
+    from `np_random` (its shadowing field), and fading and noise per reading come from
+    `np_random` too, so `reset(seed=...)` makes an episode reproducible. Mean maps per victim
+    are rf_world's (`cache_dir`, cached on disk).
+    """
 
     metadata: dict[str, Any] = {"render_modes": []}
 
     def __init__(self, *, mission: Mission | str | PathLike[str],
                  victims: Literal["random", "mission"] = "random",
                  found_bonus: float = 100.0, false_find_penalty: float = 100.0,
-                 cache_dir: str | PathLike[str] | None = None, map_cache_size: int = 256,
+                 info_truth: bool = False, cache_dir: str | PathLike[str] | None = None,
                  render_mode: str | None = None) -> None:
         if isinstance(mission, Mission):
             self.mission = mission
@@ -93,14 +118,11 @@ class SearchEnv(gymnasium.Env[dict[str, Any], np.int64]):
             raise ValueError(f"victims: expected 'random' or 'mission', got {victims!r}")
         if render_mode is not None:
             raise ValueError(f"render_mode: none is supported, got {render_mode!r}")
-        if map_cache_size < 1:
-            raise ValueError(f"map_cache_size: expected >= 1, got {map_cache_size}")
         self.victims = victims
         self.found_bonus = float(found_bonus)
         self.false_find_penalty = float(false_find_penalty)
+        self.info_truth = bool(info_truth)
         self._cache_dir = cache_dir
-        self._cache_size = int(map_cache_size)
-        self._maps: OrderedDict[int, NDArray[np.float64]] = OrderedDict()
 
         m = self.mission
         self.plan = KnownPlan.of(m)
@@ -109,9 +131,7 @@ class SearchEnv(gymnasium.Env[dict[str, Any], np.int64]):
         self.max_steps = int(m.search.max_steps)
         self.start_cell = self.plan.start_cell
         self._nxt = np.ascontiguousarray(self.plan.next_state, dtype=np.int64)
-        self._mean_mission = m.with_changes(
-            radio={"shadowing": {"sigma_db": 0.0}},
-            uav={"receiver": {"sensitivity_dbm": _NO_SENSITIVITY_DBM}})
+        self._draw = WorldDraw.of(m)
         from_start = self.plan.path_m(np.arange(self.plan.n_cells) == self.start_cell)
         self.victim_cells = np.flatnonzero(np.isfinite(from_start)
                                            & (from_start >= MIN_VICTIM_PATH_M - 1e-9))
@@ -119,6 +139,11 @@ class SearchEnv(gymnasium.Env[dict[str, Any], np.int64]):
             raise ValueError(f"mission {m.name!r}: no free cell reachable from uav.start is "
                              f"{MIN_VICTIM_PATH_M:g} m of path away (no victim to draw)")
         self._mission_victim = m.victim_xy() if victims == "mission" else None
+        any_victim = self._mission_victim or tuple(self.plan.xy[self.victim_cells[0]])
+        self.threshold_dbm = float(found_threshold(
+            m.with_changes(victim={"position": tuple(map(float, any_victim))})))
+        """The stop rule's level (dBm): it depends on the mission's powers, heights and
+        antennas, not on where the victim is."""
 
         self.action_space = spaces.Discrete(9)
         self.observation_space = spaces.Dict({
@@ -128,7 +153,8 @@ class SearchEnv(gymnasium.Env[dict[str, Any], np.int64]):
             "cell": spaces.Discrete(self.plan.n_cells),
             "blocked": spaces.Discrete(2),
         })
-        # Episode state, set by reset().
+        # Episode state, set by reset(). `world` and `victim_xy` are the truth: never observed.
+        self.world: TruthWorld | None = None
         self.victim_xy: tuple[float, float] = (math.nan, math.nan)
         self._mean: NDArray[np.float64] = np.zeros((1, self.plan.n_cells))
         self._cell = self.start_cell
@@ -141,46 +167,26 @@ class SearchEnv(gymnasium.Env[dict[str, Any], np.int64]):
 
     # ---- the world of an episode ------------------------------------------------------------
 
-    def mean_rss_dbm(self, victim_xy: tuple[float, float]) -> NDArray[np.float64]:
-        """[H, n_cells] deterministic mean RSS (dBm) with the victim at `victim_xy` (cached)."""
-        key = self.plan.cell_of(*victim_xy) if self.victims == "random" else -1
-        hit = self._maps.get(key)
-        if hit is not None:
-            self._maps.move_to_end(key)
-            return hit
-        mission = self._mean_mission.with_changes(
-            victim={"position": (float(victim_xy[0]), float(victim_xy[1]))})
-        rss = np.asarray(map_for(mission, self._cache_dir).rss_dbm, dtype=np.float64)
-        rss = np.where(np.isnan(rss), _NO_SENSITIVITY_DBM, rss).reshape(rss.shape[0], -1)
-        self._maps[key] = rss
-        if len(self._maps) > self._cache_size:
-            self._maps.popitem(last=False)
-        return rss
-
     def _draw_world(self) -> None:
         rng = self.np_random
         if self._mission_victim is not None:
-            self.victim_xy = self._mission_victim
+            victim = self._mission_victim
         else:
             cell = int(self.victim_cells[rng.integers(self.victim_cells.size)])
-            self.victim_xy = (float(self.plan.xy[cell, 0]), float(self.plan.xy[cell, 1]))
-        mean = self.mean_rss_dbm(self.victim_xy)
-        sh = self.mission.radio.shadowing
-        if sh.sigma_db > 0:
-            field = ShadowingField(self.mission.floorplan.size_m, sh.sigma_db, sh.corr_m, rng,
-                                   spacing_m=self.plan.spacing_m)
-            mean = mean + field(self.plan.xy)[None, :]
+            victim = (float(self.plan.xy[cell, 0]), float(self.plan.xy[cell, 1]))
+        self.world = TruthWorld(mission=self.mission, victim_xy=victim,
+                                world_seed=int(rng.integers(2**63 - 1)), draw=self._draw,
+                                cache_dir=self._cache_dir, plan=self.plan)
+        self.victim_xy = self.world.victim_xy
         # The local mean, no signal counting as the sensitivity (the reward's reading).
-        self._mean = np.maximum(mean, self.sensitivity_dbm)
+        local = np.nan_to_num(self.world.local_mean_dbm, nan=self.sensitivity_dbm)
+        self._mean = np.maximum(local, self.sensitivity_dbm)
 
     def _sample(self, heading: int) -> tuple[float, bool]:
         """One reading at the current cell and heading: (dBm clipped, no signal)."""
-        radio = self.mission.radio
-        mean = self._mean[heading % self._mean.shape[0], self._cell]
-        value = float(sample_rss_dbm(np.array([mean]), self.np_random, fading=radio.fading,
-                                     rician_k_db=radio.rician_k_db,
-                                     noise_db=radio.noise_db)[0])
-        if value < self.sensitivity_dbm:
+        assert self.world is not None  # noqa: S101 - reset() drew it
+        value = self.world.reading(self._cell, 45.0 * heading, self.np_random)
+        if value is None:
             return self.sensitivity_dbm, True
         return min(value, RSS_HIGH_DBM), False
 
@@ -190,11 +196,24 @@ class SearchEnv(gymnasium.Env[dict[str, Any], np.int64]):
                      "heading": self._heading, "cell": self._cell, "blocked": int(blocked)}
         return self._obs
 
+    def action_mask(self) -> NDArray[np.int8]:
+        """int8[9]: the moves that meet no wall from the drone's cell, and `FOUND` where the
+        last reading reaches `threshold_dbm` (what the drone knows: its plan and reading)."""
+        mask = np.zeros(FOUND + 1, dtype=np.int8)
+        mask[:FOUND] = self._nxt[self._cell] >= 0
+        obs = self._obs
+        if obs is not None and not obs["no_signal"] and \
+                float(obs["rss_dbm"][0]) >= self.threshold_dbm:
+            mask[FOUND] = 1
+        return mask
+
     def _info(self, **extra: Any) -> dict[str, Any]:
         x, y = self.plan.xy[self._cell]
-        return {"victim_xy": self.victim_xy, "xy": (float(x), float(y)),
-                "steps": self._steps, "path_m": self._path_m, "wall_blocks": self._blocks,
-                "distance_m": self.distance_m(), **extra}
+        info = {"xy": (float(x), float(y)), "steps": self._steps, "path_m": self._path_m,
+                "wall_blocks": self._blocks, "action_mask": self.action_mask(), **extra}
+        if self.info_truth:
+            info.update(victim_xy=self.victim_xy, distance_m=self.distance_m())
+        return info
 
     def distance_m(self) -> float:
         """Horizontal distance (m) from the drone's cell centre to the victim (the truth)."""
@@ -224,7 +243,8 @@ class SearchEnv(gymnasium.Env[dict[str, Any], np.int64]):
         self._steps += 1
         truncated = self._steps >= self.max_steps
         if a == FOUND:
-            true_find = self.distance_m() <= self.found_radius_m + 1e-9
+            assert self.world is not None  # noqa: S101 - reset() drew it
+            true_find = bool(self.world.true_found[self._cell])  # the evaluation's rule
             reward = self.found_bonus if true_find else -self.false_find_penalty
             obs = self._obs if self._obs is not None else self._observe(False)
             return obs, reward, True, False, self._info(declared=True, success=true_find,

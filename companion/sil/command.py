@@ -90,6 +90,11 @@ def run(args: argparse.Namespace) -> int:
     from rf_world.serve import with_victim_flag
 
     try:
+        binary = _sitl_binary(args)  # first: a bad path is told before anything is loaded
+    except SitlError as exc:
+        print(f"companion sil: {exc}", file=sys.stderr)
+        return 2
+    try:
         mission = load_mission(args.mission)
         truth = with_victim_flag(mission, args.victim) if args.victim or \
             mission.victim.position is None else mission
@@ -102,12 +107,6 @@ def run(args: argparse.Namespace) -> int:
         return 2
     if not (math.isfinite(args.speed) and args.speed > 0):
         print("companion sil: --speed must be > 0", file=sys.stderr)
-        return 2
-    binary = None
-    try:
-        binary = _sitl_binary(args)
-    except SitlError as exc:
-        print(f"companion sil: {exc}", file=sys.stderr)
         return 2
     cache = Path(args.cache_dir) if args.cache_dir else \
         Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "uav-rf-sar"

@@ -117,8 +117,8 @@ class Client:
 
 
 def _heading_deg(yaw: float) -> int:
-    """Yaw (rad) as a heading in whole degrees 0..359, rounded to 10 degrees."""
-    return int(round(math.degrees(yaw) % 360.0 / 10.0) * 10) % 360
+    """Yaw (rad) as a heading in degrees, to the nearest of the eight moves (45 degrees)."""
+    return int(round(math.degrees(yaw) % 360.0 / 45.0) * 45) % 360
 
 
 def converse(c: Client, *, move_s: float = 30.0) -> dict[str, Any]:
@@ -127,7 +127,18 @@ def converse(c: Client, *, move_s: float = 30.0) -> dict[str, Any]:
 
     Answers are what a companion acts on: ACK results, the heartbeat's mode, base_mode and
     system_status, the landed state, and whether the vehicle got where it was sent (within
-    tolerances that say "arrived", not how it flew)."""
+    tolerances that say "arrived", not how it flew). A message that never comes is the answer
+    None (the conversation goes on, so that every difference is seen)."""
+    def first(kind: str, cond: Callable[[Any], bool] = lambda m: True,
+              timeout: float = 5.0) -> Any:
+        try:
+            return c.wait(kind, cond, timeout)
+        except TimeoutError:
+            return None
+
+    def hb_of(m: Any) -> tuple[int, int, int] | None:
+        return None if m is None else (m.custom_mode, m.base_mode, m.system_status)
+
     a: dict[str, Any] = {}
     hb = c.wait("HEARTBEAT", timeout=10.0)
     a["heartbeat at connect"] = (hb.type, hb.autopilot, hb.custom_mode, hb.base_mode,
@@ -136,49 +147,65 @@ def converse(c: Client, *, move_s: float = 30.0) -> dict[str, Any]:
                     ("POSITION_TARGET_LOCAL_NED", 4)):
         msg_id = getattr(mavutil.mavlink, f"MAVLINK_MSG_ID_{mid}")
         a[f"SET_MESSAGE_INTERVAL {mid}"] = c.command(511, msg_id, 1e6 / hz)
-    a["LOCAL_POSITION_NED streams"] = c.wait("LOCAL_POSITION_NED") is not None
-    a["landed state on the ground"] = c.wait("EXTENDED_SYS_STATE").landed_state
+    a["LOCAL_POSITION_NED streams"] = first("LOCAL_POSITION_NED") is not None
+    a["GET_MESSAGE_INTERVAL LOCAL_POSITION_NED"] = c.command(510, 32)
+    interval = next((m for m in reversed(c.seen) if m.get_type() == "MESSAGE_INTERVAL"), None)
+    a["MESSAGE_INTERVAL (id, us)"] = None if interval is None else (interval.message_id,
+                                                                    interval.interval_us)
+    a["REQUEST_MESSAGE AUTOPILOT_VERSION"] = c.command(512, 148)
+    av = next((m for m in c.seen if m.get_type() == "AUTOPILOT_VERSION"), None) or \
+        first("AUTOPILOT_VERSION", timeout=2.0)
+    a["AUTOPILOT_VERSION (major, minor, MAVLink 2, COMMAND_INT, LOCAL_NED targets)"] = (
+        None if av is None else (av.flight_sw_version >> 24, av.flight_sw_version >> 16 & 0xFF,
+                                 bool(av.capabilities & 0x2000), bool(av.capabilities & 0x8),
+                                 bool(av.capabilities & 0x80)))
+    a["REQUEST_MESSAGE HOME_POSITION (home set)"] = c.command(512, 242)
+    a["HOME_POSITION arrives"] = first("HOME_POSITION", timeout=3.0) is not None
+    c.mav.param_request_read_send(1, 1, b"DISARM_DELAY", -1)
+    p = first("PARAM_VALUE", lambda m: m.param_id == "DISARM_DELAY")
+    a["PARAM DISARM_DELAY"] = None if p is None else p.param_value
+    es = first("EXTENDED_SYS_STATE")
+    a["landed state on the ground"] = None if es is None else es.landed_state
     a["unknown command 31000"] = c.command(31000)
     a["DO_SET_MODE 99 (no such mode)"] = c.command(176, 1, 99)
     a["DO_SET_MODE GUIDED"] = c.command(176, 1, CopterMode.GUIDED)
-    hb = c.wait("HEARTBEAT", lambda m: m.custom_mode == CopterMode.GUIDED)
-    a["heartbeat in GUIDED, disarmed"] = (hb.custom_mode, hb.base_mode, hb.system_status)
+    a["heartbeat in GUIDED, disarmed"] = hb_of(
+        first("HEARTBEAT", lambda m: m.custom_mode == CopterMode.GUIDED))
     a["NAV_TAKEOFF disarmed"] = c.command(22, 0, 0, 0, 0, 0, 0, ALTITUDE_M)
     a["ARM"] = c.command_until(400, 1)
-    hb = c.wait("HEARTBEAT", lambda m: m.base_mode & 128)
-    a["heartbeat armed on the ground"] = (hb.custom_mode, hb.base_mode, hb.system_status)
+    a["heartbeat armed on the ground"] = hb_of(first("HEARTBEAT", lambda m: m.base_mode & 128))
     a["NAV_TAKEOFF armed"] = c.command(22, 0, 0, 0, 0, 0, 0, ALTITUDE_M)
-    a["in air after take-off"] = c.wait("EXTENDED_SYS_STATE", lambda m: m.landed_state == 2,
-                                        timeout=15.0).landed_state
-    a["reaches take-off altitude"] = c.wait(
+    a["in air after take-off"] = first("EXTENDED_SYS_STATE", lambda m: m.landed_state == 2,
+                                       timeout=15.0) is not None
+    a["reaches take-off altitude"] = first(
         "LOCAL_POSITION_NED", lambda m: abs(m.z + ALTITUDE_M) < 0.2, timeout=20.0) is not None
-    hb = c.wait("HEARTBEAT", lambda m: m.system_status == 4, timeout=5.0)
-    a["heartbeat flying"] = (hb.custom_mode, hb.base_mode, hb.system_status)
+    a["heartbeat flying"] = hb_of(first("HEARTBEAT", lambda m: m.system_status == 4))
     c.target(0.0, 2.0, -ALTITUDE_M)  # 2 m east, no yaw
-    a["reaches a position target (one message, not streamed)"] = c.wait(
+    a["reaches a position target (one message, not streamed)"] = first(
         "LOCAL_POSITION_NED", lambda m: math.hypot(m.x, m.y - 2.0) < 0.3 and abs(m.vy) < 0.2,
         timeout=move_s) is not None
-    tgt = c.wait("POSITION_TARGET_LOCAL_NED")
-    a["POSITION_TARGET_LOCAL_NED echo (type_mask, N, E, D)"] = (
+    tgt = first("POSITION_TARGET_LOCAL_NED")
+    a["POSITION_TARGET_LOCAL_NED echo (type_mask, N, E, D)"] = None if tgt is None else (
         tgt.type_mask, round(tgt.x, 1), round(tgt.y, 1), round(tgt.z, 1))
-    a["heading after a move east, no yaw given"] = _heading_deg(c.wait("ATTITUDE").yaw)
+    att = first("ATTITUDE")
+    a["heading after a move east, no yaw given"] = None if att is None else \
+        _heading_deg(att.yaw)
     c.target(0.0, 2.0, -ALTITUDE_M, yaw=math.pi)  # face south, same place
-    a["yaw by setpoint to 180 deg"] = _heading_deg(c.wait(
-        "ATTITUDE", lambda m: abs(abs(m.yaw) - math.pi) < 0.1, timeout=15.0).yaw)
+    a["yaw by setpoint to 180 deg"] = first(
+        "ATTITUDE", lambda m: abs(abs(m.yaw) - math.pi) < 0.1, timeout=15.0) is not None
     a["CONDITION_YAW 270 deg"] = c.command(115, 270, 45, 0, 0)
-    a["yaw by command to 270 deg"] = _heading_deg(c.wait(
+    a["yaw by command to 270 deg"] = first(
         "ATTITUDE", lambda m: abs(m.yaw % (2 * math.pi) - 1.5 * math.pi) < 0.1,
-        timeout=15.0).yaw)
+        timeout=15.0) is not None
     a["NAV_LAND"] = c.command(21)
-    hb = c.wait("HEARTBEAT", lambda m: m.custom_mode == CopterMode.LAND)
-    a["heartbeat landing"] = (hb.custom_mode, hb.base_mode, hb.system_status)
-    a["landed state after landing"] = c.wait("EXTENDED_SYS_STATE",
-                                             lambda m: m.landed_state == 1,
-                                             timeout=30.0).landed_state
-    hb = c.wait("HEARTBEAT", lambda m: not m.base_mode & 128, timeout=15.0)
-    a["heartbeat after auto-disarm"] = (hb.custom_mode, hb.base_mode, hb.system_status)
-    pos = c.wait("LOCAL_POSITION_NED")
-    a["on the floor where it was sent"] = pos.z > -0.1 and math.hypot(pos.x, pos.y - 2) < 0.5
+    a["heartbeat landing"] = hb_of(first("HEARTBEAT", lambda m: m.custom_mode == CopterMode.LAND))
+    a["landed after landing"] = first("EXTENDED_SYS_STATE", lambda m: m.landed_state == 1,
+                                      timeout=30.0) is not None
+    a["heartbeat after auto-disarm"] = hb_of(
+        first("HEARTBEAT", lambda m: not m.base_mode & 128, timeout=15.0))
+    pos = first("LOCAL_POSITION_NED")
+    a["on the floor where it was sent"] = pos is not None and pos.z > -0.1 and \
+        math.hypot(pos.x, pos.y - 2) < 0.5
     texts = [m.text for m in c.seen if m.get_type() == "STATUSTEXT"]
     a["STATUSTEXT 'No such mode 99'"] = "No such mode 99" in texts
     a["STATUSTEXT 'Disarming motors'"] = "Disarming motors" in texts

@@ -25,6 +25,8 @@ VICTIM = (9.0, 5.0)
 SIL = [console_script("companion"), "sil"]
 
 
+# The session's SITL (the wire test's) boots while this flight flies its own.
+@pytest.mark.usefixtures("real_sitl")
 def test_a_search_against_the_real_sitl_finds_the_victim(
         tmp_path: Path, sitl_path: Path, plan_path: Path) -> None:
     out_json = tmp_path / "sil.json"
