@@ -69,4 +69,8 @@ def test_a_missing_or_non_executable_binary_is_bad_input(tmp_path: Path,
                              capture_output=True, text=True, cwd=REPO, timeout=60)
         assert res.returncode == 2, res.stderr
         assert f"--ardupilot-sitl {path}: {problem}" in res.stderr
+    res = subprocess.run([*SIL, str(plan_path), "--victim", "9,5", "--px4-sitl", str(not_exe),
+                          "--out", str(tmp_path / "runs")],
+                         capture_output=True, text=True, cwd=REPO, timeout=60)
+    assert res.returncode == 2 and "--px4-sitl" in res.stderr, res.stderr
     assert not (tmp_path / "runs").exists()  # nothing started, nothing written
