@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import subprocess
 from pathlib import Path
 
@@ -25,16 +26,27 @@ VICTIM = (9.0, 5.0)
 SIL = [console_script("companion"), "sil"]
 
 
+BACKENDS = [
+    "pymavlink",
+    # MAVSDK on the SITL's TCP port directly (no MAVProxy): the same flight, about 2.5 more
+    # minutes of real time, so CI flies it only with SAR_SITL_ALL_BACKENDS=1.
+    pytest.param("mavsdk", marks=pytest.mark.skipif(
+        os.environ.get("SAR_SITL_ALL_BACKENDS") != "1",
+        reason="set SAR_SITL_ALL_BACKENDS=1 to fly mavsdk against the real SITL too")),
+]
+
+
 # The session's SITL (the wire test's) boots while this flight flies its own.
 @pytest.mark.usefixtures("real_sitl")
+@pytest.mark.parametrize("backend", BACKENDS)
 def test_a_search_against_the_real_sitl_finds_the_victim(
-        tmp_path: Path, sitl_path: Path, plan_path: Path) -> None:
+        tmp_path: Path, sitl_path: Path, plan_path: Path, backend: str) -> None:
     out_json = tmp_path / "sil.json"
     # The descent searcher's plan model is built (and cached) here, not in the flight's time.
     build_searcher("descent", plan_path, policy=None)
     res = subprocess.run([*SIL, str(plan_path), "--ardupilot-sitl", str(sitl_path),
                           "--victim", f"{VICTIM[0]:g},{VICTIM[1]:g}", "--searcher", "descent",
-                          "--backend", "pymavlink", "--no-mqtt", "--json", str(out_json),
+                          "--backend", backend, "--no-mqtt", "--json", str(out_json),
                           "--out", str(tmp_path / "runs"), "--timeout-s", "240"],
                          capture_output=True, text=True, cwd=REPO, timeout=400)
     log = res.stdout[-4000:] + res.stderr[-3000:]
