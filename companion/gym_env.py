@@ -87,10 +87,10 @@ class SearchEnv(gymnasium.Env[dict[str, Any], np.int64]):
 
     ## What a random policy does
     `FOUND` is one action in nine: uniform random actions (`env.action_space.sample()`) end an
-    episode after 9 steps on average, nearly always with a false find, so RL code that explores
-    uniformly learns first that declaring is bad. Sampling with the mask declares only where
-    the reading passes the threshold: such a random walk runs until then or `max_steps`
-    (`tests/companion_training/test_gym_env.py` measures both).
+    episode after 9 steps on average (8.1 measured over 100), nearly always with a false find,
+    so RL code that explores uniformly learns first that declaring is bad. Sampling with the
+    mask declares only where the reading passes the threshold: such a random walk runs until
+    then or `max_steps` (`tests/companion_training/test_gym_env.py` measures both).
 
     ## Victims and the world
     `victims="mission"` puts the victim where the mission says; `"random"` draws one per reset
