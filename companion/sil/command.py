@@ -125,7 +125,11 @@ def run(args: argparse.Namespace) -> int:
                   backend=args.backend, mqtt=not args.no_mqtt, fly_args=list(args.fly_arg),
                   world_engine=args.world_engine, searcher=args.searcher, victim=args.victim)
     endpoints, observer = stack.zenoh_endpoints, None
-    sitl = None if binary is None else SitlRun(binary, stack, origin_xy=mission.uav.start)
+    try:
+        sitl = None if binary is None else SitlRun(binary, stack, origin_xy=mission.uav.start)
+    except SitlError as exc:  # no free instance: ports taken by other SITLs
+        print(f"companion sil: {exc}", file=sys.stderr)
+        return 1
     if args.secure:
         from companion.secure.stack import prepare, secure_endpoints
         stack.secure = prepare(run_dir, uav=stack.uav, mqtt_port=stack.mqtt_port)
