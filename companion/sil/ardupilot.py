@@ -307,7 +307,7 @@ class SitlRun:
         except SitlError as exc:
             raise RuntimeError(f"{exc}; log {child.log_path}:\n{child.text()[-2000:]}") from exc
         self._say("  waiting for the SITL's EKF (LOCAL_POSITION_NED flows once EKF3 uses GPS, "
-                  "about 40 s after boot) ...", )
+                  "about 40 s after boot) ...")
         while not self.telemetry.ready.wait(0.2):
             if not child.alive():
                 raise RuntimeError(f"the SITL exited; log {child.log_path}:\n"
