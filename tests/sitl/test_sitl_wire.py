@@ -2,7 +2,10 @@
 commands, GUIDED, arming, take-off, a position target, yaw by setpoint and by command, land)
 held with a real ArduCopter SITL and with `fake-autopilot --personality ardupilot`, answer by
 answer. The answers that differ are listed in `KNOWN_DIFFERENCES` with why; the test fails on
-any other difference, and on a listed one that has gone away (so the list stays true)."""
+any other difference, and on a listed one that has gone away (so the list stays true).
+
+`arducopter_answers.json` holds the real SITL's answers as recorded, so that the fake is held to
+them on every run, with or without a SITL installed."""
 
 from __future__ import annotations
 
@@ -71,11 +74,26 @@ def _wait_ready(proc: subprocess.Popen[str], timeout_s: float = 20.0) -> dict[st
     raise AssertionError("fake-autopilot did not get ready")
 
 
+RECORDED = Path(__file__).with_name("arducopter_answers.json")
+
+
+def _differences(real: dict[str, Any], fake: dict[str, Any]) -> dict[str, tuple[Any, Any]]:
+    real, fake = json.loads(json.dumps(real)), json.loads(json.dumps(fake))  # tuples as lists
+    assert set(fake) == set(real)
+    return {k: (real[k], fake[k]) for k in real if real[k] != fake[k]}
+
+
+def test_the_fake_answers_as_the_recorded_sitl(plan_path: Path, tmp_path: Path) -> None:
+    recorded = json.loads(RECORDED.read_text())["answers"]
+    known = {k: tuple(json.loads(json.dumps(v[:2]))) for k, v in KNOWN_DIFFERENCES.items()}
+    assert _differences(recorded, fake_answers(plan_path, tmp_path)) == known
+
+
 def test_the_fake_answers_as_the_real_sitl(real_answers: dict[str, Any], plan_path: Path,
                                            tmp_path: Path) -> None:
     fake = fake_answers(plan_path, tmp_path)
-    assert set(fake) == set(real_answers)
-    differ = {k: (real_answers[k], fake[k]) for k in real_answers if real_answers[k] != fake[k]}
-    known = {k: v[:2] for k, v in KNOWN_DIFFERENCES.items()}
     print(json.dumps({"real": real_answers, "fake": fake}, indent=1, default=str))
-    assert differ == known
+    known = {k: tuple(json.loads(json.dumps(v[:2]))) for k, v in KNOWN_DIFFERENCES.items()}
+    assert _differences(real_answers, fake) == known
+    # The recording is still what this SITL answers (else record it again from the print).
+    assert _differences(json.loads(RECORDED.read_text())["answers"], real_answers) == {}
