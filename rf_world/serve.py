@@ -20,6 +20,7 @@ import math
 import signal
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from types import FrameType
 from typing import Any
@@ -42,7 +43,7 @@ from sar_common.zenoh import (
     rss_key,
 )
 
-__all__ = ["Receiver", "ReceiverStats", "configure", "run"]
+__all__ = ["Receiver", "ReceiverStats", "configure", "pose_wait_warning", "run"]
 
 PROCESS = "rf-world"
 
@@ -99,6 +100,10 @@ class Receiver:
         self._pub: Any = None
         self._token: Any = None
         self._pose_from_zenoh = pose_from_zenoh
+        self.pose_source = pose_key(uav) if pose_from_zenoh else "MAVLink"
+        """Where poses come from, as the silence warning names it."""
+        self.silence_hint: Callable[[], str] | None = None
+        """Why no pose arrives, asked when warning (the MAVLink reader's `waiting_hint`)."""
 
     def warm_up(self) -> None:
         """Evaluate the model once (JIT compilation happens here, not on the first pose)."""
@@ -175,14 +180,12 @@ class Receiver:
                 if now - since >= self._silence_s and (
                         warned_at is None or now - warned_at >= self._silence_s):
                     warned_at = now
-                    what = "no pose has arrived" if self._last_pose_mono is None else \
-                        "poses stopped"
-                    self._log.warning("%s on %s for %.1f s: is fake-autopilot running with "
-                                      "--uav %s and matching --zenoh endpoints?", what,
-                                      pose_key(self.uav), now - since, self.uav)
+                    self._log.warning("%s", pose_wait_warning(
+                        self.pose_source, now - since, arrived=self._last_pose_mono is not None,
+                        uav=self.uav, hint=self.silence_hint))
                 continue
             if warned_at is not None:
-                self._log.info("poses arriving on %s again", pose_key(self.uav))
+                self._log.info("poses arriving from %s again", self.pose_source)
                 warned_at = None
             self._last_pose_mono = now
             self._publish(pose)
@@ -200,6 +203,16 @@ class Receiver:
         self.stats.published += 1
         if len(self.stats.compute_s) < 10000:
             self.stats.compute_s.append(time.perf_counter() - t0)
+
+
+def pose_wait_warning(source: str, waited_s: float, *, arrived: bool, uav: str,
+                      hint: Callable[[], str] | None) -> str:
+    """The warning when no pose has come for `waited_s`: it names the real source and cause
+    (the Zenoh pose topic and fake-autopilot, or the MAVLink reader's own diagnosis)."""
+    what = "poses stopped" if arrived else "no pose has arrived"
+    why = hint() if hint is not None else (
+        f"is fake-autopilot running with --uav {uav} and matching --zenoh endpoints?")
+    return f"{what} from {source} for {waited_s:.1f} s: {why}"
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -276,10 +289,12 @@ def run(args: argparse.Namespace) -> int:
                       engine_settings=settings, cache_dir=args.cache_dir,
                       pose_from_zenoh=pose_link is None) as receiver:
             if pose_link is not None:
-                from rf_world.pose_mavlink import MavlinkPose
+                from sar_common.mav.pose_reader import MavlinkPose
                 x0, y0 = mission.uav.start
                 source = MavlinkPose(pose_link, origin_xy=(float(x0), float(y0)),
                                      on_pose=receiver.offer, logger=log, signing=pose_key_file)
+                receiver.pose_source = f"MAVLink {pose_link}"
+                receiver.silence_hint = source.waiting_hint
                 try:
                     source.start()
                 except OSError as exc:

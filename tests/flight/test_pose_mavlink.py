@@ -15,7 +15,7 @@ from conftest import FP2
 from flight_support import FLY_NO_RF_WORLD, Mosquitto, Proc
 from testkit import console_script, free_port
 
-from rf_world.pose_mavlink import plan_pose
+from sar_common.mav.pose_reader import plan_pose
 
 pytestmark = pytest.mark.timeout(240)
 

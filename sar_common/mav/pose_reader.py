@@ -1,10 +1,12 @@
-"""The drone's pose from a MAVLink autopilot, for `rf-world serve --pose-from mavlink:URL`.
+"""The drone's pose and heading from a MAVLink autopilot, for the receivers beside it.
 
-So the emulated receiver can run beside a real PX4 or ArduPilot SITL (Gazebo, `sim_vehicle.py`),
-which publish no Zenoh pose: it reads the autopilot's LOCAL_POSITION_NED (and the heading from
-ATTITUDE) and turns it into the plan frame of DESIGN section 2, x = x0 + E, y = y0 + N, z = -D,
-heading = yaw in degrees clockwise from north, (x0, y0) being the mission's `uav.start` (the
-local NED origin, where the vehicle boots). `t` is the autopilot's `time_boot_ms` in seconds.
+`rf-world serve --pose-from mavlink:URL` (the emulated receiver beside a real PX4 or ArduPilot
+SITL, which publish no Zenoh pose) and `rf-receiver --attitude-from mavlink:URL` (a real
+receiver on the vehicle) both read it. It reads the autopilot's LOCAL_POSITION_NED (and the
+heading from ATTITUDE) and turns it into the plan frame of DESIGN section 2, x = x0 + E,
+y = y0 + N, z = -D, heading = yaw in degrees clockwise from north, (x0, y0) being the mission's
+`uav.start` (the local NED origin, where the vehicle boots). `t` is the autopilot's
+`time_boot_ms` in seconds.
 
 On the link it behaves like a ground-station peripheral: system 255, component 158
 (PERIPHERAL), a 1 Hz heartbeat, and SET_MESSAGE_INTERVAL for the two messages (ArduPilot
@@ -12,8 +14,9 @@ streams nothing on a new link until asked), repeated until both arrive. It never
 vehicle. Link URLs are `sar_common.mav.links` (udpin, udpout, tcp, tcpin); with a signing key
 it signs what it sends and ignores the vehicle's frames that fail the check.
 
-A thread of its own owns the socket (the receiver's shell is threaded); `on_pose` is called on
-it. pymavlink's dialect is used as a codec only (no mavutil).
+A thread of its own owns the socket (the receivers' shells are threaded); `on_pose` and
+`on_attitude` are called on it. A reader given no `on_pose` asks for ATTITUDE only. pymavlink's
+dialect is used as a codec only (no mavutil): the one module of `sar_common.mav` that imports it.
 """
 
 from __future__ import annotations
@@ -34,7 +37,7 @@ from sar_common.mav.links import LinkUrl
 from sar_common.mav.signing import SigningKey, Verifier, timestamp_now
 from sar_common.zenoh import Pose
 
-__all__ = ["MavlinkPose", "PoseFromMavlink", "plan_pose"]
+__all__ = ["Attitude", "MavlinkPose", "PoseFromMavlink", "plan_pose"]
 
 SYSID, COMPID = 255, 158
 MSG_LOCAL_POSITION_NED, MSG_ATTITUDE = 32, 30
@@ -51,24 +54,40 @@ def plan_pose(north_m: float, east_m: float, down_m: float, yaw_rad: float,
     return x0 + east_m, y0 + north_m, -down_m, math.degrees(yaw_rad) % 360.0
 
 
+@dataclass(frozen=True)
+class Attitude:
+    """The vehicle's heading: `t` on its clock (time_boot_ms, s), degrees clockwise from north."""
+
+    t: float
+    heading_deg: float
+
+
 @dataclass
 class PoseFromMavlink:
     """Counters of one MAVLink pose source."""
 
     poses: int = 0
+    attitudes: int = 0
     refused: int = 0
     requests: int = 0
+    frames: int = 0
 
 
 class MavlinkPose:
     """Follows one autopilot on `url`; `start()`, then `stop()`."""
 
-    def __init__(self, url: LinkUrl, *, origin_xy: tuple[float, float],
-                 on_pose: Callable[[Pose], None], logger: logging.Logger,
-                 signing: SigningKey | None = None) -> None:
+    def __init__(self, url: LinkUrl, *, origin_xy: tuple[float, float] = (0.0, 0.0),
+                 on_pose: Callable[[Pose], None] | None = None,
+                 on_attitude: Callable[[Attitude], None] | None = None,
+                 logger: logging.Logger, signing: SigningKey | None = None) -> None:
+        if on_pose is None and on_attitude is None:
+            raise ValueError("MavlinkPose needs on_pose, on_attitude or both")
         self.url = url
         self.origin_xy = origin_xy
         self.on_pose = on_pose
+        self.on_attitude = on_attitude
+        self._wanted = ((MSG_LOCAL_POSITION_NED,) if on_pose is not None else ()) + \
+            (MSG_ATTITUDE,)
         self.stats = PoseFromMavlink()
         self._log = logger
         self._mav = mavlink.MAVLink(None, SYSID, COMPID)
@@ -165,10 +184,10 @@ class MavlinkPose:
                 self._send(self._mav.heartbeat_encode(
                     mavlink.MAV_TYPE_ONBOARD_CONTROLLER, mavlink.MAV_AUTOPILOT_INVALID, 0, 0,
                     mavlink.MAV_STATE_ACTIVE))
-            if now >= next_req and len(self._seen) < 2:
+            if now >= next_req and len(self._seen) < len(self._wanted):
                 next_req = now + REQUEST_EVERY_S
                 self.stats.requests += 1
-                for mid in (MSG_LOCAL_POSITION_NED, MSG_ATTITUDE):
+                for mid in self._wanted:
                     self._send(self._mav.command_long_encode(
                         1, 1, CMD_SET_MESSAGE_INTERVAL, 0, mid, 1e6 / REQUEST_HZ,
                         0, 0, 0, 0, 0))
@@ -192,9 +211,25 @@ class MavlinkPose:
             for m in self._parser.parse_buffer(data) or []:
                 self._handle(m)
 
+    def waiting_hint(self) -> str:
+        """Why no pose has come yet, from what has been heard on the link (any thread)."""
+        if self.stats.frames == 0:
+            return (f"nothing heard from the autopilot (system 1, component 1) on {self.url}: "
+                    "is it sending MAVLink to this address?")
+        if self.stats.refused and not self._seen:
+            return f"{self.stats.refused} frame(s) failed the signing check: same key?"
+        if self.on_pose is not None and "LOCAL_POSITION_NED" not in self._seen:
+            return ("the autopilot answers but sends no LOCAL_POSITION_NED yet: ArduCopter "
+                    "sends it only once its EKF3 has a position (about 40 s after boot in "
+                    "SITL), PX4 once its estimator has a local position")
+        if "ATTITUDE" not in self._seen:
+            return "the autopilot answers but sends no ATTITUDE yet (requested)"
+        return "poses stopped coming"
+
     def _handle(self, m: Any) -> None:
         if m.get_srcSystem() != 1 or m.get_srcComponent() != 1:
             return
+        self.stats.frames += 1
         if self._verifier is not None and self._verifier.check(bytes(m.get_msgbuf())):
             self.stats.refused += 1
             return
@@ -202,7 +237,11 @@ class MavlinkPose:
         if kind == "ATTITUDE":
             self._yaw = float(m.yaw)
             self._seen.add(kind)
-        elif kind == "LOCAL_POSITION_NED":
+            self.stats.attitudes += 1
+            if self.on_attitude is not None:
+                self.on_attitude(Attitude(t=m.time_boot_ms / 1000.0,
+                                          heading_deg=math.degrees(self._yaw) % 360.0))
+        elif kind == "LOCAL_POSITION_NED" and self.on_pose is not None:
             self._seen.add(kind)
             if self._yaw is None:
                 return
