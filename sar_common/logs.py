@@ -11,7 +11,8 @@ import logging
 
 __all__ = ["PROJECT_LOGGERS", "configure_logging", "parse_level"]
 
-PROJECT_LOGGERS: tuple[str, ...] = ("companion", "rf_world", "fake_autopilot", "sar_common")
+PROJECT_LOGGERS: tuple[str, ...] = ("companion", "rf_world", "fake_autopilot", "sar_common",
+                                    "rf_receiver")
 
 
 def parse_level(name: str) -> int:

@@ -150,9 +150,17 @@ class RssSample:
     frequency_hz: float
     heading_deg: float
     antenna: Literal["omni", "directional"]
+    tx_id: str | None = None
+    """The transmitter heard (a real receiver: the sender's MAC); absent from rf-world."""
+    count: int | None = None
+    """How many frames the reading aggregates (a real receiver's window; 0 with null)."""
 
     def to_json(self) -> bytes:
-        return json.dumps(asdict(self)).encode()
+        d = asdict(self)
+        for optional in ("tx_id", "count"):
+            if d[optional] is None:
+                del d[optional]
+        return json.dumps(d).encode()
 
     @classmethod
     def from_json(cls, payload: bytes | str, key: str = "rf/rss") -> RssSample:
@@ -164,4 +172,21 @@ class RssSample:
         return cls(t=_number(key, d, "t"), seq=_integer(key, d, "seq"),
                    rss_dbm=None if d.get("rss_dbm", 0.0) is None else _number(key, d, "rss_dbm"),
                    frequency_hz=_number(key, d, "frequency_hz"),
-                   heading_deg=_number(key, d, "heading_deg"), antenna=antenna)
+                   heading_deg=_number(key, d, "heading_deg"), antenna=antenna,
+                   tx_id=_optional_tx_id(key, d), count=_optional_count(key, d))
+
+
+def _optional_tx_id(key: str, data: dict[str, Any]) -> str | None:
+    v = data.get("tx_id")
+    if v is not None and (not isinstance(v, str) or not v or len(v) > 64):
+        raise PayloadError(key, f"field 'tx_id' must be a non-empty string, got {v!r}")
+    return v
+
+
+def _optional_count(key: str, data: dict[str, Any]) -> int | None:
+    if data.get("count") is None:
+        return None
+    v = _integer(key, data, "count")
+    if v < 0:
+        raise PayloadError(key, f"field 'count' must be >= 0, got {v}")
+    return v
