@@ -1,0 +1,107 @@
+"""802.11 frames to what the receiver heard: sender, received power, channel, through scapy.
+
+Scapy's radiotap and 802.11 layers read the frame: no byte offsets are written here. A frame
+counts when it comes from a station (a phone): management frames other than an access point's
+(beacons, probe and association responses) and data frames not sent from the distribution
+system. Its power is radiotap's `dBm_AntSignal` of the first namespace (Linux puts the combined
+signal of all chains there; scapy leaves the per-chain namespaces undecoded), plus the
+adapter's calibration offset. Everything else is a named `Drop`, counted by the caller.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from enum import StrEnum
+from typing import Any
+
+from scapy.layers.dot11 import Dot11, RadioTap
+
+__all__ = ["Drop", "FrameRules", "Heard", "normalise_mac", "read_frame"]
+
+MAC_RE = re.compile(r"^[0-9a-f]{2}(:[0-9a-f]{2}){5}$")
+
+# 802.11 frame types and the management subtypes only an access point sends.
+TYPE_MANAGEMENT, TYPE_DATA = 0, 2
+AP_MANAGEMENT_SUBTYPES = frozenset({1, 3, 5, 8})  # assoc resp, reassoc resp, probe resp, beacon
+
+
+class Drop(StrEnum):
+    """Why a frame gave no reading."""
+
+    NOT_80211 = "not_80211"          # no radiotap + 802.11 layers (truncated or corrupt frame)
+    NO_POWER = "no_power"            # radiotap without dBm_AntSignal
+    BAD_FCS = "bad_fcs"              # the adapter flagged a failed frame check sequence
+    NOT_A_STATION = "not_a_station"  # control frames, an access point's frames
+    FILTERED = "filtered"            # not on --mac, or on --ignore
+    OTHER_ANTENNA = "other_antenna"  # --antenna N and the frame names another antenna
+
+
+def normalise_mac(text: str) -> str:
+    """`AA-BB-CC-00-00-01` or `aa:bb:cc:00:00:01` -> `aa:bb:cc:00:00:01`; ValueError."""
+    mac = text.strip().lower().replace("-", ":")
+    if not MAC_RE.match(mac):
+        raise ValueError(f"not a MAC address (aa:bb:cc:dd:ee:ff): {text!r}")
+    return mac
+
+
+@dataclass(frozen=True)
+class FrameRules:
+    """Which frames count, and the adapter's calibration."""
+
+    macs: frozenset[str] = frozenset()
+    """Senders to keep; empty: every sender not in `ignore`."""
+    ignore: frozenset[str] = frozenset()
+    """Senders never kept (the vehicle's own radios, the building's access points)."""
+    antenna: int | None = None
+    """Keep only frames whose radiotap Antenna field is this; None: every frame."""
+    offset_db: float = 0.0
+    """Added to every dBm_AntSignal: this adapter's calibration against a reference (dB)."""
+
+    def __post_init__(self) -> None:
+        both = self.macs & self.ignore
+        if both:
+            raise ValueError(f"a MAC both kept and ignored: {', '.join(sorted(both))}")
+        if self.antenna is not None and not 0 <= self.antenna <= 255:
+            raise ValueError(f"antenna index must be 0..255, got {self.antenna}")
+
+
+@dataclass(frozen=True)
+class Heard:
+    """One frame heard: capture time (s), sender MAC, power (dBm, calibrated), channel (Hz)."""
+
+    t: float
+    tx_id: str
+    dbm: float
+    frequency_hz: float | None
+
+
+def read_frame(packet: Any, t: float, rules: FrameRules) -> Heard | Drop:
+    """What one captured frame (a scapy packet whose first layer is RadioTap) tells."""
+    if not isinstance(packet, RadioTap) or Dot11 not in packet:
+        return Drop.NOT_80211
+    present = packet.present
+    if not present or not present.dBm_AntSignal or packet.dBm_AntSignal is None:
+        return Drop.NO_POWER
+    if present.Flags and packet.Flags is not None and packet.Flags.badFCS:
+        return Drop.BAD_FCS
+    dot11 = packet[Dot11]
+    if not _from_a_station(dot11) or dot11.addr2 is None:
+        return Drop.NOT_A_STATION
+    sender = str(dot11.addr2).lower()
+    if sender in rules.ignore or (rules.macs and sender not in rules.macs):
+        return Drop.FILTERED
+    if rules.antenna is not None and not (present.Antenna and packet.Antenna == rules.antenna):
+        return Drop.OTHER_ANTENNA
+    frequency = float(packet.ChannelFrequency) * 1e6 \
+        if present.Channel and packet.ChannelFrequency else None
+    return Heard(t=t, tx_id=sender, dbm=float(packet.dBm_AntSignal) + rules.offset_db,
+                 frequency_hz=frequency)
+
+
+def _from_a_station(dot11: Any) -> bool:
+    if dot11.type == TYPE_MANAGEMENT:
+        return int(dot11.subtype) not in AP_MANAGEMENT_SUBTYPES
+    if dot11.type == TYPE_DATA:
+        return not (dot11.FCfield.from_DS and not dot11.FCfield.to_DS)
+    return False
