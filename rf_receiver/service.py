@@ -92,8 +92,9 @@ def receive(events: Iterable[Captured | Tick], *, config: ReceiverConfig,
                 stats.null += reading.rss_dbm is None
 
     for event in events:
+        windows.start(event.t)  # windows start with the capture, whatever its first frame
+        emit(windows.close_until(event.t))  # any frame, kept or not, tells the time
         if isinstance(event, Tick):
-            emit(windows.close_until(event.t))
             continue
         stats.frames += 1
         heard = _read(event, config.rules)

@@ -55,7 +55,7 @@ class Windows:
         """Frames older than the open window (out of order in the capture), dropped."""
 
     def start(self, t0: float) -> None:
-        """Start the first window at `t0` (else the first frame's time)."""
+        """Start the first window at `t0` (else at the first frame's time); later: no-op."""
         if self.t0 is None:
             self.t0 = t0
 
