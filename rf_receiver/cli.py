@@ -181,8 +181,7 @@ def _serve(args: argparse.Namespace, session: Any, config: Any, events: Iterator
 
 def _config(args: argparse.Namespace) -> tuple[Any, str, str]:
     """The receiver's config, the source kind and where; UsageError naming the flag."""
-    from rf_receiver.frames import FrameRules, normalise_mac
-    from rf_receiver.service import ReceiverConfig
+    from rf_receiver.config import FrameRules, ReceiverConfig, normalise_mac
 
     kind, _, where = args.source.partition(":")
     if kind not in ("wifi", "pcap") or not where:

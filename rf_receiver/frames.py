@@ -10,16 +10,15 @@ adapter's calibration offset. Everything else is a named `Drop`, counted by the 
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass
 from enum import StrEnum
 from typing import Any
 
 from scapy.layers.dot11 import Dot11, RadioTap
 
-__all__ = ["Drop", "FrameRules", "Heard", "normalise_mac", "read_frame"]
+from rf_receiver.config import FrameRules
 
-MAC_RE = re.compile(r"^[0-9a-f]{2}(:[0-9a-f]{2}){5}$")
+__all__ = ["Drop", "Heard", "read_frame"]
 
 # 802.11 frame types and the management subtypes only an access point sends.
 TYPE_MANAGEMENT, TYPE_DATA = 0, 2
@@ -35,35 +34,6 @@ class Drop(StrEnum):
     NOT_A_STATION = "not_a_station"  # control frames, an access point's frames
     FILTERED = "filtered"            # not on --mac, or on --ignore
     OTHER_ANTENNA = "other_antenna"  # --antenna N and the frame names another antenna
-
-
-def normalise_mac(text: str) -> str:
-    """`AA-BB-CC-00-00-01` or `aa:bb:cc:00:00:01` -> `aa:bb:cc:00:00:01`; ValueError."""
-    mac = text.strip().lower().replace("-", ":")
-    if not MAC_RE.match(mac):
-        raise ValueError(f"not a MAC address (aa:bb:cc:dd:ee:ff): {text!r}")
-    return mac
-
-
-@dataclass(frozen=True)
-class FrameRules:
-    """Which frames count, and the adapter's calibration."""
-
-    macs: frozenset[str] = frozenset()
-    """Senders to keep; empty: every sender not in `ignore`."""
-    ignore: frozenset[str] = frozenset()
-    """Senders never kept (the vehicle's own radios, the building's access points)."""
-    antenna: int | None = None
-    """Keep only frames whose radiotap Antenna field is this; None: every frame."""
-    offset_db: float = 0.0
-    """Added to every dBm_AntSignal: this adapter's calibration against a reference (dB)."""
-
-    def __post_init__(self) -> None:
-        both = self.macs & self.ignore
-        if both:
-            raise ValueError(f"a MAC both kept and ignored: {', '.join(sorted(both))}")
-        if self.antenna is not None and not 0 <= self.antenna <= 255:
-            raise ValueError(f"antenna index must be 0..255, got {self.antenna}")
 
 
 @dataclass(frozen=True)

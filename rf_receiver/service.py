@@ -14,15 +14,15 @@ import time
 from collections import Counter
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
-from typing import Literal
 
-from rf_receiver.frames import Drop, FrameRules, Heard, read_frame
+from rf_receiver.config import FrameRules, ReceiverConfig
+from rf_receiver.frames import Drop, Heard, read_frame
 from rf_receiver.heading import VehicleHeading
 from rf_receiver.sources import Captured, Tick
 from rf_receiver.windows import Reading, Windows
 from sar_common.zenoh import RssSample
 
-__all__ = ["DROP_MEANING", "ReceiverConfig", "ReceiverStats", "receive"]
+__all__ = ["DROP_MEANING", "ReceiverStats", "receive"]
 
 DROP_MEANING = {
     Drop.NOT_80211: "truncated or corrupt frame (no radiotap + 802.11 headers)",
@@ -33,26 +33,6 @@ DROP_MEANING = {
     Drop.OTHER_ANTENNA: "received on another antenna than --antenna",
 }
 WARN_EVERY_S = 5.0
-
-
-@dataclass(frozen=True)
-class ReceiverConfig:
-    """What the receiver publishes and how each reading is tagged."""
-
-    window_s: float = 0.5
-    """Step window (capture s): one reading per sender per window."""
-    rules: FrameRules = FrameRules()
-    """Which frames count; calibration offset."""
-    antenna: Literal["omni", "directional"] = "omni"
-    """The receiving antenna's pattern, as the payload's `antenna`."""
-    frequency_hz: float = 2.437e9
-    """Carrier when radiotap carries no channel (Hz)."""
-    heading_deg: float = 0.0
-    """Heading of every reading when no vehicle source is given (deg from north)."""
-    vehicle_clock: bool = True
-    """Stamp `t` with the vehicle's clock (live, real-time replay); else the capture's."""
-    forget_s: float = 30.0
-    """A sender not on --mac and not heard for this long gets no more (null) readings."""
 
 
 @dataclass

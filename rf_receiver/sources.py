@@ -93,6 +93,7 @@ def _replay(reader: Any, name: str, path: Path, *, paced: bool, stop: threading.
     with reader:
         first: float | None = None
         wall0 = time.monotonic()
+        end_of_records = _position(reader)
         while not stop.is_set():
             try:
                 packet = reader.read_packet()
@@ -101,6 +102,7 @@ def _replay(reader: Any, name: str, path: Path, *, paced: bool, stop: threading.
             except (Scapy_Exception, OSError, ValueError) as exc:
                 raise SourceError(name, f"unreadable record after the frames read ({exc})"
                                   ) from None
+            end_of_records = _position(reader)
             t = float(packet.time)
             if first is None:
                 first = t
@@ -108,9 +110,19 @@ def _replay(reader: Any, name: str, path: Path, *, paced: bool, stop: threading.
                 yield from _wait_until(wall0 + (t - first), first, wall0, stop)
             yield Captured(t, packet)
         try:
-            stats.trailing_bytes = max(0, path.stat().st_size - reader.f.tell())
-        except (OSError, AttributeError, ValueError):
-            stats.trailing_bytes = 0
+            size = path.stat().st_size
+        except OSError:
+            size = 0
+        if end_of_records is not None and not stop.is_set():
+            stats.trailing_bytes = max(0, size - end_of_records)
+
+
+def _position(reader: Any) -> int | None:
+    """Where the reader is in the file (None for a compressed or unusual file object)."""
+    try:
+        return int(reader.f.tell())
+    except (AttributeError, OSError, ValueError):
+        return None
 
 
 def _wait_until(due_mono: float, first: float, wall0: float,
