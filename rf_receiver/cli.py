@@ -70,6 +70,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "autopilot's ATTITUDE, e.g. mavlink:udpin://0.0.0.0:14551)")
     v.add_argument("--heading-deg", type=float, default=0.0,
                    help="with --attitude-from none: the heading of every reading (deg)")
+    v.add_argument("--heading-stale-s", type=float, default=1.0,
+                   help="a heading older than this tags no reading: they are dropped (wall s)")
     v.add_argument("--mavlink-signing-key", metavar="FILE",
                    help="with --attitude-from mavlink: MAVLink 2 signing key (32 bytes)")
     p.add_argument("--wait-subscriber-s", type=float, default=0.0,
@@ -133,10 +135,12 @@ def _serve(args: argparse.Namespace, session: Any, config: Any, events: Iterator
 
     heading = None
     if args.attitude_from == "zenoh":
-        heading = vehicle.from_pose_key(session, args.uav, logger=log)
+        heading = vehicle.from_pose_key(session, args.uav, logger=log,
+                                        stale_s=args.heading_stale_s)
     elif mav is not None:
         try:
-            heading = vehicle.from_mavlink(mav[0], logger=log, signing=mav[1])
+            heading = vehicle.from_mavlink(mav[0], logger=log, signing=mav[1],
+                                           stale_s=args.heading_stale_s)
         except OSError as exc:
             print(f"rf-receiver: --attitude-from mavlink:{mav[0]}: cannot open: {exc}",
                   flush=True)
@@ -193,7 +197,7 @@ def _config(args: argparse.Namespace) -> tuple[Any, str, str]:
         ignore = frozenset(normalise_mac(m) for m in args.ignore)
     except ValueError as exc:
         raise UsageError(f"--mac/--ignore: {exc}") from None
-    for name in ("window_s", "forget_s", "frequency_hz"):
+    for name in ("window_s", "forget_s", "frequency_hz", "heading_stale_s"):
         value = getattr(args, name)
         if not (math.isfinite(value) and value > 0):
             raise UsageError(f"--{name.replace('_', '-')} must be > 0, got {value:g}")

@@ -3,9 +3,9 @@
 From the autopilot over MAVLink (ATTITUDE, through `sar_common.mav.pose_reader`, the reader
 rf-world's `--pose-from mavlink:` uses) or from the pose key `sar/<uav>/sim/pose` (what
 fake-autopilot publishes in the loop). Either way the newest value is kept with the moment it
-arrived, so a reading published later is stamped with the vehicle's clock at that moment:
-the companion then sees readings on the autopilot's clock and knows which came after an
-arrival.
+arrived. A reading is stamped with the newest heading and its time on the vehicle's clock, so
+the companion sees readings on the autopilot's clock and knows which came after an arrival.
+A heading older than `stale_s` (wall s: the link is gone) tags nothing.
 """
 
 from __future__ import annotations
@@ -36,8 +36,10 @@ class Tag:
 class VehicleHeading:
     """The newest heading of the vehicle; `offer` on any thread, `now` on any other."""
 
-    def __init__(self, source: str, *, hint: Callable[[], str] | None = None) -> None:
+    def __init__(self, source: str, *, hint: Callable[[], str] | None = None,
+                 stale_s: float = 1.0) -> None:
         self.source = source
+        self.stale_s = stale_s
         self.hint = hint
         """Why nothing has come yet (the MAVLink reader's diagnosis), for the warning."""
         self.received = 0
@@ -52,15 +54,21 @@ class VehicleHeading:
             self.received += 1
 
     def now(self) -> Tag | None:
-        """The tag for a reading published now; None before the first heading."""
+        """The tag for a reading published now; None before the first heading or when the
+        newest is older than `stale_s`."""
         with self._lock:
             latest = self._latest
-        if latest is None:
+        if latest is None or time.monotonic() - latest[2] > self.stale_s:
             return None
-        t, heading, at = latest
-        return Tag(t=t + (time.monotonic() - at), heading_deg=heading)
+        return Tag(t=latest[0], heading_deg=latest[1])
 
     def waiting_hint(self) -> str:
+        """Why `now` gives no tag."""
+        with self._lock:
+            latest = self._latest
+        if latest is not None:
+            return (f"the newest heading came {time.monotonic() - latest[2]:.1f} s ago "
+                    f"(stale after {self.stale_s:g} s): is the link to the vehicle up?")
         return self.hint() if self.hint is not None else "nothing received yet"
 
     def on_close(self, closer: Callable[[], None]) -> None:
@@ -72,10 +80,10 @@ class VehicleHeading:
         self._closers.clear()
 
 
-def from_mavlink(url: LinkUrl, *, logger: logging.Logger,
-                 signing: SigningKey | None = None) -> VehicleHeading:
+def from_mavlink(url: LinkUrl, *, logger: logging.Logger, signing: SigningKey | None = None,
+                 stale_s: float = 1.0) -> VehicleHeading:
     """Follow the autopilot's ATTITUDE on `url` (started here; OSError if it cannot open)."""
-    heading = VehicleHeading(f"MAVLink {url} (ATTITUDE)")
+    heading = VehicleHeading(f"MAVLink {url} (ATTITUDE)", stale_s=stale_s)
 
     def on_attitude(a: Attitude) -> None:
         heading.offer(a.t, a.heading_deg)
@@ -87,10 +95,11 @@ def from_mavlink(url: LinkUrl, *, logger: logging.Logger,
     return heading
 
 
-def from_pose_key(session: Any, uav: str, *, logger: logging.Logger) -> VehicleHeading:
+def from_pose_key(session: Any, uav: str, *, logger: logging.Logger,
+                  stale_s: float = 1.0) -> VehicleHeading:
     """Follow `sar/<uav>/sim/pose` on Zenoh; a malformed pose is logged and dropped."""
     key = pose_key(uav)
-    heading = VehicleHeading(key, hint=lambda: (
+    heading = VehicleHeading(key, stale_s=stale_s, hint=lambda: (
         f"is fake-autopilot (or a pose publisher) running with --uav {uav} and matching "
         "--zenoh endpoints?"))
 

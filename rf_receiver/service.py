@@ -131,6 +131,6 @@ class _Tagger:
         if self._warned_at is None or now - self._warned_at >= WARN_EVERY_S:
             self._warned_at = now
             assert self._heading is not None
-            self._log.warning("no heading yet from %s: readings dropped until one comes "
+            self._log.warning("no current heading from %s: readings dropped until one comes "
                               "(%d so far): %s", self._heading.source, self._stats.untagged,
                               self._heading.waiting_hint())

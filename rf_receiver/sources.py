@@ -21,9 +21,11 @@ from typing import Any
 import scapy.layers.dot11  # noqa: F401  (binds link type 127 and ARPHRD 803 to RadioTap)
 from scapy.error import Scapy_Exception
 from scapy.layers.dot11 import RadioTap
+from scapy.packet import Raw
 from scapy.utils import PcapReader
 
-__all__ = ["Captured", "FileStats", "SourceError", "Tick", "capture_file", "monitor_interface"]
+__all__ = ["Captured", "FileStats", "SourceError", "Tick", "capture_file", "dissect",
+           "monitor_interface"]
 
 DLT_IEEE802_11_RADIO = 127     # pcap link type of radiotap + 802.11
 ARPHRD_IEEE80211_RADIOTAP = 803  # a Linux interface in monitor mode
@@ -174,5 +176,14 @@ def _live(sock: socket.socket, name: str, stop: threading.Event) -> Iterator[Cap
                 data = sock.recv(65535)
             except OSError as exc:
                 raise SourceError(name, f"reading stopped: {exc}") from None
-            yield Captured(time.time(), RadioTap(data))
+            yield Captured(time.time(), dissect(data))
+
+
+def dissect(data: bytes) -> Any:
+    """Radiotap + 802.11 bytes as scapy layers; bytes scapy cannot dissect become one Raw
+    layer (as scapy's own file readers do), so a damaged frame is a drop, not a crash."""
+    try:
+        return RadioTap(data)
+    except Exception:  # scapy raises struct.error, IndexError, ... on damaged bytes
+        return Raw(data)
 

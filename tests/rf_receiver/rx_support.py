@@ -144,6 +144,7 @@ class RssRecorder:
         self._lock = threading.Lock()
         self._session = zenoh.open(zenoh_config(listen=[self.endpoint]))
         self._sub = self._session.declare_subscriber(rss_key(uav), self._on_sample)
+        self.session = self._session
 
     def _on_sample(self, sample: Any) -> None:
         try:
