@@ -13,7 +13,7 @@ from pathlib import Path
 
 from testkit import REPO
 
-PACKAGES = ("rf_world", "fake_autopilot", "companion", "sar_common")
+PACKAGES = ("rf_world", "fake_autopilot", "companion", "sar_common", "rf_receiver")
 
 KNOWN_CYCLES: set[frozenset[str]] = set()  # none: any cycle fails
 
@@ -107,7 +107,13 @@ def offenders(prefix: str, forbidden: tuple[str, ...]) -> list[str]:
 
 
 def test_sar_common_imports_none_of_the_three() -> None:
-    assert offenders("sar_common", ("rf_world", "fake_autopilot", "companion")) == []
+    assert offenders("sar_common", ("rf_world", "fake_autopilot", "companion",
+                                    "rf_receiver")) == []
+
+
+def test_the_real_receiver_imports_nothing_of_the_world_the_autopilot_or_the_companion() -> None:
+    """rf-receiver runs on the vehicle beside companion fly: sar_common only."""
+    assert offenders("rf_receiver", ("rf_world", "fake_autopilot", "companion")) == []
 
 
 def test_rf_world_imports_neither_the_autopilot_nor_the_companion() -> None:

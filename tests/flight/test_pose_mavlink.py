@@ -77,3 +77,49 @@ def test_bad_pose_source_is_exit_2(args: tuple[str, ...], needle: str) -> None:
                          capture_output=True, text=True, timeout=60)
     assert out.returncode == 2
     assert needle in out.stdout + out.stderr and "Traceback" not in out.stderr
+
+
+def test_the_wait_warning_names_the_real_source() -> None:
+    """Issue 17: with --pose-from mavlink the warning blamed the Zenoh pose key and
+    fake-autopilot; it names the source and asks the MAVLink reader why."""
+    from rf_world.serve import pose_wait_warning
+
+    zenoh_text = pose_wait_warning("sar/uav1/sim/pose", 3.0, arrived=False, uav="uav1",
+                                   hint=None)
+    assert zenoh_text.startswith("no pose has arrived from sar/uav1/sim/pose for 3.0 s")
+    assert "fake-autopilot" in zenoh_text
+    mav_text = pose_wait_warning("MAVLink udpin://0.0.0.0:14551", 3.0, arrived=False,
+                                 uav="uav1", hint=lambda: "EKF3 not ready")
+    assert mav_text == "no pose has arrived from MAVLink udpin://0.0.0.0:14551 for 3.0 s: " \
+                       "EKF3 not ready"
+
+
+def test_the_mavlink_reader_says_why_no_pose_comes() -> None:
+    """Nothing heard, then ATTITUDE but no LOCAL_POSITION_NED (ArduCopter before EKF3 has a
+    position): each gets its own cause, from what the reader really received."""
+    import logging
+    import time
+
+    from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+    from sar_common.mav.links import LinkUrl
+    from sar_common.mav.pose_reader import MavlinkPose
+
+    port = free_port(socket.SOCK_DGRAM)
+    reader = MavlinkPose(LinkUrl.parse(f"udpin://127.0.0.1:{port}"), origin_xy=(0.0, 0.0),
+                         on_pose=lambda pose: None, logger=logging.getLogger("test"))
+    reader.start()
+    try:
+        assert "nothing heard from the autopilot" in reader.waiting_hint()
+        autopilot = mavlink.MAVLink(None, 1, 1)
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+            deadline = time.monotonic() + 10
+            while reader.stats.attitudes == 0:
+                assert time.monotonic() < deadline, "the reader never took the ATTITUDE"
+                s.sendto(autopilot.attitude_encode(1000, 0.0, 0.0, 1.0, 0, 0, 0).pack(autopilot),
+                         ("127.0.0.1", port))
+                time.sleep(0.05)
+        hint = reader.waiting_hint()
+        assert "no LOCAL_POSITION_NED yet" in hint and "EKF3" in hint, hint
+    finally:
+        reader.stop()
