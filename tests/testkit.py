@@ -18,8 +18,8 @@ from collections.abc import Awaitable, Callable
 from pathlib import Path
 from types import ModuleType
 
-__all__ = ["PY", "REPO", "console_script", "free_port", "load_bench", "load_support",
-           "wait_until", "wait_until_async"]
+__all__ = ["PY", "REPO", "console_script", "free_port", "load_bench", "wait_until",
+           "wait_until_async"]
 
 REPO = Path(__file__).resolve().parents[1]
 PY = sys.executable
@@ -27,26 +27,10 @@ PY = sys.executable
 
 def load_bench(name: str) -> ModuleType:
     """bench/NAME.py as a module (bench/ holds scripts, not a package)."""
-    return _load(name, REPO / "bench" / f"{name}.py", "benchmark")
-
-
-def load_support(area: str, name: str) -> ModuleType:
-    """tests/AREA/NAME.py, another area's support module (e.g. rf_receiver's capture writer
-    for a flight test), whatever directories pytest put on the path."""
-    if name in sys.modules:   # already imported under its own name (same file)
-        return sys.modules[name]
-    return _load(name, REPO / "tests" / area / f"{name}.py", "test support module",
-                 register=True)
-
-
-def _load(name: str, path: Path, what: str, register: bool = False) -> ModuleType:
-    """`register`: the module is in sys.modules while it runs (dataclasses need that)."""
-    spec = importlib.util.spec_from_file_location(name, path)
+    spec = importlib.util.spec_from_file_location(name, REPO / "bench" / f"{name}.py")
     if spec is None or spec.loader is None:
-        raise FileNotFoundError(f"no {what} {path}")
+        raise FileNotFoundError(f"no benchmark bench/{name}.py under {REPO}")
     module = importlib.util.module_from_spec(spec)
-    if register:
-        sys.modules[name] = module
     spec.loader.exec_module(module)
     return module
 

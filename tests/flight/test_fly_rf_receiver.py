@@ -10,9 +10,13 @@ import uuid
 from pathlib import Path
 
 import pytest
+import zenoh
 from conftest import FP2
 from flight_support import FLY_NO_RF_WORLD, Mosquitto, Proc, read_flight_log
-from testkit import console_script, free_port, load_support
+from radiotap_captures import Frame, write_capture
+from testkit import console_script, free_port
+
+from sar_common.zenoh import RssSample, rss_key, zenoh_config
 
 pytestmark = pytest.mark.timeout(300)
 
@@ -27,11 +31,10 @@ def window_dbm(k: int) -> int:
 
 
 def test_fly_on_a_replayed_capture(tmp_path: Path, policies: dict[str, Path]) -> None:
-    rx = load_support("rf_receiver", "rx_support")
     # 10 frames per window, all at the window's power: each window's median is exact.
-    frames = [rx.Frame(k * WINDOW_S + 0.02 + j * 0.045, PHONE, window_dbm(k))
+    frames = [Frame(k * WINDOW_S + 0.02 + j * 0.045, PHONE, window_dbm(k))
               for k in range(int(240 / WINDOW_S)) for j in range(10)]
-    capture = rx.write_capture(tmp_path / "phone.pcap", frames)
+    capture = write_capture(tmp_path / "phone.pcap", frames)
     uav = f"rx{uuid.uuid4().hex[:6]}"
     z_rx, z_rec = free_port(), free_port()
     mav, att = free_port(socket.SOCK_DGRAM), free_port(socket.SOCK_DGRAM)
@@ -39,12 +42,17 @@ def test_fly_on_a_replayed_capture(tmp_path: Path, policies: dict[str, Path]) ->
     broker.start()
     procs: list[Proc] = []
     try:
-        with rx.RssRecorder(z_rec, uav) as recorder:
+        published: list[RssSample] = []
+        recorder = zenoh.open(zenoh_config(listen=[f"tcp/127.0.0.1:{z_rec}"]))
+        recorder.declare_subscriber(rss_key(uav), lambda s: published.append(
+            RssSample.from_json(s.payload.to_bytes())))
+        try:
             procs.append(Proc([console_script("rf-receiver"), f"pcap:{capture}", "--realtime",
                                "--uav", uav, "--mac", PHONE, "--window-s", str(WINDOW_S),
                                "--attitude-from", f"mavlink:udpin://127.0.0.1:{att}",
                                "--zenoh-listen", f"tcp/127.0.0.1:{z_rx}",
-                               "--zenoh-connect", recorder.endpoint], tmp_path / "rx.log"))
+                               "--zenoh-connect", f"tcp/127.0.0.1:{z_rec}"],
+                              tmp_path / "rx.log"))
             procs.append(Proc([console_script("fake-autopilot"), str(FP2), "--personality",
                                "ardupilot", "--speed", "20", "--no-zenoh", "--tlog", "none",
                                "--link", f"udpout://127.0.0.1:{mav}",
@@ -57,7 +65,8 @@ def test_fly_on_a_replayed_capture(tmp_path: Path, policies: dict[str, Path]) ->
                         "--connect-timeout-s", "60"], tmp_path / "fly.log")
             procs.append(fly)
             code = fly.wait(240)
-            published = recorder.snapshot()
+        finally:
+            recorder.close()
         logs = sorted((tmp_path / "out").glob("*/flight.jsonl"))
         assert logs, fly.text()[-3000:]
         log = read_flight_log(logs[-1])

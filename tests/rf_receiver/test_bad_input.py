@@ -10,7 +10,8 @@ import uuid
 from pathlib import Path
 
 import pytest
-from rx_support import PHONES, Frame, RssRecorder, expected_readings, frame_bytes, write_capture
+from radiotap_captures import PHONES, Frame, frame_bytes, write_capture
+from rx_support import RssRecorder, expected_readings
 from scapy.layers.l2 import Ether
 from scapy.utils import wrpcap
 from test_replay import as_rows, replay

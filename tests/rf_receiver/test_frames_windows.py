@@ -4,7 +4,7 @@
 from __future__ import annotations
 
 import pytest
-from rx_support import AP, PHONES, Frame, frame_bytes
+from radiotap_captures import AP, PHONES, Frame, frame_bytes
 
 from rf_receiver.config import FrameRules, normalise_mac
 from rf_receiver.frames import Drop, Heard, read_frame

@@ -9,7 +9,8 @@ import uuid
 from pathlib import Path
 
 import pytest
-from rx_support import PHONES, Frame, RssRecorder, write_capture
+from radiotap_captures import PHONES, Frame, write_capture
+from rx_support import RssRecorder
 from test_replay import replay
 from testkit import free_port
 

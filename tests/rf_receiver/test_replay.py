@@ -12,7 +12,8 @@ import uuid
 from pathlib import Path
 
 import pytest
-from rx_support import AP, PHONES, Frame, RssRecorder, expected_readings, write_capture
+from radiotap_captures import AP, PHONES, Frame, write_capture
+from rx_support import RssRecorder, expected_readings
 from testkit import console_script, free_port
 
 from sar_common.zenoh import RssSample

@@ -14,7 +14,8 @@ from collections import Counter, defaultdict
 from pathlib import Path
 
 import pytest
-from rx_support import AP, PHONES, Frame, RssRecorder, write_capture
+from radiotap_captures import AP, PHONES, Frame, write_capture
+from rx_support import RssRecorder
 from test_replay import replay
 from testkit import free_port
 
