@@ -179,7 +179,7 @@ class RssSample:
 def _optional_tx_id(key: str, data: dict[str, Any]) -> str | None:
     v = data.get("tx_id")
     if v is not None and (not isinstance(v, str) or not v or len(v) > 64):
-        raise PayloadError(key, f"field 'tx_id' must be a non-empty string, got {v!r}")
+        raise PayloadError(key, f"field 'tx_id' must be a string of 1..64 characters, got {v!r}")
     return v
 
 
