@@ -2,6 +2,7 @@
 
     rf-receiver wifi:IFACE [--mac MAC ...] [--attitude-from mavlink:URL|zenoh]
     rf-receiver pcap:FILE [--realtime|--fast] [--mac MAC ...]
+    rf-receiver ble:hci0 [--mac ADDRESS ...]        (BLE advertising: the `ble` extra)
 
 Publishes the payload rf-world publishes, plus `tx_id` (the sender's MAC) and `count` (frames
 in the window), one sample per sender per step window. Exit 0 at the end of a capture or on
@@ -36,7 +37,9 @@ class UsageError(ValueError):
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="rf-receiver", description=__doc__.splitlines()[0])
     p.add_argument("source", help="wifi:IFACE (a monitor-mode interface, needs root or "
-                                  "CAP_NET_RAW) or pcap:FILE (a radiotap capture, pcap or pcapng)")
+                                  "CAP_NET_RAW), pcap:FILE (a radiotap capture, pcap or "
+                                  "pcapng) or ble:ADAPTER (BLE advertising through BlueZ, "
+                                  "e.g. ble:hci0; the optional extra uav-rf-sar[ble])")
     pace = p.add_mutually_exclusive_group()
     pace.add_argument("--realtime", dest="fast", action="store_false", default=False,
                       help="pcap: replay at the capture's own pace (default)")
@@ -108,9 +111,14 @@ def main(argv: list[str] | None = None) -> int:
     from rf_receiver.sources import FileStats, capture_file, monitor_interface
     file_stats = FileStats()
     try:
-        events: Iterator[Any] = capture_file(Path(where), paced=not args.fast, stop=stop,
-                                             stats=file_stats) if kind == "pcap" \
-            else monitor_interface(where, stop=stop)
+        events: Iterator[Any]
+        if kind == "pcap":
+            events = capture_file(Path(where), paced=not args.fast, stop=stop, stats=file_stats)
+        elif kind == "wifi":
+            events = monitor_interface(where, stop=stop)
+        else:
+            from rf_receiver.ble import ble_adapter
+            events = ble_adapter(where, stop=stop)
     except SourceError as exc:
         print(f"rf-receiver: {exc}", flush=True)
         return 2
@@ -188,10 +196,13 @@ def _config(args: argparse.Namespace) -> tuple[Any, str, str]:
     from rf_receiver.config import FrameRules, ReceiverConfig, normalise_mac
 
     kind, _, where = args.source.partition(":")
-    if kind not in ("wifi", "pcap") or not where:
-        raise UsageError(f"source: expected wifi:IFACE or pcap:FILE, got {args.source!r}")
-    if kind == "wifi" and args.fast:
+    if kind not in ("wifi", "pcap", "ble") or not where:
+        raise UsageError(f"source: expected wifi:IFACE, pcap:FILE or ble:ADAPTER, got "
+                         f"{args.source!r}")
+    if kind != "pcap" and args.fast:
         raise UsageError("--fast replays a capture: only with pcap:FILE")
+    if kind == "ble" and args.radiotap_antenna is not None:
+        raise UsageError("--radiotap-antenna is for Wi-Fi frames, not ble:")
     try:
         macs = frozenset(normalise_mac(m) for m in args.mac)
         ignore = frozenset(normalise_mac(m) for m in args.ignore)

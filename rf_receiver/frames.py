@@ -6,6 +6,8 @@ counts when it comes from a station (a phone): management frames other than an a
 system. Its power is radiotap's `dBm_AntSignal` of the first namespace (Linux puts the combined
 signal of all chains there; scapy leaves the per-chain namespaces undecoded), plus the
 adapter's calibration offset. Everything else is a named `Drop`, counted by the caller.
+A BLE advertisement (`Advert`, from `ble.py`) goes through the same sender and calibration
+rules.
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ from scapy.layers.dot11 import Dot11, RadioTap
 
 from rf_receiver.config import FrameRules
 
-__all__ = ["Drop", "Heard", "read_frame"]
+__all__ = ["Advert", "Drop", "Heard", "read_frame"]
 
 # 802.11 frame types and the management subtypes only an access point sends.
 TYPE_MANAGEMENT, TYPE_DATA = 0, 2
@@ -46,8 +48,19 @@ class Heard:
     frequency_hz: float | None
 
 
+@dataclass(frozen=True)
+class Advert:
+    """One BLE advertisement as BlueZ reports it: the advertiser's address and RSSI (dBm)."""
+
+    address: str
+    rssi_dbm: float
+
+
 def read_frame(packet: Any, t: float, rules: FrameRules) -> Heard | Drop:
-    """What one captured frame (a scapy packet whose first layer is RadioTap) tells."""
+    """What one captured frame (a scapy packet whose first layer is RadioTap, or a BLE
+    `Advert`) tells."""
+    if isinstance(packet, Advert):
+        return _kept(t, packet.address.lower(), float(packet.rssi_dbm), None, rules)
     if not isinstance(packet, RadioTap) or Dot11 not in packet:
         return Drop.NOT_80211
     present = packet.present
@@ -58,15 +71,19 @@ def read_frame(packet: Any, t: float, rules: FrameRules) -> Heard | Drop:
     dot11 = packet[Dot11]
     if not _from_a_station(dot11) or dot11.addr2 is None:
         return Drop.NOT_A_STATION
-    sender = str(dot11.addr2).lower()
-    if sender in rules.ignore or (rules.macs and sender not in rules.macs):
-        return Drop.FILTERED
     if rules.antenna is not None and not (present.Antenna and packet.Antenna == rules.antenna):
         return Drop.OTHER_ANTENNA
     frequency = float(packet.ChannelFrequency) * 1e6 \
         if present.Channel and packet.ChannelFrequency else None
-    return Heard(t=t, tx_id=sender, dbm=float(packet.dBm_AntSignal) + rules.offset_db,
-                 frequency_hz=frequency)
+    return _kept(t, str(dot11.addr2).lower(), float(packet.dBm_AntSignal), frequency, rules)
+
+
+def _kept(t: float, sender: str, dbm: float, frequency_hz: float | None,
+          rules: FrameRules) -> Heard | Drop:
+    """The sender rules (--mac, --ignore) and the calibration, for every source."""
+    if sender in rules.ignore or (rules.macs and sender not in rules.macs):
+        return Drop.FILTERED
+    return Heard(t=t, tx_id=sender, dbm=dbm + rules.offset_db, frequency_hz=frequency_hz)
 
 
 def _from_a_station(dot11: Any) -> bool:

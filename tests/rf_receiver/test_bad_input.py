@@ -89,7 +89,9 @@ def test_missing_permission_is_named() -> None:
 
 
 @pytest.mark.parametrize(("args", "needle"), [
-    (("usb:x",), "expected wifi:IFACE or pcap:FILE"),
+    (("usb:x",), "expected wifi:IFACE, pcap:FILE or ble:ADAPTER"),
+    (("ble:hci0", "--fast"), "--fast replays a capture"),
+    (("ble:hci0", "--radiotap-antenna", "1"), "--radiotap-antenna is for Wi-Fi"),
     (("wifi:wlan0", "--fast"), "--fast replays a capture"),
     (("pcap:x", "--mac", "zz:00"), "--mac/--ignore: not a MAC address"),
     (("pcap:x", "--mac", PHONES[0], "--ignore", PHONES[0]), "both kept and ignored"),
