@@ -93,14 +93,14 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     configure_logging(PROCESS, level)
     log = logging.getLogger("rf_receiver")
-    # Imported here: scapy takes a second to import, `--help` should not.
-    from rf_receiver.sources import SourceError
     try:
         config, kind, where = _config(args)
         mav = _mavlink_source(args)
     except UsageError as exc:
         print(f"rf-receiver: {exc}", flush=True)
         return 2
+    # Imported once the flags are good: scapy takes seconds to import on a busy machine.
+    from rf_receiver.sources import SourceError
     stop = threading.Event()
 
     def on_signal(signum: int, _frame: FrameType | None) -> None:
