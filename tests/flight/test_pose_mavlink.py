@@ -13,8 +13,9 @@ from pathlib import Path
 import pytest
 from conftest import FP2
 from flight_support import FLY_NO_RF_WORLD, Mosquitto, Proc
-from testkit import console_script, free_port
+from testkit import console_script, free_port, wait_until
 
+from companion.sil import PoseWatcher
 from sar_common.mav.pose_reader import plan_pose
 
 pytestmark = pytest.mark.timeout(240)
@@ -46,6 +47,13 @@ def test_search_with_pose_from_mavlink(tmp_path: Path, policies: dict[str, Path]
         procs.append(Proc([console_script("rf-world"), "serve", str(FP2), "--uav", uav,
                            "--zenoh-listen", f"tcp/127.0.0.1:{z_rf}",
                            "--pose-from", f"mavlink:{rf_url}"], tmp_path / "rf.log"))
+        # The receiver's JIT warm-up can outlast the companion's RSS timeout on a busy
+        # machine: fly once its liveliness token is up (it is declared once samples can flow).
+        watcher = PoseWatcher([f"tcp/127.0.0.1:{z_rf}"], uav)
+        try:
+            wait_until(lambda: "rf-world" in watcher.alive, 120, "rf-world's token")
+        finally:
+            watcher.close()
         procs.append(Proc([console_script("fake-autopilot"), str(FP2), "--personality",
                            personality, "--speed", "20", "--no-zenoh", "--tlog", "none",
                            "--link", f"udpout://127.0.0.1:{mav}", "--link", ap_url],
