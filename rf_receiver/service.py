@@ -115,7 +115,7 @@ class _Tagger:
         if self._heading is not None:
             tag = self._heading.now()
             if tag is None:
-                self._untagged()
+                self._untagged(self._heading)
                 return None
             heading_deg = tag.heading_deg
             if c.vehicle_clock:
@@ -125,12 +125,11 @@ class _Tagger:
                          heading_deg=heading_deg, antenna=c.antenna, tx_id=reading.tx_id,
                          count=reading.count)
 
-    def _untagged(self) -> None:
+    def _untagged(self, heading: VehicleHeading) -> None:
         self._stats.untagged += 1
         now = time.monotonic()
         if self._warned_at is None or now - self._warned_at >= WARN_EVERY_S:
             self._warned_at = now
-            assert self._heading is not None
             self._log.warning("no current heading from %s: readings dropped until one comes "
-                              "(%d so far): %s", self._heading.source, self._stats.untagged,
-                              self._heading.waiting_hint())
+                              "(%d so far): %s", heading.source, self._stats.untagged,
+                              heading.waiting_hint())

@@ -67,9 +67,8 @@ class Windows:
         """Take one frame; the windows it closed (each a list of readings), oldest first."""
         self.start(heard.t)
         closed = self.close_until(heard.t)
-        end = self.window_end()
-        assert end is not None
-        if heard.t < end - self.window_s:
+        t0 = heard.t if self.t0 is None else self.t0
+        if heard.t < t0 + self._index * self.window_s:
             self.late += 1
             return closed
         s = self._senders.setdefault(heard.tx_id, _Sender(last_t=heard.t))
@@ -92,13 +91,13 @@ class Windows:
         return [] if end is None else self._close(end)
 
     def _close(self, end: float) -> list[Reading]:
-        assert self.t0 is not None
+        relative_end = (self._index + 1) * self.window_s   # end - t0, without rounding
         readings = []
         for tx_id in sorted(self._senders):
             s = self._senders[tx_id]
             if not s.values and tx_id not in self._always and end - s.last_t > self.forget_s:
                 continue
-            readings.append(Reading(t_end=end - self.t0, tx_id=tx_id,
+            readings.append(Reading(t_end=relative_end, tx_id=tx_id,
                                     rss_dbm=statistics.median(s.values) if s.values else None,
                                     count=len(s.values), frequency_hz=s.frequency_hz))
             s.values = []
