@@ -71,3 +71,25 @@ def test_window_arguments_are_checked() -> None:
         Windows(window_s=0.0)
     with pytest.raises(ValueError, match="forget_s"):
         Windows(window_s=2.0, forget_s=1.0)
+
+
+def test_the_live_loop_dissects_datagrams_and_ticks_in_silence() -> None:
+    """The live reader's loop on a socket pair standing in for the monitor interface's
+    AF_PACKET socket (one frame per datagram, as the kernel hands them over)."""
+    import socket
+    import threading
+
+    from rf_receiver.sources import Captured, Tick, _live
+
+    ours, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_DGRAM)
+    stop = threading.Event()
+    events = _live(ours, "wifi:test", stop)
+    with theirs:
+        assert isinstance(next(events), Tick)   # nothing yet: the clock still ticks
+        for f in (Frame(0, PHONES[0], -58), Frame(0, PHONES[0], -58, "garbage")):
+            theirs.send(frame_bytes(f))
+        got = [e for e in (next(events), next(events)) if isinstance(e, Captured)]
+    assert [read_frame(e.packet, e.t, FrameRules()) for e in got] == \
+        [Heard(got[0].t, PHONES[0], -58.0, 2.437e9), Drop.NOT_80211]
+    stop.set()
+    assert list(events) == []
