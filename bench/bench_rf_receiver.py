@@ -2,7 +2,7 @@
 Zenoh), and the whole `rf-receiver pcap:FILE --fast` on a 10-minute capture of three idle phones
 (a burst of probe requests every 1-4 s each), medians of --runs runs.
 
-    python bench/bench_rf_receiver.py --runs 3
+    python bench/bench_rf_receiver.py --runs 3 --plot docs/rf_receiver/replay.png
 """
 
 from __future__ import annotations
@@ -58,6 +58,8 @@ def write_ten_minutes(path: Path, seed: int = 7) -> int:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=3)
+    ap.add_argument("--plot", type=Path, default=None,
+                    help="also draw the readings published, per phone per window (PNG)")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         capture = Path(tmp) / "ten-minutes.pcap"
@@ -83,6 +85,36 @@ def main() -> None:
               f"of CPU ({len(published)} samples)")
         print(f"rf-receiver --fast (start-up, Zenoh included): median "
               f"{statistics.median(whole):.2f} s for 600 s of capture")
+        if args.plot is not None:
+            plot(published, args.plot)
+            print(f"plot: {args.plot}")
+
+
+def plot(samples: list[RssSample], path: Path) -> None:
+    """Each phone's window medians over the first two minutes of the capture; a window with no
+    frame is a gap (null)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(10, 5.5), sharex=True,
+                                      height_ratios=(3, 1))
+    for i, phone in enumerate(PHONES):
+        mine = [s for s in samples if s.tx_id == phone and s.t <= 120.0]
+        t = [s.t for s in mine]
+        top.plot(t, [float("nan") if s.rss_dbm is None else s.rss_dbm for s in mine],
+                 ".-", ms=3, lw=0.6, label=phone)
+        bottom.step(t, [(s.count or 0) + 5 * i for s in mine], lw=0.6, where="pre")
+    top.set_ylabel("median RSS per 1 s window (dBm)")
+    top.set_title("rf-receiver --fast: three idle phones' probe requests, first 2 of 10 "
+                  "minutes (gaps: null, no frame in the window)", fontsize=10)
+    top.legend(loc="lower right", fontsize=8)
+    bottom.set_ylabel("frames (offset 5 per phone)")
+    bottom.set_xlabel("capture time (s)")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
 
 
 if __name__ == "__main__":
