@@ -153,11 +153,16 @@ class RssSample:
     heading_deg: float
     antenna: Literal["omni", "directional"]
     tx_id: str | None = None
+    """The transmitter heard: a mission's `victims[i].id` (rf-world), a real receiver's sender
+    MAC; absent: the mission's one victim, as before ids existed."""
+    count: int | None = None
+    """How many frames the reading aggregates (a real receiver's window; 0 with null)."""
 
     def to_json(self) -> bytes:
         d = asdict(self)
-        if d["tx_id"] is None:
-            del d["tx_id"]
+        for optional in ("tx_id", "count"):
+            if d[optional] is None:
+                del d[optional]
         return json.dumps(d).encode()
 
     @classmethod
@@ -171,11 +176,20 @@ class RssSample:
                    rss_dbm=None if d.get("rss_dbm", 0.0) is None else _number(key, d, "rss_dbm"),
                    frequency_hz=_number(key, d, "frequency_hz"),
                    heading_deg=_number(key, d, "heading_deg"), antenna=antenna,
-                   tx_id=_optional_str(key, d, "tx_id"))
+                   tx_id=_optional_tx_id(key, d), count=_optional_count(key, d))
 
 
-def _optional_str(key: str, data: dict[str, Any], name: str) -> str | None:
-    v = data.get(name)
-    if v is not None and (not isinstance(v, str) or not v):
-        raise PayloadError(key, f"field {name!r} must be a non-empty string, got {v!r}")
+def _optional_tx_id(key: str, data: dict[str, Any]) -> str | None:
+    v = data.get("tx_id")
+    if v is not None and (not isinstance(v, str) or not v or len(v) > 64):
+        raise PayloadError(key, f"field 'tx_id' must be a string of 1..64 characters, got {v!r}")
+    return v
+
+
+def _optional_count(key: str, data: dict[str, Any]) -> int | None:
+    if data.get("count") is None:
+        return None
+    v = _integer(key, data, "count")
+    if v < 0:
+        raise PayloadError(key, f"field 'count' must be >= 0, got {v}")
     return v
