@@ -17,6 +17,8 @@ _COMMANDS: dict[str, tuple[str, str]] = {
     "reproduce": ("companion.reproduce", "rerun the paper's comparisons into a Markdown report"),
     "fly": ("companion.flight.cli", "fly the search on a vehicle: MAVLink, Zenoh RSS, MQTT"),
     "sil": ("companion.sil", "the whole software-in-the-loop stack in one command"),
+    "ground": ("companion.ground.cli", "the rescue team's live view of the search in a "
+                                       "browser: plan, drones, belief, victims, commands"),
     "secure-files": ("companion.secure.cli", "make the CA, passwords, ACL, Zenoh configs and "
                                              "MAVLink key of a secured run"),
 }

@@ -41,6 +41,9 @@ class Segment:
     y1: float
     kind: Literal["wall", "door", "window"]
     width_m: float = 0.0
+    material: str = ""
+    """A wall's material (mission file `material`; empty for an opening)."""
+    thickness_m: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -59,6 +62,10 @@ class FlightMission:
     on_found: Literal["hover", "land", "rtl"]
     walls: tuple[Segment, ...]
     openings: tuple[Segment, ...]
+    outer_walls: Segment = Segment(0.0, 0.0, 0.0, 0.0, "wall")
+    """The outer walls' material and thickness (its end points are unused)."""
+    found_radius_m: float = 2.0
+    """`search.found_radius_m`: how far from the victim a find counts (the ground's circle)."""
 
     @classmethod
     def load(cls, path: str | Path) -> FlightMission:
@@ -78,7 +85,10 @@ class FlightMission:
             key = f"floorplan.walls[{i}]"
             a = _Reader(source, w, key).pair("from")
             b = _Reader(source, w, key).pair("to")
-            walls.append(Segment(a[0], a[1], b[0], b[1], "wall"))
+            wr = _Reader(source, w, key)
+            walls.append(Segment(a[0], a[1], b[0], b[1], "wall",
+                                 material=str(wr.get("material", "")),
+                                 thickness_m=wr.number("thickness_m", 0.2)))
         openings = []
         for i, o in enumerate(r.get("floorplan.openings", [])):
             orr = _Reader(source, o, f"floorplan.openings[{i}]")
@@ -98,7 +108,12 @@ class FlightMission:
                    spacing_m=r.number("grid.spacing_m", 1.0),
                    max_steps=int(r.number("search.max_steps", 500)),
                    samples_per_step=int(r.number("search.samples_per_step", 1)),
-                   on_found=on_found, walls=tuple(walls), openings=tuple(openings))
+                   on_found=on_found, walls=tuple(walls), openings=tuple(openings),
+                   outer_walls=Segment(0.0, 0.0, 0.0, 0.0, "wall",
+                                       material=str(r.get("floorplan.outer_walls.material", "")),
+                                       thickness_m=r.number("floorplan.outer_walls.thickness_m",
+                                                            0.3)),
+                   found_radius_m=r.number("search.found_radius_m", 2.0))
 
     def grid(self) -> GridMeta:
         """The search grid: cell centres aligned with the take-off point, inside the plan."""

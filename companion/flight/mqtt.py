@@ -5,7 +5,8 @@ broker: `status`, `event` and `telemetry` return at once. Events are kept in an 
 dropped from it after the broker acknowledged them (QoS 1), so a broker outage loses nothing:
 they go out, in order, when the broker is back (at least once; each event carries an `id` so a
 subscriber can drop a duplicate). Only the latest status is kept (it is retained anyway);
-telemetry is QoS 0 and is not kept while the broker is away.
+telemetry is QoS 0 and is not kept while the broker is away; of the belief (QoS 0, retained)
+only the latest is kept.
 """
 
 from __future__ import annotations
@@ -72,8 +73,8 @@ def _redact(url: str) -> str:
 
 
 def topics(uav: str) -> dict[str, str]:
-    """The four topics of one drone."""
-    return {k: f"sar/{uav}/{k}" for k in ("status", "events", "telemetry", "cmd")}
+    """The five topics of one drone."""
+    return {k: f"sar/{uav}/{k}" for k in ("status", "events", "telemetry", "cmd", "belief")}
 
 
 def parse_command(payload: bytes) -> Command:
@@ -130,6 +131,7 @@ class Reporter:
         self._rng = rng or random.Random()
         self._events: collections.deque[_Outgoing] = collections.deque()
         self._status: _Outgoing | None = None
+        self._belief: _Outgoing | None = None
         self._telemetry: collections.deque[_Outgoing] = collections.deque(maxlen=4)
         self._wake = asyncio.Event()
         self._idle = asyncio.Event()
@@ -166,6 +168,12 @@ class Reporter:
             self._telemetry.append(_Outgoing(self.topics["telemetry"], _dump(body), 0, False))
             self._kick()
 
+    def belief(self, **fields: Any) -> None:
+        """Replace the belief to send (QoS 0, retained): only the latest one is kept."""
+        body = {"t": time.time(), **fields}
+        self._belief = _Outgoing(self.topics["belief"], _dump(body), 0, True)
+        self._kick()
+
     @property
     def pending_events(self) -> int:
         return len(self._events)
@@ -195,7 +203,7 @@ class Reporter:
         self._wake.set()
 
     def _has_work(self) -> bool:
-        return bool(self._events or self._status or self._telemetry)
+        return bool(self._events or self._status or self._belief or self._telemetry)
 
     async def _run(self) -> None:
         delay = self._backoff[0]
@@ -256,6 +264,11 @@ class Reporter:
                 # Only now is it safe to forget it: the broker has acknowledged it.
                 self._events.popleft()
                 self.delivered_events += 1
+            elif self._belief is not None:
+                out = self._belief
+                await self._publish(client, out)
+                if self._belief is out:
+                    self._belief = None
             else:
                 out = self._telemetry.popleft()
                 await self._publish(client, out)

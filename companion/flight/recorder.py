@@ -4,12 +4,16 @@ the ground over MQTT, with the vehicle's position built in one place (`PlanFix`)
 Every status change and every event goes to both: the flight log keeps what the broker may never
 have received. Flight-log records are `{"t": wall s since start, "kind": ..., ...}`; kinds:
 `status`, `event`, `position_control`, `step`, `land`, `hover`, `rss_dropped`, `end`.
+Beside the flight log, `flight.mcap` (`McapLog`) holds the same lines on its channels and the
+pose, the vehicle's MAVLink state and the belief snapshots; the belief also goes to the ground
+(`sar/<uav>/belief`), at most once per `belief_period_s`.
 """
 
 from __future__ import annotations
 
 import asyncio
 import json
+import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,7 +21,9 @@ from typing import IO, Any
 
 import numpy as np
 
+from companion.flight.belief_grid import belief_grid
 from companion.flight.link import Link
+from companion.flight.mcap_log import McapLog
 from companion.flight.mqtt import Reporter
 from companion.flight.result import Tally
 from companion.policy import GridMeta
@@ -54,7 +60,7 @@ class FlightRecorder:
     """Writes the flight log and reports to the ground; never waits on the broker."""
 
     def __init__(self, *, reporter: Reporter, link: Link, grid: GridMeta, tally: Tally,
-                 log_path: Path | None) -> None:
+                 log_path: Path | None, belief_period_s: float = 1.0) -> None:
         self._reporter = reporter
         self._link = link
         self._grid = grid
@@ -63,6 +69,12 @@ class FlightRecorder:
         self._fh: IO[str] | None = open(log_path, "w", encoding="utf-8") \
             if log_path else None  # noqa: SIM115 - closed in close()
         self._t0 = time.monotonic()
+        self.mcap_path = None if log_path is None else log_path.with_suffix(".mcap")
+        """`flight.mcap` beside the flight log (None when there is no flight log)."""
+        self._mcap = None if self.mcap_path is None else \
+            McapLog(self.mcap_path, t0_unix_ns=time.time_ns())
+        self._belief_period_s = belief_period_s
+        self._belief_mono = -math.inf
         self.state = "connecting"
 
     @property
@@ -84,6 +96,8 @@ class FlightRecorder:
             line = {"t": round(self.elapsed_s, 4), "kind": kind, **fields}
             self._fh.write(json.dumps(line, default=_jsonable) + "\n")
             self._fh.flush()
+            if self._mcap is not None:
+                self._mcap.line(line)
 
     def set_state(self, state: str) -> None:
         """A new state: reported as the retained status and recorded."""
@@ -103,19 +117,57 @@ class FlightRecorder:
         body = self._reporter.event(kind, **fields)
         self.record("event", **body)
 
-    async def telemetry(self, period_s: float = 1.0) -> None:
-        """Telemetry at 1 Hz until cancelled: plan position, heading, last RSS, state."""
+    def belief(self, searcher: object) -> None:
+        """The searcher's posterior (if it shows one, `belief_grid`) to the ground and the
+        MCAP record; at most once per `belief_period_s`, the others are skipped."""
+        now = time.monotonic()
+        if now - self._belief_mono < self._belief_period_s:
+            return
+        snapshot = belief_grid(searcher, self._grid)
+        if snapshot is None:
+            return
+        self._belief_mono = now
+        body = snapshot.json()
+        self._reporter.belief(**body)
+        if self._mcap is not None:
+            self._mcap.belief(self.elapsed_s, body)
+
+    async def telemetry(self, period_s: float = 1.0, pose_period_s: float = 0.2) -> None:
+        """Until cancelled: telemetry every `period_s` (plan position, heading, last RSS,
+        state) and the MAVLink state to the MCAP record; the pose to it every
+        `pose_period_s`."""
+        ticks = max(1, round(period_s / pose_period_s))
+        n = 0
         while True:
             fix = self.fix()
-            if fix is not None:
-                self._reporter.telemetry(**fix.json(), heading_deg=self._link.state.yaw_deg,
-                                         rss_dbm=self._tally.last_rss_dbm, state=self.state)
-            await asyncio.sleep(period_s)
+            heading = self._link.state.yaw_deg
+            if fix is not None and self._mcap is not None:
+                self._mcap.pose(self.elapsed_s, fix.x, fix.y, fix.z, heading)
+            if n % ticks == 0:
+                if fix is not None:
+                    self._reporter.telemetry(**fix.json(), heading_deg=heading,
+                                             rss_dbm=self._tally.last_rss_dbm,
+                                             state=self.state)
+                if self._mcap is not None:
+                    self._mcap.write("/mavlink", self.elapsed_s, self._mavlink_state())
+            n += 1
+            await asyncio.sleep(pose_period_s)
+
+    def _mavlink_state(self) -> dict[str, Any]:
+        st = self._link.state
+        age = self._link.heartbeat_age_s()
+        return {"armed": st.armed, "custom_mode": st.custom_mode,
+                "system_status": st.system_status, "landed_state": st.landed_state,
+                "autopilot": st.autopilot, "yaw_deg": st.yaw_deg,
+                "heartbeat_age_s": round(age, 3) if math.isfinite(age) else None}
 
     def close(self) -> None:
         if self._fh is not None:
             self._fh.close()
             self._fh = None
+        if self._mcap is not None:
+            self._mcap.close()
+            self._mcap = None
 
 
 def _jsonable(value: Any) -> Any:

@@ -101,6 +101,7 @@ class SearcherLoop:
         choice = self._searcher.decide(obs)
         decide_ms = (time.perf_counter() - t_dec) * 1e3
         tally.decide_ms.append(decide_ms)
+        self._recorder.belief(self._searcher)  # the ground's heat map (at most 1 Hz), MCAP
         xy = grid.center_plan(cell)
         if choice.kind == "found":
             return await self._found(choice, cell, rss_dbm)

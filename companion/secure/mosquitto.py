@@ -42,7 +42,8 @@ def acl(uavs: tuple[str, ...], ground: str = GROUND_USER) -> str:
              f"user {ground}", "topic read sar/#", "topic write sar/+/cmd", ""]
     for uav in uavs:
         lines += [f"user {drone_user(uav)}"]
-        lines += [f"topic write sar/{uav}/{leaf}" for leaf in ("status", "events", "telemetry")]
+        lines += [f"topic write sar/{uav}/{leaf}"
+                  for leaf in ("status", "events", "telemetry", "belief")]
         lines += [f"topic read sar/{uav}/cmd", ""]
     return "\n".join(lines)
 

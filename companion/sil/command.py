@@ -13,7 +13,7 @@ from types import FrameType
 from typing import Any
 
 from companion.sil.policy_cache import policy_for, random_victims_policy_for
-from companion.sil.stack import Child, Stack, find_mosquitto
+from companion.sil.stack import Child, Stack, find_mosquitto, free_port
 from companion.sil.summary import print_summary
 from companion.sil.watch import FlightProgress, PoseWatcher
 
@@ -53,6 +53,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--world-engine", choices=("fast", "sionna"), default="fast",
                         help="the propagation engine of rf-world serve's truth (sionna: Sionna "
                              "RT maps, the optional extra uav-rf-sar[sionna])")
+    parser.add_argument("--ground", nargs="?", const="127.0.0.1:0", metavar="HOST:PORT",
+                        help="also serve the ground page (companion ground) on HOST:PORT "
+                             "(default 127.0.0.1 and a free port) and print its URL")
     parser.add_argument("--fly-arg", action="append", default=[], metavar="ARG",
                         help="extra argument for companion fly (repeatable), e.g. "
                              "--fly-arg=--samples=3")
@@ -92,6 +95,9 @@ def run(args: argparse.Namespace) -> int:
     if not (math.isfinite(args.speed) and args.speed > 0):
         print("companion sil: --speed must be > 0", file=sys.stderr)
         return 2
+    ground = _ground_address(args)
+    if isinstance(ground, int):
+        return ground
     cache = Path(args.cache_dir) if args.cache_dir else \
         Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "uav-rf-sar"
     try:
@@ -105,7 +111,8 @@ def run(args: argparse.Namespace) -> int:
     stack = Stack(mission_path=Path(args.mission), policy_path=policy, run_dir=run_dir,
                   uav=args.uav, speed=args.speed, personality=args.personality,
                   backend=args.backend, mqtt=not args.no_mqtt, fly_args=list(args.fly_arg),
-                  world_engine=args.world_engine, searcher=args.searcher, victim=args.victim)
+                  world_engine=args.world_engine, searcher=args.searcher, victim=args.victim,
+                  ground=ground)
     endpoints, observer = stack.zenoh_endpoints, None
     if args.secure:
         from companion.secure.stack import prepare, secure_endpoints
@@ -138,6 +145,29 @@ def run(args: argparse.Namespace) -> int:
     return code
 
 
+def _ground_address(args: argparse.Namespace) -> str | None | int:
+    """`HOST:PORT` for `--ground` (a free port for port 0), None without it, or exit 2."""
+    if args.ground is None:
+        return None
+    from companion.ground.cli import ListenAddress
+
+    try:
+        where = ListenAddress(args.ground)
+    except ValueError as exc:
+        print(f"companion sil: --ground: {exc}", file=sys.stderr)
+        return 2
+    if args.no_mqtt or find_mosquitto() is None:
+        print("companion sil: --ground needs the MQTT broker (not with --no-mqtt; mosquitto "
+              "must be installed)", file=sys.stderr)
+        return 2
+    if args.secure:
+        print("companion sil: --ground with --secure is not wired in yet: run companion "
+              "ground --secure yourself with the ground's credentials the run prints",
+              file=sys.stderr)
+        return 2
+    return f"{where.host}:{where.port or free_port()}"
+
+
 def _what_flies(args: argparse.Namespace, mission: Any, cache: Path) -> Path | None:
     """The policy file companion fly gets (None: the searcher alone); `PolicyError`.
 
@@ -167,6 +197,10 @@ def _fly(stack: Stack, watcher: PoseWatcher, timeout_s: float) -> tuple[int, flo
                                   zenoh_endpoint=stack.zenoh_endpoint)), flush=True)
     if "mosquitto" in cmds:
         stack.start("mosquitto", cmds["mosquitto"])
+    if "ground" in cmds:
+        stack.start("ground", cmds["ground"])
+        print(f"  ground page: http://{stack.ground}/ (log {stack.run_dir / 'ground.log'})",
+              flush=True)
     rf = stack.start("rf-world", cmds["rf-world"])
     _wait(lambda: "rf-world" in watcher.alive, 60, "rf-world serve", rf)
     ap = stack.start("autopilot", cmds["autopilot"])

@@ -112,6 +112,8 @@ class Stack:
     children: list[Child] = field(default_factory=list)
     secure: Any = None
     """`companion.secure.files.SecureFiles` of a `--secure` run (None: plain links)."""
+    ground: str | None = None
+    """`HOST:PORT` of the ground page (`companion ground`), None: not started."""
 
     @property
     def zenoh_endpoint(self) -> str:
@@ -151,6 +153,9 @@ class Stack:
                              "--mqtt", f"mqtt://127.0.0.1:{self.mqtt_port}",
                              "--zenoh-connect", z, "--out", str(self.run_dir),
                              "--json", str(self.run_dir / "flight.json"), *self.fly_args]
+        if self.ground is not None and "mosquitto" in cmds:
+            cmds["ground"] = [_bin("companion"), "ground", m, "--listen", self.ground,
+                              "--mqtt", f"mqtt://127.0.0.1:{self.mqtt_port}"]
         if self.secure is not None:
             from companion.secure.stack import secure_commands
             cmds = secure_commands(cmds, self.secure, backend=self.backend)
