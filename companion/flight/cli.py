@@ -273,6 +273,6 @@ def _report(result: FlightResult, log: logging.Logger) -> None:
         line += (f"; control latency median {s['latency_ms']['median']:.2f} ms, "
                  f"p99 {s['latency_ms']['p99']:.2f} ms")
     print(line, flush=True)
-    for key in ("flight_log", "tlog", "plot"):
+    for key in ("flight_log", "flight_mcap", "tlog", "plot"):
         if s.get(key):
             print(f"  {key}: {s[key]}", flush=True)

@@ -113,9 +113,9 @@ class McapLog:
                                  sequence=self._seq)
         self.counts[topic] = self.counts.get(topic, 0) + 1
 
-    def line(self, line: dict[str, Any]) -> None:
-        """A flight-log line (`{"t", "kind", ...}`) on its channels."""
-        t = float(line["t"])
+    def line(self, t: float, line: dict[str, Any]) -> None:
+        """A flight-log line (`{"t", "kind", ...}`) on its channels, at `t` seconds after the
+        start (an event's line has the event's own Unix time in `t`)."""
         kind = str(line["kind"])
         clean: dict[str, Any] = _finite(line)
         self.write(channel_of(kind), t, clean)

@@ -93,11 +93,12 @@ class FlightRecorder:
     def record(self, kind: str, **fields: Any) -> None:
         """One line of the flight log (JSON lines; wall time since start in `t`)."""
         if self._fh is not None:
-            line = {"t": round(self.elapsed_s, 4), "kind": kind, **fields}
+            t = self.elapsed_s
+            line = {"t": round(t, 4), "kind": kind, **fields}
             self._fh.write(json.dumps(line, default=_jsonable) + "\n")
             self._fh.flush()
             if self._mcap is not None:
-                self._mcap.line(line)
+                self._mcap.line(t, line)
 
     def set_state(self, state: str) -> None:
         """A new state: reported as the retained status and recorded."""

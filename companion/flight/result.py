@@ -48,6 +48,8 @@ class FlightResult:
     commands_dropped: int = 0
     """Operator messages on the cmd topic that were not a command, dropped."""
     flight_log: str | None = None
+    flight_mcap: str | None = None
+    """`flight.mcap` beside the flight log: the same flight for Foxglove."""
     tlog: str | None = None
     plot: str | None = None
 

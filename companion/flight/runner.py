@@ -156,6 +156,8 @@ class Flight:
         result.commands_dropped = self.reporter.dropped_commands
         log_path = self.recorder.log_path
         result.flight_log = None if log_path is None else str(log_path)
+        mcap_path = self.recorder.mcap_path
+        result.flight_mcap = None if mcap_path is None else str(mcap_path)
         tlog = self.link.wire.tlog_path
         result.tlog = None if tlog is None else str(tlog)
         self.recorder.record("end", **result.summary())

@@ -23,7 +23,7 @@ from companion.search.plan import KnownPlan
 from rf_world.mission import Mission
 from sar_common.actions import ACTION_DXDY
 
-__all__ = ["OracleSearcher", "make", "planned_path"]
+__all__ = ["BeliefOracle", "OracleSearcher", "make", "make_with_belief", "planned_path"]
 
 
 def planned_path(plan: KnownPlan, start: int, target: int) -> list[tuple[int, int]]:
@@ -125,3 +125,25 @@ def make(mission: Mission) -> OracleSearcher:
     return OracleSearcher(plan=KnownPlan.of(mission), target_xy=(x, y),
                           bump=os.environ.get("ORACLE_BUMP") == "1",
                           log=Path(log) if log else None)
+
+
+class BeliefOracle(OracleSearcher):
+    """The oracle with a posterior to show (`belief()`, the optional method the flight
+    reports as `sar/<uav>/belief`): a Gaussian around its target, narrower at each decision."""
+
+    def decide(self, obs: Observed) -> Choice:
+        self._decisions = getattr(self, "_decisions", 0) + 1
+        return super().decide(obs)
+
+    def belief(self) -> tuple[np.ndarray, np.ndarray, tuple[float, float]]:
+        xy = self._plan.xy
+        tx, ty = xy[self._target]
+        sigma = 20.0 / (1 + getattr(self, "_decisions", 0))
+        p = np.exp(-((xy[:, 0] - tx) ** 2 + (xy[:, 1] - ty) ** 2) / (2 * sigma ** 2))
+        return xy, p / p.sum(), (float(tx), float(ty))
+
+
+def make_with_belief(mission: Mission) -> BeliefOracle:
+    """`--searcher oracle_searcher:make_with_belief`: `make`'s oracle that shows a belief."""
+    x, y = (float(v) for v in os.environ["ORACLE_VICTIM"].split(","))
+    return BeliefOracle(plan=KnownPlan.of(mission), target_xy=(x, y), bump=False, log=None)

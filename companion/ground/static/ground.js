@@ -76,22 +76,18 @@ function drawPlan(plan) {
 }
 
 function legend(used, plan) {
-  const box = L.control({ position: "bottomright" });
-  box.onAdd = () => {
-    const div = L.DomUtil.create("div", "legend");
-    const rows = [...used].sort().map((m) => `<div><i style="background:${MATERIALS[m]}"></i>${m}</div>`);
-    rows.push('<div><i style="background:#fff;border:1px dashed #8b5a2b"></i>door</div>');
-    if (plan.openings.some((o) => o.kind === "window")) {
-      rows.push('<div><i style="background:#bfe6f7"></i>window</div>');
-    }
-    rows.push('<div><span class="ramp"></span> belief (victim probably here)</div>');
-    rows.push('<div><span style="color:#6a1b9a">⊕</span> drone\'s target · ' +
-              '<span style="color:#c0142b">●</span> victim found, confidence circle</div>');
-    rows.push(`<div>${plan.size_m[0]} m × ${plan.size_m[1]} m, north up</div>`);
-    div.innerHTML = rows.join("");
-    return div;
-  };
-  box.addTo(map);
+  // In the panel, not on the map: nothing covers the plan.
+  const rows = [...used].sort().map((m) => `<li><i style="background:${MATERIALS[m]}"></i>${m} wall</li>`);
+  rows.push('<li><i style="background:#fff;border:1px dashed #8b5a2b"></i>door</li>');
+  if (plan.openings.some((o) => o.kind === "window")) {
+    rows.push('<li><i style="background:#bfe6f7"></i>window</li>');
+  }
+  rows.push('<li><span class="ramp"></span>belief: where the victim probably is</li>');
+  rows.push('<li><span class="sym" style="color:#6a1b9a">⊕</span>the drone\'s target</li>');
+  rows.push('<li><span class="sym" style="color:#c0142b">●</span>victim found, confidence circle</li>');
+  rows.push('<li><span class="sym" style="color:#333">●</span>take-off</li>');
+  rows.push(`<li>plan ${plan.size_m[0]} m × ${plan.size_m[1]} m, north up</li>`);
+  document.getElementById("legend").innerHTML = rows.join("");
 }
 
 function arrowSvg(colour) {
