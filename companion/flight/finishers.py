@@ -58,10 +58,14 @@ class Finishers:
         if o.on_found == "hover":
             self._log.info("hovering %.0f s (an operator may land or rtl)", o.hover_s)
             self._recorder.record("hover", hover_s=o.hover_s)
+            cmd: Command | None
             try:
                 cmd = await asyncio.wait_for(self._commands.get(), o.hover_s)
             except TimeoutError:
-                cmd = "land"
+                cmd = None
+            if cmd is not None:  # the ground sees that its command ended the hover
+                self._log.warning("operator %s during the hover", cmd)
+                self._recorder.event("operator", command=cmd, during="hover")
             if cmd == "rtl":
                 await self.rtl()
                 return

@@ -62,8 +62,8 @@ function drawPlan(plan) {
     }).addTo(planLayer);
     walls.push({ line, thickness: 0.6 });
     if (o.kind === "door") {
-      L.polyline([ll(...o.from), ll(...o.to)], { color: "#8b5a2b", weight: 2,
-                                                dashArray: "4 3", interactive: false })
+      L.polyline([ll(...o.from), ll(...o.to)], { color: "#8b5a2b", weight: 3,
+                                                dashArray: "3 2", interactive: false })
         .addTo(planLayer);
     }
   }
@@ -85,7 +85,7 @@ function legend(used, plan) {
   rows.push('<li><span class="ramp"></span>belief: where the victim probably is</li>');
   rows.push('<li><span class="sym" style="color:#6a1b9a">⊕</span>the drone\'s target</li>');
   rows.push('<li><span class="sym" style="color:#c0142b">●</span>victim found, confidence circle</li>');
-  rows.push('<li><span class="sym" style="color:#333">●</span>take-off</li>');
+  rows.push('<li><span class="sym" style="color:#ffd54f;text-shadow:0 0 1px #333">●</span>take-off</li>');
   rows.push(`<li>plan ${plan.size_m[0]} m × ${plan.size_m[1]} m, north up</li>`);
   document.getElementById("legend").innerHTML = rows.join("");
 }
@@ -105,7 +105,7 @@ function drone(id) {
     html: `<div class="uav" data-testid="uav-${id}" data-x="" data-y="">${arrowSvg(colour)}` +
           `<span>${id}</span></div>`,
   });
-  const marker = L.marker(ll(0, 0), { icon, keyboard: false });
+  const marker = L.marker(ll(0, 0), { icon, keyboard: false, zIndexOffset: 1000 });
   const trail = L.polyline([], { color: colour, weight: 2, opacity: 0.75 }).addTo(trailLayer);
   const none = document.querySelector("#uavs .none");
   if (none) none.remove();
