@@ -12,8 +12,8 @@ ENV PYTHONUNBUFFERED=1 \
     NUMBA_CACHE_DIR=/app/.numba-cache \
     XDG_CACHE_HOME=/app/.cache \
     PATH=/opt/venv/bin:$PATH
-# MAVLink (companion side, PX4 offboard API port) and Zenoh (rf-world listens).
-EXPOSE 14540/udp 7447/tcp
+# MAVLink (companion side, PX4 offboard API port), Zenoh (rf-world listens), the ground page.
+EXPOSE 14540/udp 7447/tcp 8080/tcp
 WORKDIR /app
 
 # Dependencies first (a layer that survives source edits), then the project itself.

@@ -5,7 +5,8 @@
 #   companion secure-files secure --for-compose
 #   docker compose -f docker-compose.yml -f docker-compose.secure.yml up --build
 # Ground station: mqtts://ground@localhost:8883, CA ./secure/ca.pem, password in
-# ./secure/mqtt-ground.password (see ./secure/ground.json).
+# ./secure/mqtt-ground.password (see ./secure/ground.json); the page http://localhost:8080/
+# asks for a login: user operator, password in ./secure/ground-page.password.
 version: "3.7"
 
 services:
@@ -40,3 +41,11 @@ services:
               "--zenoh-config", "/secure/zenoh-companion.json5",
               "--out", "/app/flights", "--connect-timeout-s", "60"]
     volumes: ["${SIL_FLIGHTS:-./flights}:/app/flights", "${SIL_SECURE:-./secure}:/secure:ro"]
+
+  ground:
+    command: ["companion", "ground", "/app/missions/floorplan1.yaml",
+              "--mqtt", "mqtts://ground@mosquitto:8883",
+              "--mqtt-password-file", "/secure/mqtt-ground.password",
+              "--mqtt-ca", "/secure/ca.pem", "--listen", "0.0.0.0:8080",
+              "--secure", "--ui-password-file", "/secure/ground-page.password"]
+    volumes: ["${SIL_SECURE:-./secure}:/secure:ro"]

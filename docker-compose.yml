@@ -1,7 +1,8 @@
 # The SIL stack as containers: the same four processes and commands as `companion sil`.
 #   docker compose up --build      (flies floorplan1, PX4 personality, MAVSDK backend)
 #   (Debian's docker-compose v1 reads this file too: no top-level `name:`.)
-# Ground station: subscribe to sar/uav1/# on localhost:1883; send abort|land|rtl to sar/uav1/cmd.
+# Ground station: the page http://localhost:8080/ (service `ground`, SIL_GROUND_PORT on the
+# host), or subscribe to sar/uav1/# on localhost:1883 and send abort|land|rtl to sar/uav1/cmd.
 # Services find each other by name on the `sil` network:
 # Zenoh: rf-world listens on 7447; the autopilot and the companion connect to rf-world:7447.
 # MAVLink: the autopilot sends to companion:14540 (UDP, as PX4 SITL does toward MAVSDK).
@@ -48,4 +49,13 @@ services:
               "--connect-timeout-s", "60"]
     depends_on: [mosquitto, rf-world, autopilot]
     volumes: ["${SIL_FLIGHTS:-./flights}:/app/flights"]
+    networks: [sil]
+
+  ground:
+    build: .
+    image: uav-rf-sar:latest
+    command: ["companion", "ground", "/app/missions/floorplan1.yaml",
+              "--mqtt", "mqtt://mosquitto:1883", "--listen", "0.0.0.0:8080"]
+    ports: ["${SIL_GROUND_PORT:-8080}:8080"]
+    depends_on: [mosquitto]
     networks: [sil]

@@ -11,6 +11,8 @@
 - `mavlink.key`: the 32-byte MAVLink 2 signing secret;
 - `mosquitto.conf`, `mqtt-passwd`, `mqtt-acl`: the broker's configuration, hashed passwords,
   ACL; `mqtt-drone.password`, `mqtt-ground.password`: the drone's and the ground's passwords;
+- `ground-page.password`: the login of the ground page (`companion ground --secure`, user
+  `operator`), a secret of its own: the browser never gets the broker's password;
 - `ground.json`: what the ground needs to connect (the paths of the secrets, not the secrets).
 
 Secrets are owner-readable only. `mount` writes the paths inside the files as they will be seen
@@ -36,8 +38,10 @@ from companion.secure.pki import Authority, write_private
 from sar_common.mav.signing import SigningKey
 from sar_common.zenoh_security import secure_config, write_config
 
-__all__ = ["ZENOH_PROCESSES", "SecureFiles"]
+__all__ = ["PAGE_USER", "ZENOH_PROCESSES", "SecureFiles"]
 
+PAGE_USER = "operator"
+"""The ground page's user (`companion ground --ui-user`'s default)."""
 ZENOH_PROCESSES = ("rf-world", "autopilot", "companion", "observer", "ground")
 
 
@@ -65,6 +69,11 @@ class SecureFiles:
 
     def zenoh_config(self, process: str) -> Path:
         return self.dir / f"zenoh-{process}.json5"
+
+    @property
+    def page_password(self) -> Path:
+        """The ground page's login password (user `PAGE_USER`)."""
+        return self.dir / "ground-page.password"
 
     def mqtt_password(self, who: str) -> Path:
         """`who`: "drone" or "ground"."""
@@ -111,6 +120,7 @@ class SecureFiles:
         mqtt_pw = {"drone": secrets.token_urlsafe(24), "ground": secrets.token_urlsafe(24)}
         for who, pw in mqtt_pw.items():
             write_private(files.mqtt_password(who), (pw + "\n").encode())
+        write_private(files.page_password, (secrets.token_urlsafe(18) + "\n").encode())
         hash_password_file(directory / "mqtt-passwd",
                            {files.drone_user: mqtt_pw["drone"], GROUND_USER: mqtt_pw["ground"]})
         (directory / "mqtt-acl").write_text(acl((uav,)))
@@ -127,4 +137,5 @@ class SecureFiles:
                          "password_file": str(self.mqtt_password("ground")),
                          "ca": str(self.ca)},
                 "zenoh": {"config": str(self.zenoh_config("ground"))},
+                "page": {"user": PAGE_USER, "password_file": str(self.page_password)},
                 "mavlink": {"signing_key": str(self.mavlink_key)}}

@@ -54,7 +54,7 @@ def secure_commands(cmds: dict[str, list[str]], files: SecureFiles, *, backend: 
                 args.extend(secure_endpoints([next(it)]))
             elif arg == "--mqtt":
                 next(it)
-                args.append(files.mqtt_url("drone"))
+                args.append(files.mqtt_url("ground" if name == "ground" else "drone"))
         if name in _ZENOH_NAMES:
             args += ["--zenoh-config", str(files.zenoh_config(_ZENOH_NAMES[name]))]
         if name in ("autopilot", "companion") and signs(backend):
@@ -62,6 +62,10 @@ def secure_commands(cmds: dict[str, list[str]], files: SecureFiles, *, backend: 
         if name == "companion":
             args += ["--mqtt-password-file", str(files.mqtt_password("drone")),
                      "--mqtt-ca", str(files.ca)]
+        if name == "ground":
+            args += ["--mqtt-password-file", str(files.mqtt_password("ground")),
+                     "--mqtt-ca", str(files.ca), "--secure",
+                     "--ui-password-file", str(files.page_password)]
         out[name] = args
     return out
 
@@ -78,6 +82,8 @@ def describe(files: SecureFiles, *, backend: str, zenoh_endpoint: str) -> list[s
         f"-u {files.ground_user} -P \"$(cat {pw})\" -t 'sar/{files.uav}/#' -v",
         f"        mosquitto_pub -h localhost -p {files.mqtt_port} --cafile {ca} "
         f"-u {files.ground_user} -P \"$(cat {pw})\" -t sar/{files.uav}/cmd -m abort",
+        f"  ground page login: user {g['page']['user']}, password in "
+        f"{g['page']['password_file']}",
         f"  Zenoh {secure_endpoints([zenoh_endpoint])[0]} with --zenoh-config "
         f"{g['zenoh']['config']} (mutual TLS + user/password)",
     ]

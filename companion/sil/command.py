@@ -160,11 +160,6 @@ def _ground_address(args: argparse.Namespace) -> str | None | int:
         print("companion sil: --ground needs the MQTT broker (not with --no-mqtt; mosquitto "
               "must be installed)", file=sys.stderr)
         return 2
-    if args.secure:
-        print("companion sil: --ground with --secure is not wired in yet: run companion "
-              "ground --secure yourself with the ground's credentials the run prints",
-              file=sys.stderr)
-        return 2
     return f"{where.host}:{where.port or free_port()}"
 
 

@@ -78,7 +78,8 @@ def up(project: str, files: list[str], env: dict[str, str], name: str) -> None:
 
 def test_compose_up_finds_the_victim(images: None, tmp_path: Path) -> None:
     env = {"SIL_SPEED": "20", "SIL_FLIGHTS": str(tmp_path / "flights"),
-           "SIL_MQTT_PORT": str(free_port())}
+           "SIL_MQTT_PORT": str(free_port()),
+           "SIL_GROUND_PORT": str(free_port())}
     up(f"sar{os.getpid()}", ["docker-compose.yml"], env, "compose up, floorplan1 (plain)")
     assert list((tmp_path / "flights").glob("*/flight.jsonl"))
 
@@ -90,6 +91,7 @@ def test_secure_compose_up_finds_the_victim(images: None, tmp_path: Path) -> Non
     assert made.returncode == 0, made.stderr
     env = {"SIL_SPEED": "20", "SIL_FLIGHTS": str(tmp_path / "flights"),
            "SIL_SECURE": str(secure), "SIL_MQTT_PORT": str(free_port()),
+           "SIL_GROUND_PORT": str(free_port()),
            "SIL_MQTTS_PORT": str(free_port())}
     up(f"sars{os.getpid()}", ["docker-compose.yml", "docker-compose.secure.yml"], env,
        "compose up, floorplan1 (secure)")

@@ -55,7 +55,8 @@ def merged(*files: Path) -> dict:
 @pytest.fixture(scope="module", params=["plain", "secure"])
 def compose(request: pytest.FixtureRequest) -> dict:
     data = merged(COMPOSE) if request.param == "plain" else merged(COMPOSE, SECURE)
-    assert set(data["services"]) == {"mosquitto", "rf-world", "autopilot", "companion"}
+    assert set(data["services"]) == {"mosquitto", "rf-world", "autopilot", "companion",
+                                     "ground"}
     return data
 
 
@@ -79,10 +80,14 @@ def parsed(compose: dict, service: str) -> argparse.Namespace:
         from companion.flight.cli import configure
         configure(parser)
         return parser.parse_args(cmd[2:])
+    if cmd[:2] == ["companion", "ground"]:
+        from companion.ground.cli import configure as configure_ground
+        configure_ground(parser)
+        return parser.parse_args(cmd[2:])
     raise AssertionError(f"unexpected command {cmd}")
 
 
-@pytest.mark.parametrize("service", ["rf-world", "autopilot", "companion"])
+@pytest.mark.parametrize("service", ["rf-world", "autopilot", "companion", "ground"])
 def test_every_command_runs_help_here(compose: dict, service: str) -> None:
     cmd = list(compose["services"][service]["command"])
     out = subprocess.run([console_script(cmd[0]), *cmd[1:], "--help"], capture_output=True,
@@ -134,6 +139,18 @@ def test_services_agree(compose: dict) -> None:
                      fly.mqtt_password_file):
             assert path.startswith("/secure/")
     assert ap.personality in ("px4", "ardupilot") and fly.backend in ("mavsdk", "pymavlink")
+    # The ground page: the same mission, the same broker, its own MQTT user, a login if secure.
+    ground = parsed(compose, "ground")
+    assert ground.mission == fly.mission
+    gq = urlsplit(ground.mqtt)
+    assert (gq.scheme, gq.hostname, gq.port) == (mq.scheme, mq.hostname, mq.port)
+    assert ground.listen.rsplit(":", 1)[1] == "8080"
+    assert "8080:8080" in compose["services"]["ground"]["ports"]
+    assert ground.secure == secure
+    if secure:
+        assert gq.username == "ground" and ground.mqtt_ca == fly.mqtt_ca
+        assert ground.mqtt_password_file == "/secure/mqtt-ground.password"
+        assert ground.ui_password_file == "/secure/ground-page.password"
 
 
 def test_dockerfile_builds_what_compose_runs(compose: dict) -> None:
@@ -144,5 +161,5 @@ def test_dockerfile_builds_what_compose_runs(compose: dict) -> None:
     fly = parsed(compose, "companion")
     trained = re.findall(r"companion train (\S+) --out (\S+)", text)
     assert (f"{fly.mission[len(APP) + 1:]}", fly.policy[len(APP) + 1:]) in trained
-    for svc in ("rf-world", "autopilot", "companion"):
+    for svc in ("rf-world", "autopilot", "companion", "ground"):
         assert compose["services"][svc]["build"] == "."
