@@ -89,6 +89,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
                    help="on-found hover: hover this long, then land")
     parser.add_argument("-v", "--verbose", action="store_true",
                         help="DEBUG logging for this project's loggers (libraries stay at INFO)")
+    parser.add_argument("-q", "--quiet", action="store_true",
+                        help="warnings and the summary only (no progress line per step)")
     add_zenoh_args(parser)
 
 
@@ -119,7 +121,8 @@ def _options(args: argparse.Namespace, mission: FlightMission | None) -> FlightO
 
 
 def run(args: argparse.Namespace) -> int:
-    configure_logging("companion", logging.DEBUG if args.verbose else logging.INFO)
+    configure_logging("companion", logging.DEBUG if args.verbose else
+                      logging.WARNING if args.quiet else logging.INFO)
     log = logging.getLogger("companion.fly")
     try:
         mission = FlightMission.load(args.mission) if args.mission else None

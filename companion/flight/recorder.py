@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import logging
 import math
 import time
 from dataclasses import dataclass
@@ -60,7 +61,11 @@ class FlightRecorder:
     """Writes the flight log and reports to the ground; never waits on the broker."""
 
     def __init__(self, *, reporter: Reporter, link: Link, grid: GridMeta, tally: Tally,
-                 log_path: Path | None, belief_period_s: float = 1.0) -> None:
+                 log_path: Path | None, belief_period_s: float = 1.0,
+                 logger: logging.Logger | None = None) -> None:
+        self._log = logger
+        """Where each step's progress line goes (INFO), if given."""
+        self._target: tuple[float, float] | None = None
         self._reporter = reporter
         self._link = link
         self._grid = grid
@@ -91,7 +96,10 @@ class FlightRecorder:
         return PlanFix(x, y, -p.down_m)
 
     def record(self, kind: str, **fields: Any) -> None:
-        """One line of the flight log (JSON lines; wall time since start in `t`)."""
+        """One line of the flight log (JSON lines; wall time since start in `t`); a step also
+        gets a progress line in the log."""
+        if kind == "step" and self._log is not None:
+            self._log.info("%s", self._progress(fields))
         if self._fh is not None:
             t = self.elapsed_s
             line = {"t": round(t, 4), "kind": kind, **fields}
@@ -128,6 +136,7 @@ class FlightRecorder:
         if snapshot is None:
             return
         self._belief_mono = now
+        self._target = snapshot.target_xy
         body = snapshot.json()
         self._reporter.belief(**body)
         if self._mcap is not None:
@@ -154,6 +163,20 @@ class FlightRecorder:
             n += 1
             await asyncio.sleep(pose_period_s)
 
+    def _progress(self, step: dict[str, Any]) -> str:
+        """`step 12 at (5.00, 6.00) m heading 0 deg, -60.12 dBm: N -> arrived, target (38.0,
+        27.0) m`, in plan metres."""
+        xy = step.get("xy") or ["?", "?"]
+        rss = step.get("rss_dbm")
+        heading = self._link.state.yaw_deg
+        line = (f"step {step.get('step')} at ({_m(xy[0])}, {_m(xy[1])}) m heading "
+                f"{'?' if heading is None else f'{heading:.0f}'} deg, "
+                f"{'no signal' if rss is None else f'{rss:.2f} dBm'}: {step.get('action')} -> "
+                f"{step.get('outcome')}")
+        if self._target is not None:
+            line += f", belief's target ({self._target[0]:.1f}, {self._target[1]:.1f}) m"
+        return line
+
     def _mavlink_state(self) -> dict[str, Any]:
         st = self._link.state
         age = self._link.heartbeat_age_s()
@@ -169,6 +192,10 @@ class FlightRecorder:
         if self._mcap is not None:
             self._mcap.close()
             self._mcap = None
+
+
+def _m(value: Any) -> str:
+    return f"{value:.2f}" if isinstance(value, int | float) else str(value)
 
 
 def _jsonable(value: Any) -> Any:

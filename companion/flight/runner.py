@@ -88,7 +88,7 @@ class Flight:
         self.signalled = False
         self.tally = Tally(threshold_dbm=threshold_dbm)
         self.recorder = FlightRecorder(reporter=reporter, link=link, grid=grid,
-                                       tally=self.tally, log_path=log_path)
+                                       tally=self.tally, log_path=log_path, logger=logger)
         self.pilot = Pilot(link=link, grid=grid, options=options, recorder=self.recorder,
                            logger=logger)
         self.finishers = Finishers(link=link, recorder=self.recorder,

@@ -80,8 +80,7 @@ def print_summary(args: argparse.Namespace, mission: Any, stack: Stack, watcher:
         ("SPL", f"{spl(success, shortest, path_m):.3f}"),
         ("victim estimate", "-" if not est else
          f"({est[0]:.2f}, {est[1]:.2f}) m, {err:.2f} m from the victim at ({vx:g}, {vy:g})"),
-        ("RSS at the end", "no signal" if flight.get("rss_dbm") is None else
-         f"{flight['rss_dbm']:.2f} dBm (threshold {flight.get('threshold_dbm', math.nan):.2f})"),
+        ("RSS at the end", _rss_at_end(flight)),
         ("wall blocks", flight.get("wall_blocks")),
         ("wall penetrations", f"{pen} (checked on {len(xy)} ground-truth poses)"),
         ("search time", f"{flight.get('search_wall_s', 0):.1f} s wall, "
@@ -97,6 +96,8 @@ def print_summary(args: argparse.Namespace, mission: Any, stack: Stack, watcher:
          f"wall hits {ap_stats.get('wall_hits')}, sim {ap_stats.get('sim_s')} s"),
         ("flown", _flown(stack)),
         ("logs", str(stack.run_dir)),
+        ("trajectory", flight.get("plot") or "-"),
+        ("flight record", flight.get("flight_mcap") or "-"),
     ]
     width = max(len(k) for k, _ in rows)
     print("\n" + "-" * 78)
@@ -131,6 +132,20 @@ def print_summary(args: argparse.Namespace, mission: Any, stack: Stack, watcher:
             out["secure"] = stack.secure.ground_info()
         Path(args.json).write_text(json.dumps(out, indent=2))
     return code
+
+
+def _rss_at_end(flight: dict[str, Any]) -> str:
+    """The last reading, and whether the found threshold is what declared the find: a
+    searcher declares by its own rule (its `reason`), not by this reading."""
+    rss = flight.get("rss_dbm")
+    level = "no signal" if rss is None else f"{rss:.2f} dBm"
+    if flight.get("searcher") and flight.get("outcome") == "found":
+        return f"{level} (declared by the {flight['searcher']} searcher's rule: " \
+               f"{flight.get('reason', '?')})"
+    threshold = flight.get("threshold_dbm")
+    if rss is None or not isinstance(threshold, int | float) or not math.isfinite(threshold):
+        return level
+    return f"{level} (found threshold {threshold:.2f} dBm)"
 
 
 def _flown(stack: Stack) -> str:

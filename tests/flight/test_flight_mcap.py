@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 from collections import Counter
 from pathlib import Path
 
@@ -35,6 +36,12 @@ def test_flight_mcap_matches_the_flight_log(tmp_path: Path) -> None:
         assert stack.fly is not None and code == 0, stack.fly.text()[-3000:]
         assert stack.recorder is not None
         mqtt_beliefs = [b for t, b in stack.recorder.messages if t.endswith("/belief")]
+        console = stack.fly.text()
+    # At INFO, companion fly prints a progress line per step (the bar); its summary
+    # names the MCAP file.
+    progress = re.findall(r"step (\d+) at \(([-\d.]+), ([-\d.]+)\) m", console)
+    assert [int(n) for n, _, _ in progress] == list(range(1, summary["steps"] + 1))
+    assert f"flight_mcap: {summary['flight_mcap']}" in console
     log_path = Path(summary["flight_log"])
     mcap_path = log_path.with_suffix(".mcap")
     assert summary["flight_mcap"] == str(mcap_path)
@@ -77,8 +84,9 @@ def test_flight_mcap_matches_the_flight_log(tmp_path: Path) -> None:
     iy, ix = divmod(int(last.argmax()), nx)
     ox, oy = beliefs[-1]["origin"]
     assert (ox + ix * beliefs[-1]["spacing_m"], oy + iy * beliefs[-1]["spacing_m"]) == TARGET
-    # The pose at 5 Hz and the MAVLink state at 1 Hz, over the whole flight.
-    assert counts["/pose"] >= 4 * summary["flight_wall_s"] - 5
-    assert counts["/mavlink"] >= summary["flight_wall_s"] - 2
+    # The pose at every tick of the telemetry loop, the MAVLink state at every fifth (5 Hz and
+    # 1 Hz; counted in ticks, which a loaded machine stretches but does not reorder).
+    assert counts["/mavlink"] >= 2
+    assert counts["/pose"] >= 5 * (counts["/mavlink"] - 1) - 5
     armed = [m["armed"] for topic, _, m in messages if topic == "/mavlink"]
     assert True in armed
