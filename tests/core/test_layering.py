@@ -126,7 +126,7 @@ with rf_world unimportable)."""
 
 
 def test_the_flight_path_imports_nothing_of_the_simulation() -> None:
-    for part in ("companion.flight", "companion.policy", "companion.world"):
+    for part in ("companion.flight", "companion.policy", "companion.world", "companion.ground"):
         found = offenders(part, ("rf_world", "fake_autopilot", "companion.training",
                                  "companion.evaluation", "companion.sil",
                                  "companion.reproduce"))

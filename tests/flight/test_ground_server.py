@@ -246,3 +246,34 @@ def test_belief_grid_round_trip() -> None:
     assert np.abs(back - p).max() <= p.max() / 255 / 2 + 1e-12
     assert len(base64.b64decode(body["data"])) == grid.n_states
     assert belief_grid(object(), grid) is None  # a cell policy shows no belief
+
+
+def test_view_drops_garbage_and_never_raises() -> None:
+    """Whatever arrives on the drones' topics, the view drops what it cannot use and keeps
+    going: random bytes, JSON of the wrong shape, and good messages with one field mangled."""
+    rng = np.random.default_rng(1)
+    view = GroundView(found_radius_m=2.0)
+    good = {"telemetry": {"t": 1.0, "x": 5.0, "y": 5.0, "z": 1.5, "heading_deg": 0.0},
+            "status": {"state": "searching", "position": {"x": 1.0, "y": 2.0, "z": 1.0},
+                       "steps": 3},
+            "events": {"event": "victim_found", "id": 1, "position": {"x": 1.0, "y": 2.0}},
+            "belief": {"origin": [0, 0], "spacing_m": 1.0, "shape": [1, 2], "p_max": 0.5,
+                       "data": base64.b64encode(b"\x00\xff").decode(), "target": [1, 1]}}
+    wrong: list[Any] = [None, "x", -1, 1e309, float("nan"), [], {}, True, [1, 2, 3], {"x": 1}]
+    accepted = 0
+    for i in range(3000):
+        kind = str(rng.choice(list(good)))
+        body: Any = json.loads(json.dumps(good[kind]))
+        if i % 3 == 0:
+            payload = rng.bytes(int(rng.integers(0, 64)))
+        else:
+            key = str(rng.choice(list(body)))
+            body[key] = wrong[int(rng.integers(len(wrong)))]
+            if kind == "events":
+                body["id"] = i
+            payload = json.dumps(body).encode()
+        accepted += bool(view.apply(f"sar/u{i % 3}/{kind}", payload))
+    assert view.dropped > 1000 and accepted > 100
+    assert view.dropped + accepted == 3000
+    for u in view.uavs.values():
+        assert u.x is None or np.isfinite(u.x)
