@@ -21,7 +21,7 @@ from typing import IO, Any
 
 from mcap.writer import CompressionType, Writer
 
-__all__ = ["CHANNELS", "FLIGHT_LOG_CHANNELS", "McapLog", "channel_of"]
+__all__ = ["CHANNELS", "FLIGHT_LOG_CHANNELS", "McapLog", "channel_of", "last_message"]
 
 CHUNK_BYTES = 64 * 1024
 
@@ -164,6 +164,28 @@ class McapLog:
             self._writer.finish()
             self._fh.close()
             self._fh = None
+
+
+def last_message(path: Path, topic: str) -> dict[str, Any] | None:
+    """The last message on `topic` of an MCAP file, None if there is none or the file cannot
+    be read (a flight that died leaves a file without its index: read as a stream)."""
+    from mcap.exceptions import McapError
+    from mcap.reader import make_reader
+
+    last = None
+    try:
+        with open(path, "rb") as fh:
+            for _schema, _channel, message in make_reader(fh).iter_messages(topics=[topic]):
+                last = message.data
+    except (OSError, McapError, ValueError, EOFError):
+        pass
+    if last is None:
+        return None
+    try:
+        body = json.loads(last)
+    except ValueError:
+        return None
+    return body if isinstance(body, dict) else None
 
 
 def _finite(value: Any) -> Any:

@@ -4,6 +4,9 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
+
+from matplotlib.patches import Circle, Rectangle
 
 from companion.flight.mission_file import FlightMission
 from companion.policy import GridMeta
@@ -13,15 +16,23 @@ __all__ = ["plot_trajectory"]
 
 def plot_trajectory(path: Path, *, mission: FlightMission, grid: GridMeta,
                     trace_xy: Sequence[tuple[float, float]], cells: Sequence[tuple[int, int]],
-                    estimate_xy: tuple[float, float] | None, title: str) -> Path:
-    """Walls (grey), doors (green), windows (blue), the flown trace, cell centres, the estimate."""
+                    estimate_xy: tuple[float, float] | None, title: str,
+                    belief: dict[str, Any] | None = None, found_radius_m: float | None = None,
+                    victim_xy: tuple[float, float] | None = None,
+                    trace_label: str = "flown (telemetry)") -> Path:
+    """Walls (grey), doors (green), windows (blue), the flown trace, cell centres, the estimate
+    with its confidence circle (`found_radius_m`), the last belief (`BeliefGrid.json`) as a
+    faint heat map and, when it is known (SIL), the true victim. The legend is beside the
+    plan, never on it."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     w, h = mission.size_m
-    fig, ax = plt.subplots(figsize=(7.0, 7.0 * h / w + 0.6), dpi=110)
+    fig, ax = plt.subplots(figsize=(9.0, 7.0 * h / w + 0.6), dpi=110)
+    if belief is not None:
+        _belief(ax, belief)
     ax.plot([0, w, w, 0, 0], [0, 0, h, h, 0], color="0.2", lw=3)
     for s in mission.walls:
         ax.plot([s.x0, s.x1], [s.y0, s.y1], color="0.35", lw=2.5, solid_capstyle="butt")
@@ -30,7 +41,7 @@ def plot_trajectory(path: Path, *, mission: FlightMission, grid: GridMeta,
         ax.plot(op.x0, op.y0, marker="s", ms=7, color=colour, label=op.kind)
     if trace_xy:
         xs, ys = zip(*trace_xy, strict=True)
-        ax.plot(xs, ys, color="tab:orange", lw=1.0, alpha=0.8, label="flown (telemetry)")
+        ax.plot(xs, ys, color="tab:orange", lw=1.0, alpha=0.8, label=trace_label)
     start_state = grid.state(*grid.cell_of_plan(grid.takeoff_x, grid.takeoff_y))
     centres = [grid.center_plan(start_state)] + [grid.center_plan(grid.state(*c))
                                                  for c in cells]
@@ -39,9 +50,22 @@ def plot_trajectory(path: Path, *, mission: FlightMission, grid: GridMeta,
     ax.plot(grid.takeoff_x, grid.takeoff_y, "^", color="k", ms=9, label="take-off")
     if estimate_xy is not None:
         ax.plot(*estimate_xy, "*", color="tab:red", ms=16, label="victim found here")
+        if found_radius_m is not None:
+            ax.add_patch(Circle(estimate_xy, found_radius_m, fill=False, color="tab:red",
+                                lw=1.2, ls="--", label=f"found radius {found_radius_m:g} m"))
+    if victim_xy is not None:
+        ax.plot(*victim_xy, "X", color="tab:green", ms=11, mec="k", mew=0.8,
+                label="true victim (SIL)")
+    if belief is not None and belief.get("target") is not None:
+        ax.plot(*belief["target"], "+", color="purple", ms=12, mew=2,
+                label="belief's last target")
     handles, labels = ax.get_legend_handles_labels()
     uniq = dict(zip(labels, handles, strict=True))
-    ax.legend(uniq.values(), uniq.keys(), loc="upper left", fontsize=7, framealpha=0.8)
+    if belief is not None:
+        uniq["last belief (darker: more likely)"] = Rectangle((0, 0), 1, 1, color="tab:red",
+                                                              alpha=0.35)
+    ax.legend(uniq.values(), uniq.keys(), loc="upper left", bbox_to_anchor=(1.01, 1.0),
+              fontsize=7, framealpha=0.9, borderaxespad=0.0)
     ax.set_xlim(-1, w + 1)
     ax.set_ylim(-1, h + 1)
     ax.set_aspect("equal")
@@ -53,3 +77,19 @@ def plot_trajectory(path: Path, *, mission: FlightMission, grid: GridMeta,
     fig.savefig(path)
     plt.close(fig)
     return path
+
+
+def _belief(ax: Any, body: dict[str, Any]) -> None:
+    """The posterior as a faint heat map under the plan (cells with none left white)."""
+    import numpy as np
+
+    from companion.flight.belief_grid import decode_belief
+
+    p = decode_belief(body)
+    ny, nx = p.shape
+    s = float(body["spacing_m"])
+    ox, oy = (float(v) for v in body["origin"])
+    peak = float(p.max()) or 1.0
+    ax.imshow(np.ma.masked_less_equal(p / peak, 0.0), origin="lower", cmap="Reds", alpha=0.55,
+              vmin=0.0, vmax=1.0, interpolation="nearest", zorder=0,
+              extent=(ox - s / 2, ox + (nx - 0.5) * s, oy - s / 2, oy + (ny - 0.5) * s))

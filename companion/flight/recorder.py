@@ -66,6 +66,8 @@ class FlightRecorder:
         self._log = logger
         """Where each step's progress line goes (INFO), if given."""
         self._target: tuple[float, float] | None = None
+        self.last_belief: dict[str, Any] | None = None
+        """The last belief snapshot sent (`BeliefGrid.json`), for the trajectory PNG."""
         self._reporter = reporter
         self._link = link
         self._grid = grid
@@ -80,6 +82,8 @@ class FlightRecorder:
             McapLog(self.mcap_path, t0_unix_ns=time.time_ns())
         self._belief_period_s = belief_period_s
         self._belief_mono = -math.inf
+        self._belief_source: object | None = None
+        self._belief_skipped = False
         self.state = "connecting"
 
     @property
@@ -126,21 +130,32 @@ class FlightRecorder:
         body = self._reporter.event(kind, **fields)
         self.record("event", **body)
 
-    def belief(self, searcher: object) -> None:
+    def belief(self, searcher: object, *, force: bool = False) -> None:
         """The searcher's posterior (if it shows one, `belief_grid`) to the ground and the
-        MCAP record; at most once per `belief_period_s`, the others are skipped."""
+        MCAP record; at most once per `belief_period_s` unless `force`d (the skipped ones are
+        sent by `close`, so the record ends on the final belief)."""
         now = time.monotonic()
-        if now - self._belief_mono < self._belief_period_s:
+        self._belief_source = searcher
+        if not force and now - self._belief_mono < self._belief_period_s:
+            self._belief_skipped = True
             return
         snapshot = belief_grid(searcher, self._grid)
         if snapshot is None:
             return
         self._belief_mono = now
+        self._belief_skipped = False
         self._target = snapshot.target_xy
         body = snapshot.json()
+        self.last_belief = body
         self._reporter.belief(**body)
         if self._mcap is not None:
             self._mcap.belief(self.elapsed_s, body)
+
+    def final_belief(self) -> dict[str, Any] | None:
+        """The belief as the search left it (sent now if the throttle had held it back)."""
+        if self._belief_skipped and self._belief_source is not None:
+            self.belief(self._belief_source, force=True)
+        return self.last_belief
 
     async def telemetry(self, period_s: float = 1.0, pose_period_s: float = 0.2) -> None:
         """Until cancelled: telemetry every `period_s` (plan position, heading, last RSS,
@@ -186,6 +201,7 @@ class FlightRecorder:
                 "heartbeat_age_s": round(age, 3) if math.isfinite(age) else None}
 
     def close(self) -> None:
+        self.final_belief()
         if self._fh is not None:
             self._fh.close()
             self._fh = None

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from companion.sil.picture import truth_trajectory
 from companion.sil.stack import Stack
 from companion.sil.watch import PoseWatcher, wall_penetrations
 
@@ -69,6 +70,8 @@ def print_summary(args: argparse.Namespace, mission: Any, stack: Stack, watcher:
         outcome = (f"false_find: declared {err:.2f} m from the victim (found radius "
                    f"{radius:g} m)" if err is not None else "false_find: no position declared")
     ap_stats = _autopilot_stats(stack.run_dir / "autopilot.log")
+    picture = truth_trajectory(stack.mission_path, stack.run_dir, flight, (vx, vy), xy,
+                               f"{stack.backend} x {stack.personality}")
     rows = [
         ("mission", f"{mission.name} ({args.mission})"),
         ("autopilot x backend", f"{stack.personality} x {stack.backend}, speed {stack.speed:g}"),
@@ -96,7 +99,7 @@ def print_summary(args: argparse.Namespace, mission: Any, stack: Stack, watcher:
          f"wall hits {ap_stats.get('wall_hits')}, sim {ap_stats.get('sim_s')} s"),
         ("flown", _flown(stack)),
         ("logs", str(stack.run_dir)),
-        ("trajectory", flight.get("plot") or "-"),
+        ("trajectory", "-" if picture is None else f"{picture} (with the true victim)"),
         ("flight record", flight.get("flight_mcap") or "-"),
     ]
     width = max(len(k) for k, _ in rows)

@@ -73,9 +73,10 @@ def test_flight_mcap_matches_the_flight_log(tmp_path: Path) -> None:
     assert counts["/setpoint"] == sum("target_ned" in s for s in steps)
     assert [m["kind"] for topic, _, m in messages if topic in ("/decision", "/status",
             "/events", "/flight_log")] == [line["kind"] for line in lines]
-    # The belief: at most one snapshot per second of flight, the same ones MQTT carried.
+    # The belief: at most one snapshot per second of flight (and the final one), the same
+    # ones MQTT carried.
     beliefs = [m for topic, _, m in messages if topic == "/belief_grid"]
-    assert 1 <= len(beliefs) <= summary["flight_wall_s"] + 1
+    assert 1 <= len(beliefs) <= summary["flight_wall_s"] + 2
     assert counts["/belief"] == len(beliefs)
     assert len(mqtt_beliefs) >= 1
     last = decode_belief(beliefs[-1])
