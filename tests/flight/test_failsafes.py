@@ -203,6 +203,9 @@ def test_hover_after_found_until_the_operator_says_rtl(tmp_path: Path,
     seen = states(stack)
     assert seen.index("found") < seen.index("returning") < seen.index("landed")
     assert not stack.records("land")  # returned home, not landed where it hovered
+    # The command that ended the hover is an event, so the ground sees it obeyed.
+    assert [(e["command"], e["during"]) for e in stack.recorder.events("operator")] == \
+        [("rtl", "hover")]
 
 
 def test_autopilot_back_too_late_lands(tmp_path: Path, policies: dict[str, Path]) -> None:

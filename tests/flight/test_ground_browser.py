@@ -86,6 +86,7 @@ def test_ground_page_follows_a_sil_flight(tmp_path: Path) -> None:
                 assert math.dist((vx, vy), TARGET) < 0.5, (vx, vy)
                 assert victim.get_attribute("data-uav") == uav
                 sync_api.expect(page.get_by_test_id(f"target-{uav}")).to_be_attached()
+                sync_api.expect(page.get_by_test_id(f"belief-{uav}")).to_have_count(1)
                 for cmd in ("land", "rtl", "abort"):
                     sync_api.expect(page.get_by_test_id(f"cmd-{cmd}-{uav}")).to_be_visible()
                     sync_api.expect(page.get_by_test_id(f"cmd-{cmd}-all")).to_be_visible()

@@ -14,6 +14,9 @@ const map = L.map("map", { crs: L.CRS.Simple, minZoom: -4, maxZoom: 5, zoomSnap:
                            attributionControl: false });
 L.control.scale({ imperial: false, metric: true, maxWidth: 160, position: "bottomleft" })
   .addTo(map);
+// Panes, bottom to top: the floor, the belief over it, then walls, trails and markers.
+map.createPane("floor").style.zIndex = 350;
+map.createPane("belief").style.zIndex = 380;
 const planLayer = L.layerGroup().addTo(map);
 const beliefLayer = L.layerGroup().addTo(map);
 const trailLayer = L.layerGroup().addTo(map);
@@ -46,7 +49,8 @@ function drawPlan(plan) {
   document.title = `${plan.name}: ground`;
   const [w, h] = plan.size_m;
   L.rectangle([ll(0, 0), ll(w, h)], { color: "#fff", weight: 0, fillColor: "#fff",
-                                      fillOpacity: 1, interactive: false }).addTo(planLayer);
+                                      fillOpacity: 1, interactive: false, pane: "floor" })
+    .addTo(planLayer);
   const used = new Set();
   for (const wall of plan.walls) {
     const colour = MATERIALS[wall.material] || MATERIALS.unknown;
@@ -189,7 +193,9 @@ function updateBelief(id, b) {
     d.beliefImage.setBounds(bounds);
   } else {
     d.beliefImage = L.imageOverlay(url, bounds, { opacity: 0.75, className: "belief",
-                                                  interactive: false }).addTo(beliefLayer);
+                                                  interactive: false, pane: "belief" })
+      .addTo(beliefLayer);
+    d.beliefImage.getElement().dataset.testid = `belief-${id}`;
   }
   if (b.target) {
     if (!d.target) {
