@@ -90,6 +90,8 @@ def _belief(ax: Any, body: dict[str, Any]) -> None:
     s = float(body["spacing_m"])
     ox, oy = (float(v) for v in body["origin"])
     peak = float(p.max()) or 1.0
-    ax.imshow(np.ma.masked_less_equal(p / peak, 0.0), origin="lower", cmap="Reds", alpha=0.55,
+    # The square root keeps a concentrated posterior's shoulders visible.
+    ax.imshow(np.ma.masked_less_equal(np.sqrt(p / peak), 0.0), origin="lower", cmap="Reds",
+              alpha=0.55,
               vmin=0.0, vmax=1.0, interpolation="nearest", zorder=0,
               extent=(ox - s / 2, ox + (nx - 0.5) * s, oy - s / 2, oy + (ny - 0.5) * s))
