@@ -277,3 +277,34 @@ def test_view_drops_garbage_and_never_raises() -> None:
     assert view.dropped + accepted == 3000
     for u in view.uavs.values():
         assert u.x is None or np.isfinite(u.x)
+
+
+def test_ground_stays_live_through_a_broker_restart(tmp_path: Path) -> None:
+    """The broker goes away and comes back on the same port: the ground says so, reconnects
+    by itself and relays again, with what it knew before kept."""
+    web_port = free_port()
+    with mosquitto() as broker:
+        ground = Proc([*GROUND, str(FP2), "--mqtt", broker.url, "--listen",
+                       f"127.0.0.1:{web_port}"], tmp_path / "ground.log")
+        try:
+            wait_until(lambda: _up(web_port), 20, "companion ground up and connected")
+
+            def telemetry(x: float) -> None:
+                asyncio.run(_publish(broker.port, "r1", [("telemetry", json.dumps(
+                    {"x": x, "y": 5.0}).encode())]))
+
+            def at(x: float) -> bool:
+                uavs = _get(web_port, "/api/state")["uavs"]
+                return bool(uavs) and uavs[0]["x"] == x
+            telemetry(5.0)
+            wait_until(lambda: at(5.0), 10, "the first position")
+            broker.stop()
+            wait_until(lambda: not _get(web_port, "/api/state")["broker"]["connected"], 20,
+                       "the ground to see the broker gone")
+            broker.start()
+            wait_until(lambda: _up(web_port), 30, "the ground to reconnect")
+            telemetry(7.0)
+            wait_until(lambda: at(7.0), 10, "a position after the restart")
+            assert _get(web_port, "/api/state")["uavs"][0]["trail"] == [[5.0, 5.0], [7.0, 5.0]]
+        finally:
+            ground.stop()
