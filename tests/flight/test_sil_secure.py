@@ -3,18 +3,46 @@ during the flight an anonymous `mosquitto_pub` to its broker is refused (issue 1
 
 from __future__ import annotations
 
+import http.cookiejar
 import json
 import shutil
 import subprocess
+import urllib.error
+import urllib.parse
+import urllib.request
 from pathlib import Path
 
 import pytest
 from conftest import FP2
 from flight_support import Proc
-from testkit import console_script, wait_until
+from testkit import console_script, free_port, wait_until
 
 pytestmark = pytest.mark.timeout(300)
 MOSQUITTO_PUB = shutil.which("mosquitto_pub")
+
+
+def _http(port: int, path: str, opener: urllib.request.OpenerDirector | None = None,
+          data: bytes | None = None) -> tuple[int, bytes]:
+    try:
+        with (opener or urllib.request.build_opener()).open(
+                f"http://127.0.0.1:{port}{path}", data=data, timeout=5) as r:
+            return r.status, r.read()
+    except urllib.error.HTTPError as exc:
+        return exc.code, b""
+    except OSError:  # not up (yet)
+        return 0, b""
+
+
+def _logged_in_state(port: int, password_file: Path) -> bool:
+    """Log in as the page's operator; True once the state says the broker is connected."""
+    opener = urllib.request.build_opener(
+        urllib.request.HTTPCookieProcessor(http.cookiejar.CookieJar()))
+    form = urllib.parse.urlencode({"user": "operator",
+                                   "password": password_file.read_text().strip()}).encode()
+    if _http(port, "/login", opener, form)[0] != 200:  # 302 followed to the page
+        return False
+    code, body = _http(port, "/api/state", opener)
+    return code == 200 and json.loads(body)["broker"]["connected"] is True
 
 
 def first(pattern: str, root: Path) -> Path | None:
@@ -30,9 +58,11 @@ def test_secure_sil_finds_the_victim_and_refuses_anonymous(
         tmp_path: Path, policies: dict[str, Path], personality: str, backend: str) -> None:
     assert MOSQUITTO_PUB is not None
     out = tmp_path / "runs"
+    page = free_port()
     sil = Proc([console_script("companion"), "sil", str(FP2), "--secure", "--policy",
                 str(policies["floorplan2"]), "--personality", personality, "--backend", backend,
-                "--speed", "5", "--out", str(out), "--json", str(tmp_path / "sil.json")],
+                "--speed", "5", "--out", str(out), "--json", str(tmp_path / "sil.json"),
+                "--ground", f"127.0.0.1:{page}"],
                tmp_path / "sil.log")
     try:
         wait_until(lambda: first("*/secure/ground.json", out) is not None, 60,
@@ -51,6 +81,12 @@ def test_secure_sil_finds_the_victim_and_refuses_anonymous(
         }
         results = {name: subprocess.run(cmd, capture_output=True, text=True, timeout=30)
                    for name, cmd in attempts.items()}
+        # The ground page: closed without its login, open with it, over the ground's own
+        # TLS connection to the broker.
+        wait_until(lambda: _http(page, "/api/state")[0] != 0, 30, "the ground page")
+        assert _http(page, "/api/state")[0] == 401
+        wait_until(lambda: _logged_in_state(page, Path(ground["page"]["password_file"])),
+                   30, "the secured ground page after the login")
         assert sil.proc.poll() is None, "the flight was over before the attempts"
         code = sil.wait(240)
     finally:
