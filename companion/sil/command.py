@@ -88,6 +88,9 @@ def run(args: argparse.Namespace) -> int:
     except (MissionError, ValueError) as exc:
         print(f"companion sil: {exc}", file=sys.stderr)
         return 2
+    ground = _ground_address(args)
+    if isinstance(ground, int):
+        return ground
     refusal = found_refusal(truth)
     if refusal is not None:
         print(f"companion sil: {refusal}", file=sys.stderr)
@@ -95,9 +98,6 @@ def run(args: argparse.Namespace) -> int:
     if not (math.isfinite(args.speed) and args.speed > 0):
         print("companion sil: --speed must be > 0", file=sys.stderr)
         return 2
-    ground = _ground_address(args)
-    if isinstance(ground, int):
-        return ground
     cache = Path(args.cache_dir) if args.cache_dir else \
         Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "uav-rf-sar"
     try:

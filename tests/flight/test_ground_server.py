@@ -308,3 +308,12 @@ def test_ground_stays_live_through_a_broker_restart(tmp_path: Path) -> None:
             assert _get(web_port, "/api/state")["uavs"][0]["trail"] == [[5.0, 5.0], [7.0, 5.0]]
         finally:
             ground.stop()
+
+
+@pytest.mark.parametrize(("args", "needle"), [(("--ground", "--no-mqtt"), "needs the MQTT"),
+                                              (("--ground=nowhere",), "--ground")])
+def test_sil_ground_bad_input_is_exit_2(args: tuple[str, ...], needle: str) -> None:
+    res = subprocess.run([console_script("companion"), "sil", str(FP2), *args],
+                         capture_output=True, text=True, cwd=REPO, timeout=120)
+    assert res.returncode == 2, res.stdout + res.stderr
+    assert needle in res.stderr
