@@ -77,9 +77,9 @@ def run_map(mission_path: Path, out_dir: Path, *, cache_dir: Path | None = None,
                 victim={"frequency_hz": f}, uav={"receiver": {"antenna": {"pattern": rx}}})))
     bar = None
     if progress:
-        from tqdm import tqdm
+        from sar_common.progress import progress as progress_bar
 
-        bar = tqdm(total=len(variants), desc="heat maps", unit="map", file=sys.stderr)
+        bar = progress_bar(total=len(variants), desc="heat maps", unit="map", file=sys.stderr)
     for f, rx, variant in variants:
         rss_map = map_for(variant, cache_dir, progress=False, **eng)
         stem = f"{mission.name}-{f / 1e9:g}ghz-{rx}"
