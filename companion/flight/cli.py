@@ -91,6 +91,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
                    help="on-found hover: hover this long, then land")
     parser.add_argument("-v", "--verbose", action="store_true",
                         help="DEBUG logging for this project's loggers (libraries stay at INFO)")
+    parser.add_argument("-q", "--quiet", action="store_true",
+                        help="warnings and the summary only (no progress line per step)")
     add_zenoh_args(parser)
 
 
@@ -129,7 +131,8 @@ def _mission_arg(args: argparse.Namespace) -> str | None:
 
 
 def run(args: argparse.Namespace) -> int:
-    configure_logging("companion", logging.DEBUG if args.verbose else logging.INFO)
+    configure_logging("companion", logging.DEBUG if args.verbose else
+                      logging.WARNING if args.quiet else logging.INFO)
     log = logging.getLogger("companion.fly")
     try:
         args.mission = _mission_arg(args)
@@ -224,6 +227,7 @@ async def _fly(args: argparse.Namespace, flyer: FlownSearcher, mission: FlightMi
         result.plot = str(plot_trajectory(
             out / "trajectory.png", mission=mission, grid=flyer.grid,
             trace_xy=flight.trace_xy, cells=result.cells, estimate_xy=result.estimate_xy,
+            belief=flight.recorder.final_belief(), found_radius_m=mission.found_radius_m,
             title=f"{mission.name}: {result.outcome}, {result.steps} steps, "
                   f"{result.path_m:.1f} m ({args.backend} x {link.state.personality})"))
     return result, dict(link.wire.refused)
@@ -244,6 +248,6 @@ def _report(result: FlightResult, log: logging.Logger) -> None:
         line += (f"; control latency median {s['latency_ms']['median']:.2f} ms, "
                  f"p99 {s['latency_ms']['p99']:.2f} ms")
     print(line, flush=True)
-    for key in ("flight_log", "tlog", "plot"):
+    for key in ("flight_log", "flight_mcap", "tlog", "plot"):
         if s.get(key):
             print(f"  {key}: {s[key]}", flush=True)

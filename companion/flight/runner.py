@@ -68,7 +68,7 @@ class Flight:
         self.signalled = False
         self.tally = Tally(threshold_dbm=threshold_dbm)
         self.recorder = FlightRecorder(reporter=reporter, link=link, grid=grid,
-                                       tally=self.tally, log_path=log_path)
+                                       tally=self.tally, log_path=log_path, logger=logger)
         self.pilot = Pilot(link=link, grid=grid, options=options, recorder=self.recorder,
                            logger=logger)
         self.finishers = Finishers(link=link, recorder=self.recorder,
@@ -126,6 +126,8 @@ class Flight:
         result.commands_dropped = self.reporter.dropped_commands
         log_path = self.recorder.log_path
         result.flight_log = None if log_path is None else str(log_path)
+        mcap_path = self.recorder.mcap_path
+        result.flight_mcap = None if mcap_path is None else str(mcap_path)
         tlog = self.link.wire.tlog_path
         result.tlog = None if tlog is None else str(tlog)
         self.recorder.record("end", **result.summary())

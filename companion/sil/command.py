@@ -15,7 +15,7 @@ from typing import Any
 from companion.sil.ardupilot import SitlBinary, SitlError, SitlRun
 from companion.sil.checks import problems
 from companion.sil.policy_cache import policy_for, random_victims_policy_for
-from companion.sil.stack import Child, Stack, find_mosquitto
+from companion.sil.stack import Child, Stack, find_mosquitto, free_port
 from companion.sil.summary import print_summary
 from companion.sil.watch import FlightProgress, PoseWatcher
 
@@ -66,6 +66,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
                              "(default: copter.parm next to the binary)")
     parser.add_argument("--px4-sitl", metavar="PATH",
                         help="a PX4 SITL: not supported yet (exit 2)")
+    parser.add_argument("--ground", nargs="?", const="127.0.0.1:0", metavar="HOST:PORT",
+                        help="also serve the ground page (companion ground) on HOST:PORT "
+                             "(default 127.0.0.1 and a free port) and print its URL")
     parser.add_argument("--fly-arg", action="append", default=[], metavar="ARG",
                         help="extra argument for companion fly (repeatable), e.g. "
                              "--fly-arg=--samples=3")
@@ -108,6 +111,9 @@ def run(args: argparse.Namespace) -> int:
         for problem in bad:
             print(f"companion sil: {problem}", file=sys.stderr)
         return 2
+    ground = _ground_address(args)
+    if isinstance(ground, int):
+        return ground
     refusal = found_refusal(truth)
     if refusal is not None:
         print(f"companion sil: {refusal}", file=sys.stderr)
@@ -127,7 +133,8 @@ def run(args: argparse.Namespace) -> int:
     stack = Stack(mission_path=Path(args.mission), policy_path=policy, run_dir=run_dir,
                   uav=args.uav, speed=1.0 if binary else args.speed, personality=personality,
                   backend=args.backend, mqtt=not args.no_mqtt, fly_args=list(args.fly_arg),
-                  world_engine=args.world_engine, searcher=args.searcher, victim=args.victim)
+                  world_engine=args.world_engine, searcher=args.searcher, victim=args.victim,
+                  ground=ground)
     endpoints, observer = stack.zenoh_endpoints, None
     try:
         sitl = None if binary is None else SitlRun(binary, stack, origin_xy=mission.uav.start)
@@ -169,6 +176,24 @@ def run(args: argparse.Namespace) -> int:
             watcher.close()
         signal.signal(signal.SIGTERM, previous)
     return code
+
+
+def _ground_address(args: argparse.Namespace) -> str | None | int:
+    """`HOST:PORT` for `--ground` (a free port for port 0), None without it, or exit 2."""
+    if args.ground is None:
+        return None
+    from companion.ground.cli import ListenAddress
+
+    try:
+        where = ListenAddress(args.ground)
+    except ValueError as exc:
+        print(f"companion sil: --ground: {exc}", file=sys.stderr)
+        return 2
+    if args.no_mqtt or find_mosquitto() is None:
+        print("companion sil: --ground needs the MQTT broker (not with --no-mqtt; mosquitto "
+              "must be installed)", file=sys.stderr)
+        return 2
+    return f"{where.host}:{where.port or free_port()}"
 
 
 def _what_flies(args: argparse.Namespace, mission: Any, cache: Path) -> Path | None:
@@ -219,6 +244,10 @@ def _fly(stack: Stack, watcher: PoseWatcher, timeout_s: float,
                                   zenoh_endpoint=stack.zenoh_endpoint)), flush=True)
     if "mosquitto" in cmds:
         stack.start("mosquitto", cmds["mosquitto"])
+    if "ground" in cmds:
+        stack.start("ground", cmds["ground"])
+        print(f"  ground page: http://{stack.ground}/ (log {stack.run_dir / 'ground.log'})",
+              flush=True)
     rf = stack.start("rf-world", cmds["rf-world"])
     _wait(lambda: "rf-world" in watcher.alive, 60, "rf-world serve", rf)
     if start_autopilot is not None:

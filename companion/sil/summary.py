@@ -12,6 +12,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from companion.sil.picture import truth_trajectory
 from companion.sil.stack import Stack
 from companion.sil.watch import wall_penetrations
 
@@ -79,6 +80,8 @@ def print_summary(args: argparse.Namespace, mission: Any, stack: Stack, watcher:
         outcome = (f"false_find: declared {err:.2f} m from the victim (found radius "
                    f"{radius:g} m)" if err is not None else "false_find: no position declared")
     ap_stats = _autopilot_stats(stack.run_dir / "autopilot.log")
+    picture = truth_trajectory(stack.mission_path, stack.run_dir, flight, (vx, vy), xy,
+                               f"{stack.backend} x {stack.personality}")
     rows = [
         ("mission", f"{mission.name} ({args.mission})"),
         ("autopilot x backend", f"ArduCopter SITL (real time) x {stack.backend}" if sitl else
@@ -91,8 +94,7 @@ def print_summary(args: argparse.Namespace, mission: Any, stack: Stack, watcher:
         ("SPL", f"{spl(success, shortest, path_m):.3f}"),
         ("victim estimate", "-" if not est else
          f"({est[0]:.2f}, {est[1]:.2f}) m, {err:.2f} m from the victim at ({vx:g}, {vy:g})"),
-        ("RSS at the end", "no signal" if flight.get("rss_dbm") is None else
-         f"{flight['rss_dbm']:.2f} dBm (threshold {flight.get('threshold_dbm', math.nan):.2f})"),
+        ("RSS at the end", _rss_at_end(flight)),
         ("wall blocks", flight.get("wall_blocks")),
         ("wall penetrations", f"{pen} (checked on {len(xy)} ground-truth poses)") if not sitl else
         ("wall crossings", f"{pen} (the SITL's own path, {len(xy)} LOCAL_POSITION_NED; it does "
@@ -110,6 +112,8 @@ def print_summary(args: argparse.Namespace, mission: Any, stack: Stack, watcher:
          f"wall hits {ap_stats.get('wall_hits')}, sim {ap_stats.get('sim_s')} s"),
         ("flown", _flown(stack)),
         ("logs", str(stack.run_dir)),
+        ("trajectory", "-" if picture is None else f"{picture} (with the true victim)"),
+        ("flight record", flight.get("flight_mcap") or "-"),
     ]
     width = max(len(k) for k, _ in rows)
     print("\n" + "-" * 78)
@@ -146,6 +150,20 @@ def print_summary(args: argparse.Namespace, mission: Any, stack: Stack, watcher:
             out["secure"] = stack.secure.ground_info()
         Path(args.json).write_text(json.dumps(out, indent=2))
     return code
+
+
+def _rss_at_end(flight: dict[str, Any]) -> str:
+    """The last reading, and whether the found threshold is what declared the find: a
+    searcher declares by its own rule (its `reason`), not by this reading."""
+    rss = flight.get("rss_dbm")
+    level = "no signal" if rss is None else f"{rss:.2f} dBm"
+    if flight.get("searcher") and flight.get("outcome") == "found":
+        return f"{level} (declared by the {flight['searcher']} searcher's rule: " \
+               f"{flight.get('reason', '?')})"
+    threshold = flight.get("threshold_dbm")
+    if rss is None or not isinstance(threshold, int | float) or not math.isfinite(threshold):
+        return level
+    return f"{level} (found threshold {threshold:.2f} dBm)"
 
 
 def _flown(stack: Stack) -> str:
