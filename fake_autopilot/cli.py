@@ -17,6 +17,7 @@ from pathlib import Path
 
 from fake_autopilot.config import DEFAULT_LINKS, AutopilotConfig, parse_link_url
 from fake_autopilot.errors import FakeAutopilotError
+from fake_autopilot.faults import Faults, parse_refusal
 from rf_world.errors import MissionError
 from rf_world.mission import load_mission
 from sar_common.mav.signing import SigningKey, SigningKeyError
@@ -85,6 +86,18 @@ def build_parser() -> argparse.ArgumentParser:
                          "digits): every frame sent is signed; unsigned, wrongly signed and "
                          "replayed frames are refused, counted (FAKE_SIG_* parameters) and "
                          "reported (one STATUSTEXT a second at most)")
+    f = ap.add_argument_group("fault injection (for tests; see README)")
+    f.add_argument("--fault-refuse", action="append", default=[], metavar="CMD[:N]",
+                   help="refuse MAV_CMD CMD (PX4 DENIED, ArduPilot FAILED) the first N times, "
+                        "always without N; repeatable")
+    f.add_argument("--fault-no-auto-disarm", action="store_true",
+                   help="never disarm by itself (after touchdown or before take-off)")
+    f.add_argument("--fault-max-altitude", type=float, default=None, metavar="M",
+                   help="climb no higher than M metres: a take-off never completes")
+    f.add_argument("--fault-stuck-after", type=float, default=None, metavar="M",
+                   help="stop moving horizontally for good after M metres flown")
+    f.add_argument("--fault-position-lost-after", type=float, default=None, metavar="M",
+                   help="stop sending LOCAL_POSITION_NED after M metres flown")
     ap.add_argument("-v", "--verbose", action="store_true")
     return ap
 
@@ -111,7 +124,12 @@ def config_from_args(args: argparse.Namespace) -> AutopilotConfig:
         companion_loss_action=args.companion_loss_action,
         battery_endurance_s=args.battery_endurance, battery_start_pct=args.battery_start,
         max_speed_mps=args.max_speed, physics_rate_hz=args.physics_rate,
-        signing_key=SigningKey.load(args.signing_key) if args.signing_key else None)
+        signing_key=SigningKey.load(args.signing_key) if args.signing_key else None,
+        faults=Faults(refuse=tuple(parse_refusal(r) for r in args.fault_refuse),
+                      no_auto_disarm=args.fault_no_auto_disarm,
+                      max_altitude_m=args.fault_max_altitude,
+                      stuck_after_m=args.fault_stuck_after,
+                      position_lost_after_m=args.fault_position_lost_after))
 
 
 def _zenoh_file(args: argparse.Namespace) -> Path | None:

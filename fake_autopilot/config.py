@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Literal
 
 from fake_autopilot.errors import ConfigError, LinkUrlError
+from fake_autopilot.faults import Faults
 from sar_common.mav import links
 from sar_common.mav.links import LinkUrl
 from sar_common.mav.signing import SigningKey
@@ -82,6 +83,8 @@ class AutopilotConfig:
     signing_key: SigningKey | None = None
     """MAVLink 2 signing: sign every frame sent and refuse every frame received that is
     unsigned, wrongly signed or replayed (None: no signing, as the real SITLs by default)."""
+    faults: Faults = field(default_factory=Faults)
+    """Fault injection for tests (`faults.Faults`; none by default)."""
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.speed) and 0.01 <= self.speed <= 10000):

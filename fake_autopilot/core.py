@@ -46,7 +46,7 @@ from fake_autopilot.setpoints import SetpointRefused, read_target
 from fake_autopilot.telemetry import DATA_STREAM_GROUPS, DataStream, Streams
 from fake_autopilot.vehicle import Vehicle
 from rf_world.mission import Mission
-from sar_common.mav.ids import MavResult, ModeFlag
+from sar_common.mav.ids import MavResult, ModeFlag, MsgId
 
 __all__ = ["COMPID", "SYSID", "Autopilot"]
 
@@ -122,7 +122,10 @@ class Autopilot:
 
     def build(self, msg_id: int) -> Msg | None:
         """The message with id `msg_id` as it would be streamed now (None: not available)."""
-        return messages.build(self.vehicle, msg_id)
+        v = self.vehicle
+        if msg_id == MsgId.LOCAL_POSITION_NED and self.config.faults.position_lost(v.flown_h_m):
+            return None
+        return messages.build(v, msg_id)
 
     def note_signing(self, refused: dict[str, int], now_wall: float) -> None:
         """Signing refusals so far, by reason: mirrored in the FAKE_SIG_* parameters and
@@ -168,6 +171,10 @@ class Autopilot:
             failsafes.companion_heartbeat(self.vehicle)
 
     def _on_command(self, c: Command, link: int) -> None:
+        if self.config.faults.refuses(c.command):   # fault injection: refused, not executed
+            self.out.send(messages.command_ack(c, self.p.refused), link)
+            self.counters[f"cmd_{c.command}_fault_refused"] += 1
+            return
         result, after = commands.execute(self.vehicle, self.streams, c, link)
         self.out.send(messages.command_ack(c, result), link)
         for msg in after:

@@ -22,7 +22,12 @@ TAKEOFF_TOLERANCE_M = 0.1
 
 def fly(v: Vehicle, dt: float) -> None:
     """Move by `dt` simulated seconds toward what the mode says; report walls."""
-    res = v.kin.step(dt, guidance(v))
+    k, faults = v.kin, v.config.faults
+    n0, e0 = k.n, k.e
+    res = k.step(dt, guidance(v))
+    if faults.any:
+        _faults(v, n0, e0)
+    v.flown_h_m += math.hypot(k.n - n0, k.e - e0)
     if res.blocked and not v.blocked_latched:
         v.blocked_latched = True
         v.params["FAKE_WALL_HITS"] += 1
@@ -30,6 +35,16 @@ def fly(v: Vehicle, dt: float) -> None:
         v.out.text(Severity.WARNING, f"Wall: stopped at x={x:.2f} y={y:.2f}")
         v.out.send(messages.wall_hits(v))
     _transitions(v, res.blocked)
+
+
+def _faults(v: Vehicle, n0: float, e0: float) -> None:
+    """Fault injection after a physics step: a stalled climb, a vehicle stuck in place."""
+    k, faults = v.kin, v.config.faults
+    ceiling = faults.max_altitude_m
+    if ceiling is not None and k.d < -ceiling:
+        k.d, k.vd = -ceiling, 0.0
+    if faults.stuck(v.flown_h_m):
+        k.n, k.e, k.vn, k.ve = n0, e0, 0.0, 0.0
 
 
 def guidance(v: Vehicle) -> Guidance:
@@ -97,7 +112,7 @@ def _transitions(v: Vehicle, blocked: bool) -> None:
 
 
 def _auto_disarm(v: Vehicle) -> None:
-    if not (v.armed and v.phase == Phase.GROUND):
+    if not (v.armed and v.phase == Phase.GROUND) or v.config.faults.no_auto_disarm:
         return
     rule = v.p.disarm
     if v.touchdown_at is not None:

@@ -146,7 +146,9 @@ class AutopilotServer:
                 "bad_input": dict(self.codec.counters),
                 "handled": dict(self.core.counters),
                 "overrun_sim_s": round(self.overrun_sim_s, 3),
-                "signing": self._signing_info()}
+                "signing": self._signing_info(),
+                **({"faults": self.core.config.faults.summary()}
+                   if self.core.config.faults.any else {})}
 
     # ---- inbound -----------------------------------------------------------------------
     def on_datagram(self, link_id: int, data: bytes, addr: Any) -> None:

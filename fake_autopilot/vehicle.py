@@ -103,6 +103,9 @@ class Vehicle:
         self.companion_failsafe = False
         self.battery_stage = 0
         self.speed_override: float | None = None
+        self.flown_h_m = 0.0
+        """Horizontal path length flown since boot (m; what the `--fault-*-after` faults
+        count)."""
         self.out.forget_rate_limits()
 
     def at(self, now_wall: float) -> None:

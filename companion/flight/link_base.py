@@ -14,6 +14,7 @@ from __future__ import annotations
 import abc
 import logging
 import math
+import time
 from pathlib import Path
 from typing import Literal
 
@@ -25,6 +26,9 @@ from sar_common.mav.signing import SigningKey
 __all__ = ["Backend", "Link", "LinkError"]
 
 Backend = Literal["mavsdk", "pymavlink"]
+
+_STALE_POSITION_S = 1.0
+"""A LOCAL_POSITION_NED older than this (wall s) says nothing about where the vehicle is."""
 
 
 class LinkError(RuntimeError):
@@ -99,16 +103,33 @@ class Link(abc.ABC):
         except TimeoutError as exc:
             raise LinkError("takeoff", str(exc)) from None
 
+    def on_ground(self) -> bool:
+        """Does the autopilot say it is on the ground (EXTENDED_SYS_STATE), with the position,
+        if one is still coming, at the floor and at rest? (A position older than a second
+        is no evidence either way: the autopilot's own landed state decides.)"""
+        st = self.wire.state
+        p = st.position
+        if st.landed_state is not None and st.landed_state != LandedState.ON_GROUND:
+            return False
+        if p is None or time.monotonic() - p.mono > _STALE_POSITION_S:
+            return st.landed_state == LandedState.ON_GROUND
+        return -p.down_m < 0.15 and p.speed_mps < 0.2
+
     async def wait_landed(self, timeout_s: float) -> None:
         def down() -> bool:
-            st = self.wire.state
-            p = st.position
-            near_floor = p is not None and -p.down_m < 0.15 and p.speed_mps < 0.2
-            return (not st.armed) or (st.landed_state == LandedState.ON_GROUND and near_floor)
+            return (not self.wire.state.armed) or self.on_ground()
         try:
             await self.wire.wait_for(down, timeout_s, "the landing")
         except TimeoutError as exc:
             raise LinkError("land", str(exc)) from None
+
+    async def wait_disarmed(self, timeout_s: float) -> None:
+        """Wait for a heartbeat without the armed bit."""
+        try:
+            await self.wire.wait_for(lambda: not self.wire.state.armed, timeout_s,
+                                     "a disarmed heartbeat")
+        except TimeoutError as exc:
+            raise LinkError("disarm", str(exc)) from None
 
     def _setpoint_sent(self, sp: SetpointSent) -> None:
         self.last_setpoint = sp
@@ -162,6 +183,10 @@ class Link(abc.ABC):
     @abc.abstractmethod
     async def land(self) -> None:
         """Command a landing where the vehicle is."""
+
+    @abc.abstractmethod
+    async def disarm(self) -> None:
+        """Command a disarm (not forced: the autopilot refuses it in flight)."""
 
     @abc.abstractmethod
     async def return_to_launch(self) -> None:

@@ -185,6 +185,10 @@ class MavsdkLink(Link):
         # Once the vehicle has left OFFBOARD, MAVSDK stops its setpoint stream by itself.
         await self._retry("land", action.land, 3.0)
 
+    async def disarm(self) -> None:
+        action, _, _ = self._plugins()
+        await self._retry("disarm", action.disarm, 3.0)
+
     async def return_to_launch(self) -> None:
         action, _, _ = self._plugins()
         await self._retry("rtl", action.return_to_launch, 3.0)

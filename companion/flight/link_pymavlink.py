@@ -233,6 +233,10 @@ class PymavlinkLink(Link):
         self._stream_hz = 0.0
         await self._command_ok("land", mavlink.MAV_CMD_NAV_LAND, until_s=3.0)
 
+    async def disarm(self) -> None:
+        self._stream_hz = 0.0
+        await self._command_ok("disarm", mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0, until_s=3.0)
+
     async def return_to_launch(self) -> None:
         self._stream_hz = 0.0
         await self._command_ok("rtl", mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH, until_s=3.0)

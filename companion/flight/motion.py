@@ -1,14 +1,16 @@
 """Has a move arrived, or did a wall stop it? A pure judge fed with position updates.
 
-Arrived: within `arrival_tol_m` of the setpoint (horizontal), heading within `yaw_tol_deg`
-(a directional reading needs the right heading) and slower than `settle_mps`.
+Arrived: heading within `yaw_tol_deg` (a directional reading needs the right heading), slower
+than `settle_mps`, and either within `arrival_tol_m` of the setpoint (horizontal), or settled
+(no progress toward it, below) within `settled_tol_m`: a real position controller may come to
+rest a few centimetres off (ArduCopter settled 5.8 cm from a setpoint and stayed there).
 
-Blocked: the vehicle stands still short of the setpoint (moved less than 1 mm between updates
-and slower than 2 cm/s) with the right heading, for `still_updates` updates in a row and for
-`still_s` seconds. The motion alone decides: what an autopilot says about a wall (a STATUSTEXT,
-if it sends one at all) plays no part, so every autopilot is judged alike. The vehicle itself
-never crosses the wall: the autopilot stops it at its clearance; this only decides that the
-move is over.
+Blocked: no progress toward the setpoint: for `window_s` seconds and `window_updates` updates
+the distance to it shrank by less than `progress_m`, the vehicle slow and heading right, and it
+is farther than `settled_tol_m`. A wall stops the vehicle at its clearance at least the
+vehicle's radius plus the wall's distance to the target cell's centre away, far outside that
+tolerance. The motion alone decides: what an autopilot says about a wall (a STATUSTEXT, if it
+sends one at all) plays no part, so every autopilot is judged alike.
 """
 
 from __future__ import annotations
@@ -29,39 +31,41 @@ def angle_diff_deg(a_deg: float, b_deg: float) -> float:
 
 @dataclass
 class MoveMonitor:
-    """One move toward (north_m, east_m) at yaw_deg, judged update by update."""
+    """One move toward (north_m, east_m) at yaw_deg, judged update by update (metres, m/s,
+    seconds on the monotonic clock of `Position.mono`)."""
 
     north_m: float
     east_m: float
     yaw_deg: float
     arrival_tol_m: float = 0.05
+    settled_tol_m: float = 0.25
     yaw_tol_deg: float = 3.0
     settle_mps: float = 0.2
-    still_updates: int = 5
-    still_s: float = 0.25
-    _still: int = 0
-    _still_since: float | None = None
-    _last: tuple[float, float] | None = None
+    progress_m: float = 0.005
+    window_updates: int = 5
+    window_s: float = 0.25
+    _best_m: float = math.inf
+    _since: float | None = None
+    _stalled: int = 0
     updates: int = 0
     error_m: float = field(default=math.inf)
 
     def update(self, p: Position, yaw_deg: float | None) -> Literal["arrived", "blocked"] | None:
-        """Judge one position update (`p.mono` on the monotonic clock); None: still moving."""
+        """Judge one position update; None: still moving."""
         self.updates += 1
         self.error_m = math.hypot(p.north_m - self.north_m, p.east_m - self.east_m)
         yaw_ok = yaw_deg is None or angle_diff_deg(yaw_deg, self.yaw_deg) <= self.yaw_tol_deg
-        if self.error_m <= self.arrival_tol_m and yaw_ok and p.speed_mps < self.settle_mps:
+        slow = p.speed_mps < self.settle_mps
+        if self.error_m <= self.arrival_tol_m and yaw_ok and slow:
             return "arrived"
-        xy = (p.north_m, p.east_m)
-        moved = self._last is None or math.dist(xy, self._last) > 1e-3
-        self._last = xy
-        if moved or p.speed_mps > 0.02 or not yaw_ok:
-            self._still, self._still_since = 0, None
+        if self.error_m < self._best_m - self.progress_m or not yaw_ok or not slow:
+            # Progress toward the target (or still turning, or fast): a new window starts.
+            self._best_m = min(self._best_m, self.error_m)
+            self._since, self._stalled = p.mono, 0
             return None
-        self._still += 1
-        if self._still_since is None:
-            self._still_since = p.mono
-        if self._still >= self.still_updates and self.error_m > self.arrival_tol_m and \
-                p.mono - self._still_since >= self.still_s:
-            return "blocked"
-        return None
+        self._stalled += 1
+        if self._since is None:
+            self._since = p.mono
+        if self._stalled < self.window_updates or p.mono - self._since < self.window_s:
+            return None
+        return "arrived" if self.error_m <= self.settled_tol_m else "blocked"

@@ -25,7 +25,10 @@ class FlightOptions:
     seed: int = 0
     """Seed of the random replacement of a move a wall stopped."""
     arrival_tol_m: float = 0.05
-    """Horizontal distance to the setpoint that counts as arrived."""
+    """Horizontal distance to the setpoint that counts as arrived at once."""
+    settled_tol_m: float = 0.25
+    """... and once the vehicle has stopped making progress toward it (a real position
+    controller settles a few centimetres off: ArduCopter 5.8 cm); farther: a wall block."""
     yaw_tol_deg: float = 3.0
     """Heading error that counts as arrived (a directional reading needs the right heading)."""
     move_timeout_s: float = 30.0
@@ -44,5 +47,11 @@ class FlightOptions:
     """The link back within this long: resume the search; later: land when it is back."""
     land_timeout_s: float = 60.0
     """Wait this long for a landing or a return to finish."""
+    secure_timeout_s: float = 90.0
+    """A flight that ended with the vehicle armed: land and disarm it within this long."""
+    secure_attempts: int = 4
+    """... in at most this many commands (land or disarm), each retried by the backend."""
+    disarm_wait_s: float = 2.0
+    """After a landing: wait this long for the autopilot's own disarm before commanding one."""
     mqtt_flush_s: float = 5.0
     """At the end, wait this long for queued events to reach the broker."""

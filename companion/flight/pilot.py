@@ -12,6 +12,7 @@ import math
 import time
 from typing import Literal
 
+from companion.flight.intervention import InterventionWatch
 from companion.flight.link import Link, LinkError
 from companion.flight.motion import MoveMonitor
 from companion.flight.options import FlightOptions
@@ -37,6 +38,8 @@ class Pilot:
         """Every position seen during the moves, plan frame (for the trajectory plot)."""
         self.arrival_boot_s: float | None = None
         """The last arrival on the autopilot's clock (time_boot_ms, s)."""
+        self.watch = InterventionWatch(link)
+        """Someone else disarming the vehicle or changing its mode (checked by `fly_to`)."""
 
     async def take_off(self) -> None:
         """Health, arming, the climb, then position control at the nearest cell centre."""
@@ -53,6 +56,7 @@ class Pilot:
         n, e = self.nearest_centre_ned()
         await self._link.start_position_control(n, e, -self._opt.altitude_m, self.yaw_now(),
                                                 self._opt.prepare_timeout_s)
+        self.watch.expect_position_control()
 
     async def hold(self) -> None:
         """Hold at the nearest cell centre (the setpoint only; no wait for it)."""
@@ -82,17 +86,21 @@ class Pilot:
     async def fly_to(self, north_m: float, east_m: float, yaw_deg: float, *, purpose: str,
                      sent: bool = False) -> Verdict:
         """Fly to a setpoint (already sent with `sent`); "blocked" when the vehicle stopped
-        short of it. `LinkError` when neither happens within `move_timeout_s`."""
+        short of it. `LinkError` when neither happens within `move_timeout_s`;
+        `OutsideIntervention` when someone else disarms the vehicle or changes its mode."""
         o = self._opt
         if not sent:
             await self._link.move_to(north_m, east_m, -o.altitude_m, yaw_deg)
         deadline = time.monotonic() + o.move_timeout_s
         judge = MoveMonitor(north_m, east_m, yaw_deg, arrival_tol_m=o.arrival_tol_m,
-                            yaw_tol_deg=o.yaw_tol_deg)
+                            settled_tol_m=o.settled_tol_m, yaw_tol_deg=o.yaw_tol_deg)
         grid = self._grid
         late = LinkError(purpose, f"no arrival at N {north_m:.2f} E {east_m:.2f} within "
                                   f"{o.move_timeout_s:g} s")
         while True:
+            intervention = self.watch.check()
+            if intervention is not None:
+                raise intervention
             remaining = deadline - time.monotonic()
             if remaining <= 0:
                 raise late
@@ -102,6 +110,9 @@ class Pilot:
                 # No position at all until the deadline (a vehicle that landed on its own,
                 # say): the same failure as no arrival, not an internal error.
                 raise late from None
+            intervention = self.watch.check()
+            if intervention is not None:
+                raise intervention
             self.trace_xy.append(grid.plan_of_ned(p.north_m, p.east_m))
             verdict = judge.update(p, self._link.state.yaw_deg)
             if verdict == "arrived":

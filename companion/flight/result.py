@@ -47,6 +47,11 @@ class FlightResult:
     """Malformed RSS samples dropped during the flight."""
     commands_dropped: int = 0
     """Operator messages on the cmd topic that were not a command, dropped."""
+    vehicle_secured: bool | None = None
+    """The autopilot's heartbeat showed the vehicle disarmed at the end (landed first if it
+    was in the air); False: it could not be; None: no autopilot was ever heard."""
+    secure_attempts: int = 0
+    """Land and disarm commands sent after the flight had ended with the vehicle armed."""
     flight_log: str | None = None
     tlog: str | None = None
     plot: str | None = None

@@ -92,7 +92,8 @@ class Flight:
         self.pilot = Pilot(link=link, grid=grid, options=options, recorder=self.recorder,
                            logger=logger)
         self.finishers = Finishers(link=link, recorder=self.recorder,
-                                   commands=reporter.commands, options=options, logger=logger)
+                                   commands=reporter.commands, options=options, logger=logger,
+                                   watch=self.pilot.watch)
         self.rss_failsafe = RssFailsafe(rss=rss, pilot=self.pilot, finishers=self.finishers,
                                         recorder=self.recorder, tally=self.tally,
                                         options=options, logger=logger)
@@ -128,21 +129,13 @@ class Flight:
         return self.pilot.trace_xy
 
     async def run(self) -> FlightResult:
+        """Fly to the end, whatever happens: the result says how it went. However it ended,
+        the vehicle is left landed and disarmed while its autopilot still answers
+        (`FlightResult.vehicle_secured`)."""
         telemetry = asyncio.create_task(self.recorder.telemetry(), name="telemetry")
         try:
-            result = await self._run()
-        except LinkError as exc:
-            self.log.error("flight failed: %s", exc)
-            self.recorder.event("failsafe", reason="link_error", detail=str(exc))
-            result = self.tally.result("failed", str(exc))
-        except Exception as exc:  # a bug must not leave the vehicle flying without a plan
-            self.log.exception("flight failed on an internal error; landing")
-            self.recorder.event("failsafe", reason="internal_error", action="land",
-                                detail=f"{type(exc).__name__}: {exc}")
-            with contextlib.suppress(Exception):
-                await asyncio.wait_for(self.link.land(), 5.0)
-            result = self.tally.result("failed",
-                                       f"internal error: {type(exc).__name__}: {exc}")
+            result = await self._run_guarded()
+            result.vehicle_secured = await self._secure(result)
         finally:
             telemetry.cancel()
             with contextlib.suppress(asyncio.CancelledError):
@@ -161,6 +154,50 @@ class Flight:
         self.recorder.record("end", **result.summary())
         self.recorder.close()
         return result
+
+    async def _run_guarded(self) -> FlightResult:
+        """The flight; a link error or a bug ends it as failed (the vehicle is secured after)."""
+        try:
+            return await self._run()
+        except LinkError as exc:
+            self.log.error("flight failed: %s", exc)
+            self.recorder.event("failsafe", reason="link_error", detail=str(exc))
+            return self.tally.result("failed", str(exc))
+        except Exception as exc:  # a bug must not leave the vehicle flying without a plan
+            self.log.exception("flight failed on an internal error")
+            self.recorder.event("failsafe", reason="internal_error",
+                                detail=f"{type(exc).__name__}: {exc}")
+            return self.tally.result("failed", f"internal error: {type(exc).__name__}: {exc}")
+
+    async def _secure(self, result: FlightResult) -> bool | None:
+        """Land and disarm a vehicle the flight left armed; None: no autopilot was ever
+        heard (nothing to secure)."""
+        link, fin = self.link, self.finishers
+        if link.state.heartbeat_mono is None:
+            return None
+        if not link.state.armed and link.heartbeat_age_s() < self.opt.link_timeout_s:
+            return True
+        commanded = fin.landed and link.on_ground()
+        if not commanded:
+            # The flight ended other than by a landing it commanded: a failure, a refusal.
+            self.log.warning("the flight ended (%s: %s) with the vehicle armed: landing and "
+                             "disarming it", result.outcome, result.reason)
+            self.recorder.event("failsafe", reason="ended_armed", action="land_and_disarm",
+                                outcome=result.outcome, detail=result.reason)
+            result.failsafes.append("ended_armed")
+        try:
+            problem = await fin.secure()
+        except Exception as exc:  # noqa: BLE001 - report it; the vehicle is what matters
+            self.log.exception("securing the vehicle failed")
+            problem = f"internal error: {type(exc).__name__}: {exc}"
+        result.secure_attempts = fin.secure_attempts
+        if problem is None:
+            if self.recorder.state != "landed":
+                self.recorder.set_state("landed")
+            return True
+        self.log.error("the vehicle could not be landed and disarmed: %s", problem)
+        self.recorder.event("failsafe", reason="vehicle_not_secured", detail=problem)
+        return False
 
     async def _run(self) -> FlightResult:
         self.recorder.set_state("connecting")

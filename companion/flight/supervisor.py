@@ -13,7 +13,10 @@ round at once. Then:
   flight ends as the operator said;
 - the link lost: stop putting setpoints on the wire and wait for the link to come back; back
   within `link_resume_s`: resume (re-arming and taking off again if the autopilot restarted on
-  the ground) with a new round; later: give the search up and land when it can.
+  the ground) with a new round; later: give the search up and land when it can;
+- someone else disarmed the vehicle or changed its mode (`intervention.py`): the search ends
+  under that failsafe's name (`disarmed_by_other`, `mode_changed`); the flight then secures the
+  vehicle (runner.py).
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ import logging
 from typing import Literal, Protocol
 
 from companion.flight.finishers import Finishers
+from companion.flight.intervention import OutsideIntervention
 from companion.flight.link import Link
 from companion.flight.mqtt import Command
 from companion.flight.options import FlightOptions
@@ -45,7 +49,8 @@ class RestartableSearch(Protocol):
 _RECANCEL_S = 0.05
 """How soon a search that went on after being cancelled is cancelled again."""
 
-_Interrupt = tuple[Literal["operator"], Command] | tuple[Literal["link_lost"], None]
+_Interrupt = (tuple[Literal["operator"], Command] | tuple[Literal["link_lost"], None]
+              | tuple[Literal["intervention"], OutsideIntervention])
 
 
 class Supervisor:
@@ -72,9 +77,10 @@ class Supervisor:
             outcome = await self._round()
             if isinstance(outcome, FlightResult):
                 return outcome
-            kind, cmd = outcome
-            if kind == "operator" and cmd is not None:
-                return await self._operator(cmd)
+            if outcome[0] == "operator":
+                return await self._operator(outcome[1])
+            if outcome[0] == "intervention":
+                return self._intervention(outcome[1])
             result = await self._link_lost()
             if result is not None:
                 return result
@@ -86,9 +92,10 @@ class Supervisor:
                 search = tg.create_task(self._search.run(), name="search")
                 command = tg.create_task(self._commands.get(), name="command")
                 watchdog = tg.create_task(self._link_watchdog(), name="link-watchdog")
-                done, _ = await asyncio.wait({search, command, watchdog},
+                outside = tg.create_task(self._intervention_watchdog(), name="intervention")
+                done, _ = await asyncio.wait({search, command, watchdog, outside},
                                              return_when=asyncio.FIRST_COMPLETED)
-                for task in (command, watchdog):
+                for task in (command, watchdog, outside):
                     if not task.done():
                         task.cancel()
                 interrupted = search not in done and not self._finishers.finishing
@@ -97,15 +104,43 @@ class Supervisor:
                 elif search not in done and command in done:
                     self._commands.put_nowait(command.result())
         except BaseExceptionGroup as group:
-            # Only the search can fail (the watchers wait, nothing more): raise its error.
+            # Only the search can fail (the watchers wait, nothing more): raise its error,
+            # unless it is someone else flying the vehicle, which the pilot noticed first.
             if len(group.exceptions) == 1:
-                raise group.exceptions[0] from None
+                exc = group.exceptions[0]
+                if isinstance(exc, OutsideIntervention):
+                    return ("intervention", exc)
+                raise exc from None
             raise
         if not interrupted:
             return search.result()
         if command.done() and not command.cancelled():
             return ("operator", command.result())
+        if outside.done() and not outside.cancelled():
+            return ("intervention", outside.result())
         return ("link_lost", None)
+
+    async def _intervention_watchdog(self) -> OutsideIntervention:
+        """Returns when the heartbeat shows a disarm or a mode the companion did not ask for
+        (while no finisher has begun: a landing changes the mode on purpose)."""
+        watch = self._pilot.watch
+        while True:
+            found = watch.check()
+            if found is not None and not self._finishers.finishing:
+                return found
+            await asyncio.sleep(0.05)
+
+    def _intervention(self, exc: OutsideIntervention) -> FlightResult:
+        """Someone else flies the vehicle now: the search ends under the failsafe's name."""
+        self._pilot.watch.stop()
+        self._finishers.begin()
+        self._log.error("%s: %s; the search ends", exc.reason, exc.detail)
+        self._tally.failsafes.append(exc.reason)
+        self._recorder.event("failsafe", reason=exc.reason, action="end_search",
+                             detail=exc.detail, steps=self._tally.progress.steps)
+        self._recorder.set_state("failsafe")
+        what = "disarmed" if exc.reason == "disarmed_by_other" else "mode changed"
+        return self._tally.result("aborted", f"{what} by someone else ({exc.detail})")
 
     async def _link_watchdog(self) -> None:
         """Returns when no heartbeat has come for `link_timeout_s` (wall clock)."""
@@ -125,6 +160,7 @@ class Supervisor:
         """Wait for the link; None: it is back and the search resumes."""
         o, link, rec = self._opt, self._link, self._recorder
         link.pause_setpoints(True)
+        self._pilot.watch.stop()  # the heartbeat is what is missing
         held_before = link.wire.dropped_setpoints
         self._tally.failsafes.append("link_lost")
         self._log.error("autopilot link lost (no heartbeat for %.1f s): setpoints stopped, "
@@ -157,6 +193,8 @@ class Supervisor:
             await self._pilot.take_off()
         elif not link.position_control_active():
             await self._pilot.start_position_control()
+        else:
+            self._pilot.watch.expect_position_control()
         rec.event("failsafe", reason="link_restored", action="resume", restarted=restarted,
                   setpoints_held=held, steps=self._tally.progress.steps)
         rec.set_state("searching")
