@@ -87,6 +87,10 @@ def configure(parser: argparse.ArgumentParser) -> None:
                    help="link back within this long: resume, else land when back")
     f.add_argument("--hover-s", type=float, default=d.hover_s,
                    help="on-found hover: hover this long, then land")
+    f.add_argument("--move-timeout-s", type=float, default=d.move_timeout_s,
+                   help="a move that neither arrives nor stops this long fails the flight")
+    f.add_argument("--prepare-timeout-s", type=float, default=d.prepare_timeout_s,
+                   help="health, arming, the climb and the switch to position control, each")
     parser.add_argument("-v", "--verbose", action="store_true",
                         help="DEBUG logging for this project's loggers (libraries stay at INFO)")
     add_zenoh_args(parser)
@@ -106,11 +110,12 @@ def _options(args: argparse.Namespace, mission: FlightMission | None) -> FlightO
         seed=args.seed, connect_timeout_s=args.connect_timeout_s,
         rss_timeout_s=args.rss_timeout_s, rss_land_s=args.rss_land_s,
         link_timeout_s=args.link_timeout_s, link_resume_s=args.link_resume_s,
-        hover_s=args.hover_s)
+        hover_s=args.hover_s, move_timeout_s=args.move_timeout_s,
+        prepare_timeout_s=args.prepare_timeout_s)
     checks = [("--altitude-m", o.altitude_m > 0), ("--max-steps", o.max_steps > 0),
               ("--samples", o.samples_per_step > 0)]
     for name in ("connect_timeout_s", "rss_timeout_s", "rss_land_s", "link_timeout_s",
-                 "link_resume_s"):
+                 "link_resume_s", "move_timeout_s", "prepare_timeout_s"):
         checks.append(("--" + name.replace("_", "-"), getattr(o, name) > 0))
     for flag, ok in checks:
         if not ok:

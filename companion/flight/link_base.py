@@ -93,6 +93,22 @@ class Link(abc.ABC):
             raise LinkError("telemetry", "position vanished")
         return p
 
+    async def wait_sane_position(self, timeout_s: float) -> Position:
+        """A believed LOCAL_POSITION_NED (finite, no jump: `TelemetryGate`) younger than a
+        second: what arming needs. `LinkError` naming what was refused otherwise."""
+        def fresh() -> bool:
+            p = self.wire.state.position
+            return p is not None and time.monotonic() - p.mono < _STALE_POSITION_S
+        try:
+            await self.wire.wait_for(fresh, timeout_s, "a sane local position")
+        except TimeoutError as exc:
+            refused = dict(self.wire.gate.refused)
+            raise LinkError("health", f"{exc}; refused so far: {refused or 'none'}") from None
+        p = self.wire.state.position
+        if p is None:
+            raise LinkError("health", "position vanished")
+        return p
+
     async def wait_altitude(self, altitude_m: float, timeout_s: float,
                             tolerance_m: float = 0.1) -> None:
         def up() -> bool:

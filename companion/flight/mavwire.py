@@ -29,6 +29,7 @@ from typing import Any, Literal
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from companion.flight.telemetry_gate import PositionFix, TelemetryGate
 from companion.flight.wire_socket import LinkSocket
 from sar_common.mav.ids import MavAutopilot, MsgId
 from sar_common.mav.links import LinkUrl
@@ -162,6 +163,8 @@ class Wire:
             self.mav.signing.secret_key = signing.secret
             self.mav.signing.sign_outgoing = True
         self._waiters: list[tuple[Callable[[], bool], asyncio.Future[None]]] = []
+        self.gate = TelemetryGate()
+        """What of the vehicle's telemetry is believed; `gate.refused` counts the rest."""
         self.sent = 0
         self.dropped_setpoints = 0
 
@@ -222,15 +225,23 @@ class Wire:
         if kind == "HEARTBEAT":
             if msg.type in _IGNORED_TYPES or msg.autopilot == mavlink.MAV_AUTOPILOT_INVALID:
                 return
+            if not self.gate.autopilot(msg.autopilot):
+                return
             st.heartbeat_mono = now
             st.autopilot = msg.autopilot
             st.armed = bool(msg.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
             st.custom_mode = msg.custom_mode
             st.system_status = msg.system_status
         elif kind == "LOCAL_POSITION_NED":
-            st.position = Position(now, msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz,
-                                   msg.time_boot_ms / 1000.0)
+            fix = PositionFix(msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz,
+                              msg.time_boot_ms / 1000.0)
+            if not self.gate.position(fix):
+                return
+            st.position = Position(now, fix.north_m, fix.east_m, fix.down_m, fix.vn_mps,
+                                   fix.ve_mps, fix.vd_mps, fix.boot_s)
         elif kind == "ATTITUDE":
+            if not self.gate.yaw(msg.yaw):
+                return
             st.yaw_deg = math.degrees(msg.yaw) % 360.0
         elif kind == "EXTENDED_SYS_STATE":
             st.landed_state = msg.landed_state

@@ -51,7 +51,7 @@ class FlightOptions:
     """A flight that ended with the vehicle armed: land and disarm it within this long."""
     secure_attempts: int = 4
     """... in at most this many commands (land or disarm), each retried by the backend."""
-    disarm_wait_s: float = 2.0
+    disarm_wait_s: float = 1.0
     """After a landing: wait this long for the autopilot's own disarm before commanding one."""
     mqtt_flush_s: float = 5.0
     """At the end, wait this long for queued events to reach the broker."""

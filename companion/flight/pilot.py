@@ -45,6 +45,7 @@ class Pilot:
         """Health, arming, the climb, then position control at the nearest cell centre."""
         o = self._opt
         await self._link.wait_healthy(o.prepare_timeout_s)
+        await self._link.wait_sane_position(o.prepare_timeout_s)  # never arm without one
         await self._link.arm_and_takeoff(o.altitude_m, o.prepare_timeout_s)
         self._recorder.set_state("armed")
         await self.start_position_control()

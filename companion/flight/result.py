@@ -47,6 +47,10 @@ class FlightResult:
     """Malformed RSS samples dropped during the flight."""
     commands_dropped: int = 0
     """Operator messages on the cmd topic that were not a command, dropped."""
+    telemetry_refused: dict[str, int] = field(default_factory=dict)
+    """The vehicle's telemetry refused where it entered, by reason (`TelemetryGate`:
+    heartbeat_unknown_autopilot, position_not_finite, position_out_of_range, position_jump,
+    attitude_not_finite)."""
     vehicle_secured: bool | None = None
     """The autopilot's heartbeat showed the vehicle disarmed at the end (landed first if it
     was in the air); False: it could not be; None: no autopilot was ever heard."""

@@ -147,6 +147,7 @@ class Flight:
         result.events_undelivered = self.reporter.pending_events
         result.rss_dropped = self.rss.dropped
         result.commands_dropped = self.reporter.dropped_commands
+        result.telemetry_refused = dict(self.link.wire.gate.refused)
         log_path = self.recorder.log_path
         result.flight_log = None if log_path is None else str(log_path)
         tlog = self.link.wire.tlog_path
@@ -161,7 +162,8 @@ class Flight:
             return await self._run()
         except LinkError as exc:
             self.log.error("flight failed: %s", exc)
-            self.recorder.event("failsafe", reason="link_error", detail=str(exc))
+            self.recorder.event("failsafe", reason="link_error", step=exc.step,
+                                detail=str(exc))
             return self.tally.result("failed", str(exc))
         except Exception as exc:  # a bug must not leave the vehicle flying without a plan
             self.log.exception("flight failed on an internal error")

@@ -22,7 +22,7 @@ import aiomqtt
 from testkit import PY, REPO, console_script, free_port, wait_until
 
 __all__ = ["FLY_NO_RF_WORLD", "FP1", "FP2", "MOSQUITTO", "FlightStack", "Mosquitto",
-           "MqttRecorder", "Proc", "mosquitto", "read_flight_log"]
+           "MqttRecorder", "Proc", "VehicleObserver", "mosquitto", "read_flight_log"]
 
 MOSQUITTO = shutil.which("mosquitto") or "/usr/sbin/mosquitto"
 FP1 = REPO / "missions" / "floorplan1.yaml"
@@ -346,3 +346,103 @@ class FlightStack:
         except OSError:
             summary = {}
         return code, summary
+
+
+# -- the autopilot as a ground station sees it ---------------------------------------------------
+
+class VehicleObserver:
+    """A ground station (sysid 255) on a link of the autopilot's own (`--link udpin://...`),
+    in a thread: the autopilot's state as its HEARTBEAT and EXTENDED_SYS_STATE say it, and a
+    way to command it as someone other than the companion.
+
+    `wait_fresh(after)` waits for a heartbeat and a landed state both received after a
+    monotonic time, so a test reads what the autopilot says now, not what it said earlier.
+    """
+
+    def __init__(self, port: int) -> None:
+        import threading
+        import time
+
+        from pymavlink.dialects.v20 import ardupilotmega as mav2
+
+        self._mav2 = mav2
+        self._time = time
+        self.port = port
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.settimeout(0.1)
+        self.mav = mav2.MAVLink(None, 255, 190)
+        self._parser = mav2.MAVLink(None)
+        self._parser.robust_parsing = True
+        self.armed: bool | None = None
+        self.custom_mode: int | None = None
+        self.landed_state: int | None = None
+        self.altitude_m: float | None = None
+        self.altitude_mono = 0.0
+        self.heartbeat_mono = 0.0
+        self.landed_mono = 0.0
+        self.acks: list[tuple[int, int]] = []
+        self.exited_mono = 0.0
+        """Set by the test: when the companion exited."""
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+
+    def __enter__(self) -> VehicleObserver:
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        self._thread.join(5)
+        self.sock.close()
+
+    def send(self, msg: Any) -> None:
+        self.sock.sendto(bytes(msg.pack(self.mav)), ("127.0.0.1", self.port))
+
+    def command(self, command: int, *params: float) -> None:
+        p = [*params, *[0.0] * (7 - len(params))]
+        self.send(self._mav2.MAVLink_command_long_message(1, 1, command, 0, *p))
+
+    def _run(self) -> None:
+        m = self._mav2
+        last_hb = 0.0
+        while not self._stop.is_set():
+            now = self._time.monotonic()
+            if now - last_hb > 0.3:
+                last_hb = now
+                with contextlib.suppress(OSError):
+                    self.send(m.MAVLink_heartbeat_message(6, 8, 0, 0, 4, 3))
+                    # ArduPilot streams nothing on a new link until asked.
+                    for msg_id in (245, 32):  # EXTENDED_SYS_STATE, LOCAL_POSITION_NED
+                        self.command(511, msg_id, 100_000)
+            try:
+                data = self.sock.recv(65535)
+            except (TimeoutError, OSError):
+                continue
+            for msg in self._parser.parse_buffer(data) or []:
+                self._handle(msg)
+
+    def _handle(self, msg: Any) -> None:
+        if msg.get_srcSystem() != 1 or msg.get_srcComponent() != 1:
+            return
+        now = self._time.monotonic()
+        kind = msg.get_type()
+        if kind == "HEARTBEAT":
+            self.armed = bool(msg.base_mode & 128)
+            self.custom_mode = msg.custom_mode
+            self.heartbeat_mono = now
+        elif kind == "EXTENDED_SYS_STATE":
+            self.landed_state = msg.landed_state
+            self.landed_mono = now
+        elif kind == "LOCAL_POSITION_NED":
+            self.altitude_m = -msg.z
+            self.altitude_mono = now
+        elif kind == "COMMAND_ACK" and msg.target_system == 255:
+            self.acks.append((msg.command, msg.result))
+
+    def wait_fresh(self, after_mono: float, timeout_s: float = 10.0) -> None:
+        wait_until(lambda: self.heartbeat_mono > after_mono and self.landed_mono > after_mono,
+                   timeout_s, "a heartbeat and EXTENDED_SYS_STATE from the autopilot")
+
+    @property
+    def landed_and_disarmed(self) -> bool:
+        return self.armed is False and self.landed_state == 1  # MAV_LANDED_STATE_ON_GROUND

@@ -7,7 +7,8 @@ itself off that path) and declares found there. With
 `ORACLE_BUMP=1` it first tries, once, a move the plan forbids (into a wall) at the first cell of
 its path that has one, and expects to be told `blocked=True` at the same cell. Every observation
 and choice of the last search (since the last reset) goes to the JSON-lines file `ORACLE_LOG`,
-if set, so a test can compare what the searcher decided with what was flown.
+if set, so a test can compare what the searcher decided with what was flown. With
+`ORACLE_CRASH_AT=N` its N-th decision raises `RuntimeError` (a bug in a searcher).
 """
 
 from __future__ import annotations
@@ -61,8 +62,10 @@ class OracleSearcher:
     name = "oracle"
 
     def __init__(self, *, plan: KnownPlan, target_xy: tuple[float, float], bump: bool,
-                 log: Path | None) -> None:
+                 log: Path | None, crash_at: int = 0) -> None:
         self._plan = plan
+        self._crash_at = crash_at
+        self._decisions = 0
         self._target = plan.cell_of(*target_xy)
         self._bump = bump
         self._log = log
@@ -74,6 +77,7 @@ class OracleSearcher:
     def reset(self, cell: int, heading_deg: float, rng: np.random.Generator) -> None:
         self._path = planned_path(self._plan, cell, self._target)
         self._i = 0
+        self._decisions = 0
         self._bump_at = bump_at(self._plan, self._path) if self._bump else None
         if self._log is not None:
             self._log.write_text("")  # a reset begins a search: the log holds the last one
@@ -81,6 +85,9 @@ class OracleSearcher:
                      "path": [list(p) for p in self._path], "bump_at": self._bump_at})
 
     def decide(self, obs: Observed) -> Choice:
+        self._decisions += 1
+        if self._decisions == self._crash_at:
+            raise RuntimeError(f"oracle: crash at decision {self._decisions}, as asked")
         choice = self._choose(obs)
         self._write({"obs": {"cell": obs.cell, "heading_deg": obs.heading_deg,
                              "rss_dbm": obs.rss_dbm, "blocked": obs.blocked},
@@ -124,4 +131,5 @@ def make(mission: Mission) -> OracleSearcher:
     log = os.environ.get("ORACLE_LOG")
     return OracleSearcher(plan=KnownPlan.of(mission), target_xy=(x, y),
                           bump=os.environ.get("ORACLE_BUMP") == "1",
-                          log=Path(log) if log else None)
+                          log=Path(log) if log else None,
+                          crash_at=int(os.environ.get("ORACLE_CRASH_AT", "0")))
