@@ -6,6 +6,10 @@ dropped from it after the broker acknowledged them (QoS 1), so a broker outage l
 they go out, in order, when the broker is back (at least once; each event carries an `id` so a
 subscriber can drop a duplicate). Only the latest status is kept (it is retained anyway);
 telemetry is QoS 0 and is not kept while the broker is away.
+
+Operator commands count only when given during the flight: a retained message on the cmd topic
+(left on the broker, perhaps by an earlier flight's operator) and a JSON command whose `t`
+(Unix seconds) is older than the flight are ignored and counted (`ignored_commands`).
 """
 
 from __future__ import annotations
@@ -15,6 +19,7 @@ import collections
 import contextlib
 import json
 import logging
+import math
 import random
 import ssl
 import time
@@ -24,7 +29,11 @@ from urllib.parse import urlsplit
 
 import aiomqtt
 
-__all__ = ["COMMANDS", "BrokerUrl", "Command", "Reporter", "parse_command", "topics"]
+__all__ = ["COMMANDS", "BrokerUrl", "Command", "Reporter", "command_time", "parse_command",
+           "topics"]
+
+COMMAND_CLOCK_SKEW_S = 2.0
+"""A command stamped up to this long before the flight began still counts (clock skew)."""
 
 Command = Literal["abort", "land", "rtl"]
 COMMANDS: tuple[Command, ...] = ("abort", "land", "rtl")
@@ -93,6 +102,22 @@ def parse_command(payload: bytes) -> Command:
     raise ValueError(f"unknown command {text[:60]!r} (expected one of {', '.join(COMMANDS)})")
 
 
+def command_time(payload: bytes) -> float | None:
+    """The `t` (Unix seconds) of a JSON command, None if it has none (plain text, no `t`)."""
+    try:
+        body = json.loads(payload)
+    except (ValueError, RecursionError):
+        return None
+    t = body.get("t") if isinstance(body, dict) else None
+    if isinstance(t, bool) or not isinstance(t, int | float):
+        return None
+    try:
+        value = float(t)
+    except OverflowError:
+        return None
+    return value if math.isfinite(value) else None
+
+
 @dataclass
 class _Outgoing:
     topic: str
@@ -138,8 +163,13 @@ class Reporter:
         self._task: asyncio.Task[None] | None = None
         self.connected = False
         self.commands: asyncio.Queue[Command] = asyncio.Queue()
+        self.started_wall = time.time()
+        """When this flight's reporter was made (Unix s): older commands are ignored."""
         self.delivered_events = 0
         self.dropped_commands = 0
+        self.ignored_commands: collections.Counter[str] = collections.Counter()
+        """Commands not obeyed because they were not given during this flight, by reason:
+        `retained` (left on the broker), `older_than_flight` (a JSON `t` before it began)."""
         self.failed_connects = 0
         """Connections to the broker that failed or broke."""
 
@@ -274,8 +304,22 @@ class Reporter:
                 self.dropped_commands += 1
                 self._log.warning("dropped garbage on %s: %s", message.topic, exc)
                 continue
+            stale = self._stale(message.retain, payload)
+            if stale is not None:
+                self.ignored_commands[stale] += 1
+                self._log.warning("operator command %r ignored: %s", cmd, stale.replace("_", " "))
+                continue
             self._log.warning("operator command %r received", cmd)
             self.commands.put_nowait(cmd)
+
+    def _stale(self, retained: bool, payload: bytes) -> str | None:
+        """Why a command was not given during this flight (None: it was)."""
+        if retained:
+            return "retained"
+        t = command_time(payload)
+        if t is not None and t < self.started_wall - COMMAND_CLOCK_SKEW_S:
+            return "older_than_flight"
+        return None
 
 
 def _dump(body: dict[str, Any]) -> bytes:

@@ -47,6 +47,9 @@ class FlightResult:
     """Malformed RSS samples dropped during the flight."""
     commands_dropped: int = 0
     """Operator messages on the cmd topic that were not a command, dropped."""
+    commands_ignored: dict[str, int] = field(default_factory=dict)
+    """Commands not given during this flight, ignored, by reason (`retained`,
+    `older_than_flight`)."""
     telemetry_refused: dict[str, int] = field(default_factory=dict)
     """The vehicle's telemetry refused where it entered, by reason (`TelemetryGate`:
     heartbeat_unknown_autopilot, position_not_finite, position_out_of_range, position_jump,

@@ -147,6 +147,7 @@ class Flight:
         result.events_undelivered = self.reporter.pending_events
         result.rss_dropped = self.rss.dropped
         result.commands_dropped = self.reporter.dropped_commands
+        result.commands_ignored = dict(self.reporter.ignored_commands)
         result.telemetry_refused = dict(self.link.wire.gate.refused)
         log_path = self.recorder.log_path
         result.flight_log = None if log_path is None else str(log_path)

@@ -206,10 +206,13 @@ class FlightStack:
                  backend: str, speed: float = 20.0, fly_args: tuple[str, ...] = (),
                  uav: str | None = None, ap_args: tuple[str, ...] = (),
                  signing_key: Path | None = None, rf_args: tuple[str, ...] = (),
-                 fly_env: dict[str, str] | None = None) -> None:
+                 fly_env: dict[str, str] | None = None,
+                 before_fly: Any = None) -> None:
         """`policy` None: `fly_args` name a searcher (`--searcher ...`), and companion fly runs
         with rf_world importable (a searcher knows the plan); `fly_env` is added to its
-        environment, `rf_args` to rf-world serve's command line (`--victim X,Y`)."""
+        environment, `rf_args` to rf-world serve's command line (`--victim X,Y`);
+        `before_fly(stack)` runs once the broker, rf-world and the autopilot are up, before
+        companion fly starts."""
         import uuid
         self.tmp = tmp
         self.mission = mission
@@ -221,6 +224,7 @@ class FlightStack:
         self.ap_args = list(ap_args)
         self.rf_args = list(rf_args)
         self.fly_env = fly_env
+        self.before_fly = before_fly
         self.signing = ["--signing-key", str(signing_key)] if signing_key else []
         self.uav = uav or f"u{uuid.uuid4().hex[:6]}"
         self.z_rf = free_port()
@@ -282,6 +286,8 @@ class FlightStack:
         wait_until(lambda: "rf-world" in self.watcher.alive, 60, "rf-world's token")
         self.start_ap()
         wait_until(lambda: "fake-autopilot" in self.watcher.alive, 30, "the autopilot's token")
+        if self.before_fly is not None:
+            self.before_fly(self)
         self.fly = Proc(self.fly_cmd(), self._log("fly"), env=self.fly_env)
         return self
 

@@ -100,3 +100,27 @@ async def test_broker_outage_loses_no_event() -> None:
         assert sorted(dict.fromkeys(first_seen)) == list(dict.fromkeys(first_seen))
     finally:
         broker.stop()
+
+
+async def test_retained_and_old_commands_are_ignored() -> None:
+    """A retained `abort` left on the broker, and a command stamped before the flight, are not
+    obeyed; a command given during the flight is."""
+    import time
+
+    uav = f"t{uuid.uuid4().hex[:6]}"
+    topic = f"sar/{uav}/cmd"
+    with mosquitto() as broker:
+        async with aiomqtt.Client("127.0.0.1", broker.port) as ground:
+            await ground.publish(topic, b"abort", qos=1, retain=True)
+        async with Reporter(url=BrokerUrl.parse(broker.url), uav=uav, logger=LOG) as rep:
+            await wait_until_async(lambda: rep.ignored_commands["retained"] == 1, 10,
+                                   "the retained abort, ignored")
+            async with aiomqtt.Client("127.0.0.1", broker.port) as ground:
+                old = json.dumps({"cmd": "abort", "t": time.time() - 3600}).encode()
+                await ground.publish(topic, old, qos=1)
+                await ground.publish(topic, json.dumps({"cmd": "rtl", "t": time.time()}).encode(),
+                                     qos=1)
+                await ground.publish(topic, b"land", qos=1)
+            got = [await asyncio.wait_for(rep.commands.get(), 5) for _ in range(2)]
+            assert got == ["rtl", "land"] and rep.commands.empty()
+            assert dict(rep.ignored_commands) == {"retained": 1, "older_than_flight": 1}

@@ -10,11 +10,14 @@ bit and EXTENDED_SYS_STATE after the companion has exited.
 
 from __future__ import annotations
 
+import asyncio
 import os
 import socket
 import time
 from pathlib import Path
+from typing import Any
 
+import aiomqtt
 import pytest
 from flight_support import FP2, FlightStack, VehicleObserver
 from testkit import free_port
@@ -39,9 +42,17 @@ def oracle_env(**extra: str) -> dict[str, str]:
             "ORACLE_VICTIM": VICTIM, **extra}
 
 
+def retained_abort(stack: FlightStack) -> None:
+    """An `abort` left retained on the broker before the flight (an earlier operator's)."""
+    async def go() -> None:
+        async with aiomqtt.Client("127.0.0.1", stack.broker.port) as ground:
+            await ground.publish(f"sar/{stack.uav}/cmd", b"abort", qos=1, retain=True)
+    asyncio.run(go())
+
+
 def fly_and_observe(tmp: Path, backend: str, personality: str, *, faults: tuple[str, ...],
-                    fly_args: tuple[str, ...] = (), env: dict[str, str] | None = None
-                    ) -> tuple[FlightStack, dict, VehicleObserver]:
+                    fly_args: tuple[str, ...] = (), env: dict[str, str] | None = None,
+                    before_fly: Any = None) -> tuple[FlightStack, dict, VehicleObserver]:
     """Fly the oracle searcher on floorplan2 under `faults`; once companion fly has exited,
     the autopilot's own word on whether it is landed and disarmed."""
     obs_port = free_port(socket.SOCK_DGRAM)
@@ -49,7 +60,7 @@ def fly_and_observe(tmp: Path, backend: str, personality: str, *, faults: tuple[
             tmp, mission=FP2, policy=None, personality=personality, backend=backend,
             speed=20, ap_args=("--link", f"udpin://127.0.0.1:{obs_port}", *ALONE, *faults),
             fly_args=("--searcher", "oracle_searcher:make", *fly_args),
-            fly_env=oracle_env(**(env or {}))) as stack:
+            fly_env=oracle_env(**(env or {})), before_fly=before_fly) as stack:
         code, summary = stack.result(120)
         obs.exited_mono = time.monotonic()
         obs.wait_fresh(obs.exited_mono)
@@ -72,12 +83,14 @@ def assert_secured(stack: FlightStack, summary: dict, obs: VehicleObserver) -> N
 @pytest.mark.parametrize(("backend", "personality"), matrix(0))
 def test_search_failure_lands_and_disarms_through_refusals(tmp_path: Path, backend: str,
                                                            personality: str) -> None:
-    """The step budget spent: the search lands; the first two NAV_LANDs
-    is refused, and retried."""
+    """The step budget spent: the search lands; the first two NAV_LANDs are refused, and
+    retried. A retained `abort` on the broker from before the flight is not obeyed."""
     stack, summary, obs = fly_and_observe(
         tmp_path, backend, personality,
-        faults=("--fault-refuse", "21:2"), fly_args=("--max-steps", "2"))
+        faults=("--fault-refuse", "21:2"), fly_args=("--max-steps", "2"),
+        before_fly=retained_abort)
     assert summary["outcome"] == "not_found" and summary["steps"] == 2
+    assert summary["commands_ignored"] == {"retained": 1}
     assert "ended_armed" not in summary["failsafes"]
     assert_secured(stack, summary, obs)
 
@@ -139,4 +152,47 @@ def test_internal_error_lands_and_disarms(tmp_path: Path, backend: str,
     assert summary["outcome"] == "failed" and "ended_armed" in summary["failsafes"]
     assert [r["event"] for r in stack.records("event", reason="internal_error")] == ["failsafe"]
     assert summary["steps"] == 1
+    assert_secured(stack, summary, obs)
+
+
+# -- someone else flies the vehicle ---------------------------------------------------------------
+
+HOLD = {"px4": (1, 4, 3), "ardupilot": (1, 5)}  # DO_SET_MODE: PX4 AUTO/LOITER, Copter LOITER
+
+
+def intervene(tmp: Path, backend: str, personality: str, *params: float
+              ) -> tuple[FlightStack, dict, VehicleObserver]:
+    """After two steps a ground station sends COMMAND_LONG `params` (command first)."""
+    obs_port = free_port(socket.SOCK_DGRAM)
+    with VehicleObserver(obs_port) as obs, FlightStack(
+            tmp, mission=FP2, policy=None, personality=personality, backend=backend,
+            speed=20, ap_args=("--link", f"udpin://127.0.0.1:{obs_port}", *ALONE),
+            fly_args=("--searcher", "oracle_searcher:make"), fly_env=oracle_env()) as stack:
+        stack.wait_steps(2)
+        obs.command(*params)
+        code, summary = stack.result(120)
+        obs.exited_mono = time.monotonic()
+        obs.wait_fresh(obs.exited_mono)
+        assert code == 1, stack.fly.text()[-3000:]
+    return stack, summary, obs
+
+
+@pytest.mark.parametrize(("backend", "personality"),
+                         [("mavsdk", "px4"), ("pymavlink", "ardupilot")])
+def test_a_mode_change_by_someone_else_is_named_and_lands(tmp_path: Path, backend: str,
+                                                          personality: str) -> None:
+    stack, summary, obs = intervene(tmp_path, backend, personality, 176, *HOLD[personality])
+    assert summary["outcome"] == "aborted" and summary["failsafes"][0] == "mode_changed"
+    assert [r["reason"] for r in stack.records("event", event="failsafe")][0] == "mode_changed"
+    assert summary["wall_blocks"] == 0 and not stack.records("event", event="wall_blocked")
+    assert_secured(stack, summary, obs)
+
+
+@pytest.mark.parametrize(("backend", "personality"),
+                         [("pymavlink", "px4"), ("mavsdk", "ardupilot")])
+def test_a_disarm_by_someone_else_is_named(tmp_path: Path, backend: str,
+                                           personality: str) -> None:
+    stack, summary, obs = intervene(tmp_path, backend, personality, 400, 0, 21196)
+    assert summary["outcome"] == "aborted" and summary["failsafes"] == ["disarmed_by_other"]
+    assert summary["wall_blocks"] == 0 and not stack.records("event", event="wall_blocked")
     assert_secured(stack, summary, obs)
