@@ -21,7 +21,7 @@ import logging
 import math
 import threading
 import time
-from collections import deque
+from collections import OrderedDict, deque
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -54,6 +54,10 @@ AUTOPILOT_ARDUPILOT = MavAutopilot.ARDUPILOTMEGA
 _IGNORED_TYPES = {mavlink.MAV_TYPE_GCS, mavlink.MAV_TYPE_ONBOARD_CONTROLLER,
                   mavlink.MAV_TYPE_GIMBAL, mavlink.MAV_TYPE_ADSB}
 _SETPOINT_ID = MsgId.SET_POSITION_TARGET_LOCAL_NED
+_PEER_SILENT_S = 2.0
+"""The vehicle's sender silent this long (wall s): a new sender claiming to be it is followed."""
+_MAX_PARSERS = 16
+"""Decoders kept, one per sender, the least recently heard dropped first."""
 
 
 @dataclass(frozen=True)
@@ -150,8 +154,11 @@ class Wire:
         self._loop: asyncio.AbstractEventLoop | None = None
         self._loop_thread: int | None = None
         self._socket = LinkSocket(url, logger=logger)
-        self._parser = mavlink.MAVLink(None)
-        self._parser.robust_parsing = True
+        self._parsers: OrderedDict[Any, Any] = OrderedDict()
+        self._vehicle_peer: Any = None
+        self._vehicle_peer_mono = 0.0
+        self.bad_datagrams = 0
+        """Datagrams (or stream chunks) the decoder choked on, dropped."""
         self._out_parser = mavlink.MAVLink(None)
         self._out_parser.robust_parsing = True
         self._out_lock = threading.Lock()
@@ -190,16 +197,51 @@ class Wire:
 
     # -- receiving (the loop) ------------------------------------------------------------------
 
+    def _parser_for(self, peer: Any) -> Any:
+        """One decoder per sender: a partial frame at the end of someone else's datagram can
+        never swallow the start of the vehicle's next one."""
+        parser = self._parsers.get(peer)
+        if parser is None:
+            parser = mavlink.MAVLink(None)
+            parser.robust_parsing = True
+            self._parsers[peer] = parser
+            if len(self._parsers) > _MAX_PARSERS:
+                self._parsers.popitem(last=False)
+        else:
+            self._parsers.move_to_end(peer)
+        return parser
+
     def _received(self, data: bytes, addr: Any) -> None:
-        """A datagram (or a chunk of a TCP stream) from the link, on the loop."""
-        msgs = self._parser.parse_buffer(data) or []
+        """A datagram (or a chunk of a TCP stream) from the link, on the loop; whatever it
+        holds, it never raises."""
+        try:
+            self._received_checked(data, addr)
+        except Exception:  # noqa: BLE001 - input from the wire must never end the flight
+            self.bad_datagrams += 1
+            if self.bad_datagrams == 1 or self.bad_datagrams % 1000 == 0:
+                self._log.warning("MAVLink: %d undecodable datagram(s) dropped",
+                                  self.bad_datagrams, exc_info=self.bad_datagrams == 1)
+
+    def _received_checked(self, data: bytes, addr: Any) -> None:
+        msgs = self._parser_for(addr).parse_buffer(data) or []
         verifier = self._verifier
         if verifier is not None:
             msgs = [m for m in msgs if self._signed_ok(verifier, m)]
-        # A udpin link answers the vehicle: whoever last sent a frame as it (1/1), and with
-        # signing only a frame that passed; anyone else cannot divert our setpoints.
+        # A udpin link answers the vehicle: whoever sent a frame as it (1/1), and with
+        # signing only a frame that passed; anyone else cannot divert our setpoints. Another
+        # sender claiming to be it is followed only once the one followed has been silent for
+        # `_PEER_SILENT_S` (the vehicle restarted on a new port).
         if any(m.get_srcSystem() == 1 and m.get_srcComponent() == 1 for m in msgs):
-            self._socket.follow(addr)
+            now = time.monotonic()
+            if self.url.transport != "udp" or addr == self._vehicle_peer or \
+                    self._vehicle_peer is None or now - self._vehicle_peer_mono > _PEER_SILENT_S:
+                self._vehicle_peer, self._vehicle_peer_mono = addr, now
+                self._socket.follow(addr)
+            else:
+                self.gate.refused["vehicle_from_another_sender"] += 1
+                if self._waiters:
+                    self._check_waiters()
+                return
         if self.on_raw is not None and (verifier is None or msgs):
             self.on_raw(data)
         for msg in msgs:

@@ -53,7 +53,8 @@ class FlightResult:
     telemetry_refused: dict[str, int] = field(default_factory=dict)
     """The vehicle's telemetry refused where it entered, by reason (`TelemetryGate`:
     heartbeat_unknown_autopilot, position_not_finite, position_out_of_range, position_jump,
-    attitude_not_finite)."""
+    attitude_not_finite; and vehicle_from_another_sender: a UDP datagram claiming to be the
+    vehicle, 1/1, from another address while the vehicle's own is still heard)."""
     vehicle_secured: bool | None = None
     """The autopilot's heartbeat showed the vehicle disarmed at the end (landed first if it
     was in the air); False: it could not be; None: no autopilot was ever heard."""

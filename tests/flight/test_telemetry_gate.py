@@ -179,3 +179,37 @@ async def test_no_arming_without_a_sane_position() -> None:
     finally:
         task.cancel()
         await link.close()
+
+
+async def test_another_sender_cannot_pose_as_the_vehicle_nor_garble_its_frames() -> None:
+    """The vehicle (A) is followed; B claims to be it: refused, our frames still go to A; B's
+    half frame does not swallow A's next one (one decoder per sender)."""
+    port = free_port(socket.SOCK_DGRAM)
+    link = open_link("pymavlink", f"udpin://127.0.0.1:{port}", logger=LOG)
+    await link.open()
+    a, b = ScriptedAutopilot(port), ScriptedAutopilot(port)
+    try:
+        a.heartbeat(autopilot=12)
+        await link.wire.wait_for(lambda: link.state.heartbeat_mono is not None, 5, "A")
+        b.heartbeat(autopilot=3)
+        await link.wire.wait_for(
+            lambda: link.wire.gate.refused["vehicle_from_another_sender"] == 1, 5, "B refused")
+        assert link.state.personality == "px4"
+        b.sock.sendto(b"\xfd\x09\x00\x00", b.dest)  # the start of a frame, never finished
+        first = link.state.heartbeat_mono
+        a.heartbeat(autopilot=12)
+        await link.wire.wait_for(lambda: link.state.heartbeat_mono != first, 5, "A again")
+        link.wire.send_msg(link.wire.mav.heartbeat_encode(18, 8, 0, 0, 4))
+        for _ in range(100):
+            try:
+                got = a.sock.recv(65535)
+                break
+            except BlockingIOError:
+                await asyncio.sleep(0.01)
+        else:
+            raise AssertionError("our heartbeat did not reach the vehicle")
+        assert got[0] == 0xFD
+        with pytest.raises(BlockingIOError):
+            b.sock.recv(65535)
+    finally:
+        await link.close()
