@@ -8,7 +8,7 @@ itself off that path) and declares found there. With
 its path that has one, and expects to be told `blocked=True` at the same cell. Every observation
 and choice of the last search (since the last reset) goes to the JSON-lines file `ORACLE_LOG`,
 if set, so a test can compare what the searcher decided with what was flown. With
-`ORACLE_CRASH_AT=N` its N-th decision raises `RuntimeError` (a bug in a searcher).
+`ORACLE_CRASH_AT=N` its N-th decision since a reset raises `RuntimeError` (a bug in a searcher).
 """
 
 from __future__ import annotations

@@ -146,12 +146,13 @@ def test_refused_takeoff_disarms(tmp_path: Path, backend: str, personality: str)
 @pytest.mark.parametrize(("backend", "personality"), matrix(1))
 def test_internal_error_lands_and_disarms(tmp_path: Path, backend: str,
                                           personality: str) -> None:
-    """The searcher raises at its second decision: an internal error, landed and disarmed."""
+    """The searcher raises at its third decision (the flight's reset forgets the two warm-up
+    decisions): an internal error after two steps, landed and disarmed."""
     stack, summary, obs = fly_and_observe(tmp_path, backend, personality, faults=(),
-                                          env={"ORACLE_CRASH_AT": "2"})
+                                          env={"ORACLE_CRASH_AT": "3"})
     assert summary["outcome"] == "failed" and "ended_armed" in summary["failsafes"]
     assert [r["event"] for r in stack.records("event", reason="internal_error")] == ["failsafe"]
-    assert summary["steps"] == 1
+    assert summary["steps"] == 2
     assert_secured(stack, summary, obs)
 
 
