@@ -37,6 +37,8 @@ class Finishers:
         """A landing or return this flight commanded has touched down."""
         self.secure_attempts = 0
         """Land and disarm commands `secure` sent."""
+        self.land_refused = False
+        """A landing this flight commanded was refused (then `secure` lands by the mode)."""
 
     def begin(self) -> None:
         """The search is over: from now on nothing interrupts the flight's end, and the
@@ -48,7 +50,11 @@ class Finishers:
     async def land(self) -> None:
         """Land where the vehicle is and wait until it is down."""
         self.begin()
-        await self._link.land()
+        try:
+            await self._link.land()
+        except LinkError:
+            self.land_refused = True
+            raise
         self._recorder.record("land")
         await self._link.wait_landed(self._opt.land_timeout_s)
         self.landed = True
@@ -93,6 +99,7 @@ class Finishers:
         self.begin()
         deadline = time.monotonic() + o.secure_timeout_s
         problem = "attempts spent"
+        land_refused = self.land_refused
         while True:
             if not link.state.armed and link.heartbeat_age_s() < o.link_timeout_s:
                 return None
@@ -121,15 +128,22 @@ class Finishers:
                     await link.wait_landed(min(remaining, o.land_timeout_s))
                     self.landed = True
                 else:
-                    self._log.warning("landing the vehicle (attempt %d)", self.secure_attempts)
-                    await link.land()
-                    self._recorder.record("land", attempt=self.secure_attempts)
+                    self._log.warning("landing the vehicle (attempt %d%s)", self.secure_attempts,
+                                      ", NAV_LAND refused: by the LAND mode" if land_refused
+                                      else "")
+                    if land_refused:
+                        await link.land_by_mode()
+                    else:
+                        await link.land()
+                    self._recorder.record("land", attempt=self.secure_attempts,
+                                          by_mode=land_refused)
                     self._recorder.set_state("landing")
                     await link.wait_landed(min(remaining, o.land_timeout_s))
                     self.landed = True
                     self._recorder.set_state("landed")
             except LinkError as exc:
                 problem = str(exc)
+                land_refused = land_refused or (exc.step == "land" and not link.on_ground())
                 self._log.warning("securing the vehicle: %s; trying again", exc)
                 await asyncio.sleep(0.3)
 

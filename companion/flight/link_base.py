@@ -19,8 +19,8 @@ from pathlib import Path
 from typing import Literal
 
 from companion.flight.mavwire import LinkUrl, Position, SetpointSent, VehicleState, Wire
-from sar_common.mav.ids import LandedState
-from sar_common.mav.modes import position_control_mode
+from sar_common.mav.ids import LandedState, MavAutopilot
+from sar_common.mav.modes import CopterMode, Px4Mode, position_control_mode, px4_main_sub
 from sar_common.mav.signing import SigningKey
 
 __all__ = ["Backend", "Link", "LinkError"]
@@ -199,6 +199,27 @@ class Link(abc.ABC):
     @abc.abstractmethod
     async def land(self) -> None:
         """Command a landing where the vehicle is."""
+
+    def land_mode_params(self) -> tuple[int, float, float]:
+        """DO_SET_MODE param1..3 and the `custom_mode` of the autopilot's LAND mode (PX4
+        AUTO_LAND, ArduCopter LAND): the way down when NAV_LAND is refused."""
+        if self.state.autopilot == MavAutopilot.PX4:
+            main, sub = px4_main_sub(Px4Mode.AUTO_LAND)
+            return int(Px4Mode.AUTO_LAND), float(main), float(sub)
+        if self.state.autopilot == MavAutopilot.ARDUPILOTMEGA:
+            return int(CopterMode.LAND), float(CopterMode.LAND), 0.0
+        raise LinkError("land", "no LAND mode known for this autopilot")
+
+    async def wait_mode(self, step: str, custom_mode: int, timeout_s: float) -> None:
+        try:
+            await self.wire.wait_for(lambda: self.state.custom_mode == custom_mode, timeout_s,
+                                     f"the heartbeat to show mode {custom_mode}")
+        except TimeoutError as exc:
+            raise LinkError(step, str(exc)) from None
+
+    @abc.abstractmethod
+    async def land_by_mode(self) -> None:
+        """Switch to the LAND mode (DO_SET_MODE) and see the heartbeat show it."""
 
     @abc.abstractmethod
     async def disarm(self) -> None:

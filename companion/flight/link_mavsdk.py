@@ -31,7 +31,7 @@ from mavsdk.asyncio.plugins.offboard import OffboardAsync, OffboardError, Positi
 from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
 
 from companion.flight.link_base import Link, LinkError
-from sar_common.mav.ids import MavCmd, MsgId
+from sar_common.mav.ids import MavCmd, ModeFlag, MsgId
 
 __all__ = ["MavsdkLink"]
 
@@ -184,6 +184,26 @@ class MavsdkLink(Link):
         action, _, _ = self._plugins()
         # Once the vehicle has left OFFBOARD, MAVSDK stops its setpoint stream by itself.
         await self._retry("land", action.land, 3.0)
+
+    async def land_by_mode(self) -> None:
+        if self._direct is None:
+            raise LinkError("land", "no vehicle yet (wait_vehicle first)")
+        mode, p2, p3 = self.land_mode_params()
+        fields = {"target_system": 1, "target_component": 1,
+                  "command": int(MavCmd.DO_SET_MODE), "confirmation": 0,
+                  "param1": int(ModeFlag.CUSTOM_MODE_ENABLED), "param2": p2, "param3": p3,
+                  "param4": 0, "param5": 0, "param6": 0, "param7": 0}
+        try:
+            ack = await asyncio.wait_for(self._direct.send_command(MavlinkMessage(
+                message_name="COMMAND_LONG", system_id=1, component_id=191,
+                target_system_id=1, target_component_id=1,
+                fields_json=json.dumps(fields))), 5.0)
+            result = json.loads(ack.fields_json or "{}").get("result")
+        except (MavlinkDirectError, TimeoutError, ValueError) as exc:
+            raise LinkError("land", f"DO_SET_MODE LAND unanswered: {exc}") from exc
+        if result != 0:
+            raise LinkError("land", f"DO_SET_MODE LAND refused (MAV_RESULT {result})")
+        await self.wait_mode("land", mode, 3.0)
 
     async def disarm(self) -> None:
         action, _, _ = self._plugins()

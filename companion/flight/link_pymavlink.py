@@ -233,6 +233,13 @@ class PymavlinkLink(Link):
         self._stream_hz = 0.0
         await self._command_ok("land", mavlink.MAV_CMD_NAV_LAND, until_s=3.0)
 
+    async def land_by_mode(self) -> None:
+        self._stream_hz = 0.0
+        mode, p2, p3 = self.land_mode_params()
+        await self._command_ok("land", mavlink.MAV_CMD_DO_SET_MODE,
+                               mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, p2, p3, until_s=3.0)
+        await self.wait_mode("land", mode, 3.0)
+
     async def disarm(self) -> None:
         self._stream_hz = 0.0
         await self._command_ok("disarm", mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0, until_s=3.0)

@@ -156,6 +156,20 @@ def test_internal_error_lands_and_disarms(tmp_path: Path, backend: str,
     assert_secured(stack, summary, obs)
 
 
+@pytest.mark.parametrize(("backend", "personality"), matrix(2))
+def test_a_landing_always_refused_lands_by_the_mode(tmp_path: Path, backend: str,
+                                                    personality: str) -> None:
+    """The step budget spent, and NAV_LAND refused every time: the vehicle is put in its LAND
+    mode (DO_SET_MODE) instead, and disarmed once down."""
+    stack, summary, obs = fly_and_observe(tmp_path, backend, personality,
+                                          faults=("--fault-refuse", "21"),
+                                          fly_args=("--max-steps", "2"))
+    assert summary["outcome"] == "failed" and "ended_armed" in summary["failsafes"]
+    assert link_error_steps(stack) == ["land"]
+    assert [r["by_mode"] for r in stack.records("land") if "by_mode" in r] == [True]
+    assert_secured(stack, summary, obs)
+
+
 # -- someone else flies the vehicle ---------------------------------------------------------------
 
 HOLD = {"px4": (1, 4, 3), "ardupilot": (1, 5)}  # DO_SET_MODE: PX4 AUTO/LOITER, Copter LOITER
