@@ -78,8 +78,8 @@ class Fuzzer(threading.Thread):
                 self.sent += 1
 
 
-@pytest.mark.parametrize(("backend", "personality"),
-                         [("pymavlink", "ardupilot"), ("mavsdk", "px4")])
+@pytest.mark.parametrize(("backend", "personality"), [
+    ("pymavlink", "ardupilot"), pytest.param("mavsdk", "px4", marks=pytest.mark.slow)])
 def test_garbage_on_the_companion_port_leaves_it_flying(tmp_path: Path, backend: str,
                                                         personality: str) -> None:
     env = {"PYTHONPATH": os.pathsep.join([str(HERE), os.environ.get("PYTHONPATH", "")]),

@@ -34,6 +34,7 @@ def matrix(fast: int) -> list[object]:
     return [pytest.param(b, p, id=f"{b}-{p}", marks=() if i == fast else pytest.mark.slow)
             for i, (b, p) in enumerate(PAIRS)]
 
+
 ALONE = ("--fault-no-auto-disarm", "--companion-loss-action", "off")
 
 
@@ -192,8 +193,8 @@ def intervene(tmp: Path, backend: str, personality: str, *params: float
     return stack, summary, obs
 
 
-@pytest.mark.parametrize(("backend", "personality"),
-                         [("mavsdk", "px4"), ("pymavlink", "ardupilot")])
+@pytest.mark.parametrize(("backend", "personality"), [
+    ("mavsdk", "px4"), pytest.param("pymavlink", "ardupilot", marks=pytest.mark.slow)])
 def test_a_mode_change_by_someone_else_is_named_and_lands(tmp_path: Path, backend: str,
                                                           personality: str) -> None:
     stack, summary, obs = intervene(tmp_path, backend, personality, 176, *HOLD[personality])
@@ -203,8 +204,8 @@ def test_a_mode_change_by_someone_else_is_named_and_lands(tmp_path: Path, backen
     assert_secured(stack, summary, obs)
 
 
-@pytest.mark.parametrize(("backend", "personality"),
-                         [("pymavlink", "px4"), ("mavsdk", "ardupilot")])
+@pytest.mark.parametrize(("backend", "personality"), [
+    ("pymavlink", "px4"), pytest.param("mavsdk", "ardupilot", marks=pytest.mark.slow)])
 def test_a_disarm_by_someone_else_is_named(tmp_path: Path, backend: str,
                                            personality: str) -> None:
     stack, summary, obs = intervene(tmp_path, backend, personality, 400, 0, 21196)
