@@ -28,6 +28,8 @@ __all__ = ["LinkSocket"]
 OnData = Callable[[bytes, Any], None]
 RETRY_S = (0.2, 2.0)
 SEND_TIMEOUT_S = 1.0
+MAX_READS = 32
+"""Datagrams read per readiness callback before the event loop runs anything else."""
 
 
 class LinkSocket:
@@ -178,8 +180,12 @@ class LinkSocket:
 
     # -- UDP -------------------------------------------------------------------------------
     def _readable_udp(self) -> None:
+        """At most `MAX_READS` datagrams, then back to the loop (called again while more are
+        waiting): a flood on the port can slow the flight, never starve it."""
         sock = self._sock
-        while sock is not None:
+        for _ in range(MAX_READS):
+            if sock is None:
+                return
             try:
                 data, addr = sock.recvfrom(65535)
             except (BlockingIOError, InterruptedError):
