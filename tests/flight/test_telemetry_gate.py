@@ -150,11 +150,27 @@ async def test_the_wire_refuses_type_99_and_non_finite_positions() -> None:
 
 
 async def test_no_arming_without_a_sane_position() -> None:
-    """A healthy autopilot whose every position is NaN: the take-off fails before any arm."""
+    """A healthy autopilot whose every position is NaN: `Pilot.take_off` fails on the health
+    checks, and no arm command ever leaves the companion."""
+    from flight_support import FP2
+
+    from companion.flight.mission_file import FlightMission
+    from companion.flight.mqtt import BrokerUrl, Reporter
+    from companion.flight.options import FlightOptions
+    from companion.flight.pilot import Pilot
+    from companion.flight.recorder import FlightRecorder
+    from companion.flight.result import Tally
+
     port = free_port(socket.SOCK_DGRAM)
     link = open_link("pymavlink", f"udpin://127.0.0.1:{port}", logger=LOG)
     await link.open()
     ap = ScriptedAutopilot(port)
+    grid = FlightMission.load(FP2).grid()
+    reporter = Reporter(url=BrokerUrl.parse("mqtt://127.0.0.1:1"), uav="t", logger=LOG)
+    recorder = FlightRecorder(reporter=reporter, link=link, grid=grid,
+                              tally=Tally(threshold_dbm=math.nan), log_path=None)
+    pilot = Pilot(link=link, grid=grid, options=FlightOptions(prepare_timeout_s=1.0),
+                  recorder=recorder, logger=LOG)
 
     async def autopilot() -> None:
         t = 0
@@ -170,11 +186,12 @@ async def test_no_arming_without_a_sane_position() -> None:
     try:
         await link.wait_vehicle(5)
         with pytest.raises(LinkError) as err:
-            await link.wait_healthy(1.0)
+            await pilot.take_off()
         assert err.value.step == "health"
-        with pytest.raises(LinkError):
-            await link.wait_sane_position(0.5)
         assert link.wire.gate.refused["position_not_finite"] > 10
+        await asyncio.sleep(0.1)
+        ap.drain()
+        assert ap.commands, "the scripted autopilot heard nothing from the companion"
         assert 400 not in ap.commands  # MAV_CMD_COMPONENT_ARM_DISARM never sent
     finally:
         task.cancel()
