@@ -14,17 +14,21 @@ from __future__ import annotations
 import abc
 import logging
 import math
+import time
 from pathlib import Path
 from typing import Literal
 
 from companion.flight.mavwire import LinkUrl, Position, SetpointSent, VehicleState, Wire
-from sar_common.mav.ids import LandedState
-from sar_common.mav.modes import position_control_mode
+from sar_common.mav.ids import LandedState, MavAutopilot
+from sar_common.mav.modes import CopterMode, Px4Mode, position_control_mode, px4_main_sub
 from sar_common.mav.signing import SigningKey
 
 __all__ = ["Backend", "Link", "LinkError"]
 
 Backend = Literal["mavsdk", "pymavlink"]
+
+_STALE_POSITION_S = 1.0
+"""A LOCAL_POSITION_NED older than this (wall s) says nothing about where the vehicle is."""
 
 
 class LinkError(RuntimeError):
@@ -89,6 +93,22 @@ class Link(abc.ABC):
             raise LinkError("telemetry", "position vanished")
         return p
 
+    async def wait_sane_position(self, timeout_s: float) -> Position:
+        """A believed LOCAL_POSITION_NED (finite, no jump: `TelemetryGate`) younger than a
+        second: what arming needs. `LinkError` naming what was refused otherwise."""
+        def fresh() -> bool:
+            p = self.wire.state.position
+            return p is not None and time.monotonic() - p.mono < _STALE_POSITION_S
+        try:
+            await self.wire.wait_for(fresh, timeout_s, "a sane local position")
+        except TimeoutError as exc:
+            refused = dict(self.wire.gate.refused)
+            raise LinkError("health", f"{exc}; refused so far: {refused or 'none'}") from None
+        p = self.wire.state.position
+        if p is None:
+            raise LinkError("health", "position vanished")
+        return p
+
     async def wait_altitude(self, altitude_m: float, timeout_s: float,
                             tolerance_m: float = 0.1) -> None:
         def up() -> bool:
@@ -99,16 +119,33 @@ class Link(abc.ABC):
         except TimeoutError as exc:
             raise LinkError("takeoff", str(exc)) from None
 
+    def on_ground(self) -> bool:
+        """Does the autopilot say it is on the ground (EXTENDED_SYS_STATE), with the position,
+        if one is still coming, at the floor and at rest? (A position older than a second
+        is no evidence either way: the autopilot's own landed state decides.)"""
+        st = self.wire.state
+        p = st.position
+        if st.landed_state is not None and st.landed_state != LandedState.ON_GROUND:
+            return False
+        if p is None or time.monotonic() - p.mono > _STALE_POSITION_S:
+            return st.landed_state == LandedState.ON_GROUND
+        return -p.down_m < 0.15 and p.speed_mps < 0.2
+
     async def wait_landed(self, timeout_s: float) -> None:
         def down() -> bool:
-            st = self.wire.state
-            p = st.position
-            near_floor = p is not None and -p.down_m < 0.15 and p.speed_mps < 0.2
-            return (not st.armed) or (st.landed_state == LandedState.ON_GROUND and near_floor)
+            return (not self.wire.state.armed) or self.on_ground()
         try:
             await self.wire.wait_for(down, timeout_s, "the landing")
         except TimeoutError as exc:
             raise LinkError("land", str(exc)) from None
+
+    async def wait_disarmed(self, timeout_s: float) -> None:
+        """Wait for a heartbeat without the armed bit."""
+        try:
+            await self.wire.wait_for(lambda: not self.wire.state.armed, timeout_s,
+                                     "a disarmed heartbeat")
+        except TimeoutError as exc:
+            raise LinkError("disarm", str(exc)) from None
 
     def _setpoint_sent(self, sp: SetpointSent) -> None:
         self.last_setpoint = sp
@@ -162,6 +199,31 @@ class Link(abc.ABC):
     @abc.abstractmethod
     async def land(self) -> None:
         """Command a landing where the vehicle is."""
+
+    def land_mode_params(self) -> tuple[int, float, float]:
+        """DO_SET_MODE param1..3 and the `custom_mode` of the autopilot's LAND mode (PX4
+        AUTO_LAND, ArduCopter LAND): the way down when NAV_LAND is refused."""
+        if self.state.autopilot == MavAutopilot.PX4:
+            main, sub = px4_main_sub(Px4Mode.AUTO_LAND)
+            return int(Px4Mode.AUTO_LAND), float(main), float(sub)
+        if self.state.autopilot == MavAutopilot.ARDUPILOTMEGA:
+            return int(CopterMode.LAND), float(CopterMode.LAND), 0.0
+        raise LinkError("land", "no LAND mode known for this autopilot")
+
+    async def wait_mode(self, step: str, custom_mode: int, timeout_s: float) -> None:
+        try:
+            await self.wire.wait_for(lambda: self.state.custom_mode == custom_mode, timeout_s,
+                                     f"the heartbeat to show mode {custom_mode}")
+        except TimeoutError as exc:
+            raise LinkError(step, str(exc)) from None
+
+    @abc.abstractmethod
+    async def land_by_mode(self) -> None:
+        """Switch to the LAND mode (DO_SET_MODE) and see the heartbeat show it."""
+
+    @abc.abstractmethod
+    async def disarm(self) -> None:
+        """Command a disarm (not forced: the autopilot refuses it in flight)."""
 
     @abc.abstractmethod
     async def return_to_launch(self) -> None:

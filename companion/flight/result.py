@@ -47,6 +47,19 @@ class FlightResult:
     """Malformed RSS samples dropped during the flight."""
     commands_dropped: int = 0
     """Operator messages on the cmd topic that were not a command, dropped."""
+    commands_ignored: dict[str, int] = field(default_factory=dict)
+    """Commands not given during this flight, ignored, by reason (`retained`,
+    `older_than_flight`)."""
+    telemetry_refused: dict[str, int] = field(default_factory=dict)
+    """The vehicle's telemetry refused where it entered, by reason (`TelemetryGate`:
+    heartbeat_unknown_autopilot, position_not_finite, position_out_of_range, position_jump,
+    attitude_not_finite; and vehicle_from_another_sender: a UDP datagram claiming to be the
+    vehicle, 1/1, from another address while the vehicle's own is still heard)."""
+    vehicle_secured: bool | None = None
+    """The autopilot's heartbeat showed the vehicle disarmed at the end (landed first if it
+    was in the air); False: it could not be; None: no autopilot was ever heard."""
+    secure_attempts: int = 0
+    """Land and disarm commands sent after the flight had ended with the vehicle armed."""
     flight_log: str | None = None
     flight_mcap: str | None = None
     """`flight.mcap` beside the flight log: the same flight for Foxglove."""
