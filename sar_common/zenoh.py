@@ -1,8 +1,11 @@
 """Zenoh session configuration, key names and JSON payloads (DESIGN section 5).
 
-Peer mode, multicast scouting off by default, so that processes on one machine meet through
-explicit `--zenoh-listen` / `--zenoh-connect` endpoints and tests on loopback are deterministic.
-Payload parsing is strict: a malformed sample raises `PayloadError`, which callers log and drop.
+Peer mode, multicast scouting and gossip off by default, so that processes on one machine meet
+only through explicit `--zenoh-listen` / `--zenoh-connect` endpoints and tests on loopback are
+deterministic.
+Payload parsing is strict: a malformed sample raises `PayloadError`, which callers count and
+drop. Every payload is checked for size before it is parsed, and no error of the JSON decoder
+(huge integers, deep nesting) escapes as anything but `PayloadError`.
 """
 
 from __future__ import annotations
@@ -16,9 +19,13 @@ from typing import Any, Literal
 
 import zenoh
 
+from sar_common.radio_limits import RSS_MAX_DBM, RSS_MIN_DBM
 from sar_common.zenoh_security import load_config_file
 
 __all__ = [
+    "MAX_PAYLOAD_BYTES",
+    "RSS_MAX_DBM",
+    "RSS_MIN_DBM",
     "PayloadError",
     "Pose",
     "RssSample",
@@ -31,14 +38,23 @@ __all__ = [
 ]
 
 DEFAULT_UAV = "uav1"
+MAX_PAYLOAD_BYTES = 4096
+"""A pose or an RSS sample is about 150 bytes; anything over this is refused unparsed."""
+_MAX_SEQ = 2**63 - 1
+_POSE_LIMITS_M = (-1e6, 1e6)  # far beyond any building: a position outside it is garbage
 
 
 class PayloadError(ValueError):
-    """A Zenoh payload is not the JSON object the key's contract says."""
+    """A Zenoh payload is not the JSON object the key's contract says.
 
-    def __init__(self, key: str, problem: str) -> None:
+    `reason` is the class of the problem, for counters: `too_large`, `not_json`, `malformed`
+    (a field missing or of the wrong type) or `out_of_range` (a number outside its physical
+    range)."""
+
+    def __init__(self, key: str, problem: str, reason: str = "malformed") -> None:
         self.key = key
         self.problem = problem
+        self.reason = reason
         super().__init__(f"{key}: {problem}")
 
 
@@ -74,12 +90,18 @@ def zenoh_config(connect: list[str] | tuple[str, ...] = (),
                  config_file: str | Path | None = None) -> zenoh.Config:
     """A peer-mode config with explicit endpoints; multicast scouting only when asked.
 
+    Without `scout` the session also gossips nothing and autoconnects to nobody: Zenoh's gossip
+    would otherwise tell it of every peer its peers meet, and it would connect to a stranger
+    that merely connected to one of them (issue 17). It meets only `connect` and whoever
+    connects to `listen`.
+
     `config_file`: a Zenoh configuration file to start from (raises `ZenohConfigError`)."""
     conf = load_config_file(config_file) if config_file else zenoh.Config()
     conf.insert_json5("mode", json.dumps("peer"))
     conf.insert_json5("connect/endpoints", json.dumps(list(connect)))
     conf.insert_json5("listen/endpoints", json.dumps(list(listen)))
     conf.insert_json5("scouting/multicast/enabled", json.dumps(scout))
+    conf.insert_json5("scouting/gossip/enabled", json.dumps(scout))
     return conf
 
 
@@ -91,26 +113,55 @@ def open_session(args: argparse.Namespace) -> zenoh.Session:
 
 
 def _decode(key: str, payload: bytes | str) -> dict[str, Any]:
+    """The payload's JSON object; `PayloadError` for anything else, whatever the decoder raised."""
+    if len(payload) > MAX_PAYLOAD_BYTES:
+        raise PayloadError(key, f"{len(payload)} bytes, over the {MAX_PAYLOAD_BYTES}-byte limit",
+                           "too_large")
     try:
         data = json.loads(payload)
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise PayloadError(key, f"not JSON: {exc}") from exc
+    # ValueError: bad UTF-8 or JSON, an integer of too many digits; RecursionError: nesting;
+    # OverflowError and TypeError: defensive, the decoder is not documented to raise only these.
+    except (ValueError, RecursionError, OverflowError, TypeError) as exc:
+        raise PayloadError(key, f"not JSON: {type(exc).__name__}: {_short(exc)}",
+                           "not_json") from None
     if not isinstance(data, dict):
         raise PayloadError(key, f"expected a JSON object, got {type(data).__name__}")
     return data
 
 
-def _number(key: str, data: dict[str, Any], name: str) -> float:
+def _short(value: object, limit: int = 80) -> str:
+    """`repr`-like text of a value or error, cut to `limit` characters (a log line stays short)."""
+    text = value if isinstance(value, str | BaseException) else repr(value)
+    text = str(text)
+    return text if len(text) <= limit else text[:limit] + f"... ({len(text)} chars)"
+
+
+def _number(key: str, data: dict[str, Any], name: str,
+            limits: tuple[float, float] | None = None) -> float:
+    """Field `name` as a finite float (within `limits`, inclusive, when given)."""
     v = data.get(name)
-    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-        raise PayloadError(key, f"field {name!r} must be a finite number, got {v!r}")
-    return float(v)
+    f = math.nan
+    if not isinstance(v, bool) and isinstance(v, int | float):
+        try:
+            f = float(v)
+        except OverflowError:  # an integer beyond the float range
+            f = math.inf
+    if not math.isfinite(f):
+        raise PayloadError(key, f"field {name!r} must be a finite number, got {_short(v)}")
+    if limits is not None and not limits[0] <= f <= limits[1]:
+        raise PayloadError(key, f"field {name!r} = {f:.6g} is outside its physical range "
+                                f"{limits[0]:g}..{limits[1]:g}", "out_of_range")
+    return f
 
 
 def _integer(key: str, data: dict[str, Any], name: str) -> int:
+    """Field `name` as an integer in 0..2^63-1 (a sequence number)."""
     v = data.get(name)
     if isinstance(v, bool) or not isinstance(v, int):
-        raise PayloadError(key, f"field {name!r} must be an integer, got {v!r}")
+        raise PayloadError(key, f"field {name!r} must be an integer, got {_short(v)}")
+    if not 0 <= v <= _MAX_SEQ:
+        raise PayloadError(key, f"field {name!r} must be in 0..2^63-1, got {_short(v)}",
+                           "out_of_range")
     return v
 
 
@@ -132,7 +183,8 @@ class Pose:
     def from_json(cls, payload: bytes | str, key: str = "sim/pose") -> Pose:
         d = _decode(key, payload)
         return cls(t=_number(key, d, "t"), seq=_integer(key, d, "seq"),
-                   x=_number(key, d, "x"), y=_number(key, d, "y"), z=_number(key, d, "z"),
+                   x=_number(key, d, "x", _POSE_LIMITS_M), y=_number(key, d, "y", _POSE_LIMITS_M),
+                   z=_number(key, d, "z", _POSE_LIMITS_M),
                    heading_deg=_number(key, d, "heading_deg"))
 
 
@@ -141,7 +193,8 @@ class RssSample:
     """One RSS reading: sim time (s), dBm, carrier (Hz), the heading it was taken at (deg).
 
     `rss_dbm` is None (JSON null) when the receiver reports no signal: the reading was below its
-    sensitivity (DESIGN section 4). That is a valid sample, not a silent receiver.
+    sensitivity (DESIGN section 4). That is a valid sample, not a silent receiver. A reading
+    outside `RSS_MIN_DBM..RSS_MAX_DBM` is refused (`PayloadError`, reason `out_of_range`).
     """
 
     t: float
@@ -160,8 +213,14 @@ class RssSample:
         antenna = d.get("antenna")
         if antenna not in ("omni", "directional"):
             raise PayloadError(key, f"field 'antenna' must be 'omni' or 'directional', "
-                                    f"got {antenna!r}")
+                                    f"got {_short(antenna)}")
         return cls(t=_number(key, d, "t"), seq=_integer(key, d, "seq"),
-                   rss_dbm=None if d.get("rss_dbm", 0.0) is None else _number(key, d, "rss_dbm"),
-                   frequency_hz=_number(key, d, "frequency_hz"),
+                   rss_dbm=_rss_dbm(key, d), frequency_hz=_number(key, d, "frequency_hz"),
                    heading_deg=_number(key, d, "heading_deg"), antenna=antenna)
+
+
+def _rss_dbm(key: str, d: dict[str, Any]) -> float | None:
+    """The `rss_dbm` field: None for JSON null (no signal), else a dBm in the physical range."""
+    if "rss_dbm" in d and d["rss_dbm"] is None:
+        return None
+    return _number(key, d, "rss_dbm", (RSS_MIN_DBM, RSS_MAX_DBM))

@@ -8,7 +8,9 @@ For every hypothesis v one scalar Kalman filter tracks the correlated residual a
 path (an AR(1) with correlation exp(-step / corr_m)), so twenty readings in one corridor count
 as the evidence of one corridor, not of twenty independent looks. The log-likelihood of each
 reading is the innovation's Gaussian density; a reading of "no signal" (below the receiver's
-sensitivity) is censored: log Phi((sensitivity - mean) / sd).
+sensitivity) is censored: log Phi((sensitivity - mean) / sd). A reading below the sensitivity
+(a receiver that reports one anyway) is censored the same way, one above `RSS_MAX_DBM` counts as
+that maximum, so that no value, however absurd, empties the posterior.
 
 Everything here works on plain arrays so that the training kernel (numba) and the searchers
 (Python) run the very same functions.
@@ -20,6 +22,8 @@ import math
 
 import numba
 import numpy as np
+
+from sar_common.radio_limits import RSS_MAX_DBM
 
 __all__ = ["BeliefParams", "belief_update", "mass_near", "neighbour_table", "normalise",
            "target_mass"]
@@ -91,6 +95,10 @@ def belief_update(logw: np.ndarray, shadow: np.ndarray, var: float, pred_row: np
     cell and heading; z the reading (NaN: no signal); rho the correlation with the previous
     reading (0 for the first).
     """
+    if z < sens_dbm:  # NaN compares false: stays no signal
+        z = math.nan
+    elif z > RSS_MAX_DBM:
+        z = RSS_MAX_DBM
     s2 = params[0] * params[0]
     f2 = params[2] * params[2]
     var = rho * rho * var + s2 * (1.0 - rho * rho)
@@ -118,11 +126,17 @@ def belief_update(logw: np.ndarray, shadow: np.ndarray, var: float, pred_row: np
 
 @numba.njit(cache=True)
 def normalise(logw: np.ndarray, out: np.ndarray) -> None:
-    """out = exp(logw) / sum (the posterior)."""
+    """out = exp(logw) / sum (the posterior); uniform, and logw reset, if no weight is left
+    (a guard: `belief_update` keeps the best hypothesis at 0)."""
     total = 0.0
     for v in range(logw.shape[0]):
         out[v] = math.exp(logw[v]) if logw[v] > -700.0 else 0.0
         total += out[v]
+    if not total > 0.0 or not math.isfinite(total):
+        for v in range(logw.shape[0]):
+            logw[v] = 0.0
+            out[v] = 1.0 / logw.shape[0]
+        return
     for v in range(logw.shape[0]):
         out[v] /= total
 

@@ -125,7 +125,8 @@ def observe_step(logw: np.ndarray, shadow: np.ndarray, var: float, p: np.ndarray
                  descent: bool) -> tuple:
     """Fold a reading in, then: (new var, mass within `declare_m` of the drone, target
     candidate, belief state); the direction is `descent_move`'s when `descent`, else the
-    target's."""
+    target's. Any `z` is safe: `belief_update` censors one below `sens_dbm` and caps one above
+    the physical maximum, and `normalise` never divides by zero."""
     var = belief_update(logw, shadow, var, pred_row, floor_dbm, step_db, bias_db, z, rho,
                         sens_dbm, params)
     normalise(logw, p)
