@@ -81,6 +81,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
                    help="no fresh RSS this long: hold")
     f.add_argument("--rss-land-s", type=float, default=d.rss_land_s,
                    help="still none this long after: land")
+    f.add_argument("--rss-future-s", type=float, default=d.rss_future_s,
+                   help="refuse RSS stamped more than this after the autopilot's clock")
     f.add_argument("--link-timeout-s", type=float, default=d.link_timeout_s,
                    help="no heartbeat this long: link lost")
     f.add_argument("--link-resume-s", type=float, default=d.link_resume_s,
@@ -105,12 +107,13 @@ def _options(args: argparse.Namespace, mission: FlightMission | None) -> FlightO
         on_found=pick(args.on_found, mission and mission.on_found, "land"),  # type: ignore[arg-type]
         seed=args.seed, connect_timeout_s=args.connect_timeout_s,
         rss_timeout_s=args.rss_timeout_s, rss_land_s=args.rss_land_s,
+        rss_future_s=args.rss_future_s,
         link_timeout_s=args.link_timeout_s, link_resume_s=args.link_resume_s,
         hover_s=args.hover_s)
     checks = [("--altitude-m", o.altitude_m > 0), ("--max-steps", o.max_steps > 0),
               ("--samples", o.samples_per_step > 0)]
     for name in ("connect_timeout_s", "rss_timeout_s", "rss_land_s", "link_timeout_s",
-                 "link_resume_s"):
+                 "link_resume_s", "rss_future_s"):
         checks.append(("--" + name.replace("_", "-"), getattr(o, name) > 0))
     for flag, ok in checks:
         if not ok:
@@ -244,7 +247,7 @@ async def _fly(args: argparse.Namespace, flyer: _Flyer, mission: FlightMission |
         rss.close()
         session.close()
     if rss.dropped:
-        log.warning("%d malformed RSS sample(s) were dropped", rss.dropped)
+        log.warning("%d RSS sample(s) were dropped: %s", rss.dropped, dict(rss.drops.by_reason))
     if any(link.wire.refused.values()):
         log.warning("MAVLink signing: dropped from the vehicle's link: %s", link.wire.refused)
     if mission is not None:

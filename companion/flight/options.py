@@ -38,6 +38,9 @@ class FlightOptions:
     """No fresh RSS sample this long after an arrival: hold position (failsafe)."""
     rss_land_s: float = 10.0
     """Still no RSS this long after the hold began: land and end the flight."""
+    rss_future_s: float = 0.5
+    """A sample stamped more than this after the autopilot's clock now (autopilot seconds) is
+    refused as from the future (when the receiver shares that clock)."""
     link_timeout_s: float = 3.0
     """No autopilot heartbeat this long: the link is lost (MAVSDK's own limit is 3 s)."""
     link_resume_s: float = 30.0

@@ -44,7 +44,9 @@ class FlightResult:
     failsafes: list[str] = field(default_factory=list)
     events_undelivered: int = 0
     rss_dropped: int = 0
-    """Malformed RSS samples dropped during the flight."""
+    """RSS samples refused during the flight (malformed, out of range, future, out of order)."""
+    rss_dropped_reasons: dict[str, int] = field(default_factory=dict)
+    """`rss_dropped` by reason (`companion.flight.rss_drops.DROP_REASONS`)."""
     commands_dropped: int = 0
     """Operator messages on the cmd topic that were not a command, dropped."""
     flight_log: str | None = None

@@ -1,11 +1,14 @@
 """RSS input from the receiver over Zenoh (`sar/<uav>/rf/rss`, DESIGN section 5).
 
-Zenoh calls back on its own threads. The callback parses the payload there (a malformed one is
-logged and dropped, never fatal), stamps the wall-clock arrival on the monotonic clock and hands
-the reading to the event loop with `loop.call_soon_threadsafe`. On the loop side the flight asks
-for "the next reading that arrived after time T" (a fresh sample after an arrival), or the mean
-of several. A sample with `"rss_dbm": null` is the receiver reporting no signal (below its
-sensitivity): a valid reading, carried as None, that never counts as a silent receiver.
+Zenoh calls back on its own threads. The callback parses the payload there and refuses what
+is not a reading (malformed, out of range, stamped in the future, a sequence number that does
+not go forward for its source): counted by reason and reported at most once per `report_s`
+(`rss_drops.py`), never fatal. A good one is stamped with its wall-clock arrival on the
+monotonic clock and handed to the event loop with `loop.call_soon_threadsafe`. On the loop
+side the flight asks for "the next reading that arrived after time T" (a fresh sample after an
+arrival), or the mean of several. A sample with `"rss_dbm": null` is the receiver reporting no
+signal (below its sensitivity): a valid reading, carried as None, that never counts as a silent
+receiver.
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ import collections
 import contextlib
 import logging
 import math
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -22,9 +26,13 @@ from typing import Any
 
 import zenoh
 
+from companion.flight.rss_drops import DropReport, DropTally
 from sar_common.zenoh import PayloadError, RssSample
 
 __all__ = ["RssInput", "RssReading", "RssSilent", "mean_dbm"]
+
+MAX_SEQ_JUMP = 1000
+"""A source's sequence number may skip this many ahead (lost samples); more is refused."""
 
 
 @dataclass(frozen=True)
@@ -62,7 +70,10 @@ class RssInput:
     """Subscriber to one drone's RSS key; readings go to the event loop that created it."""
 
     def __init__(self, session: zenoh.Session, key: str, *, loop: asyncio.AbstractEventLoop,
-                 logger: logging.Logger) -> None:
+                 logger: logging.Logger, report_s: float = 1.0, restart_s: float = 1.0) -> None:
+        """`report_s`: drops are logged and reported at most this often (wall s); `restart_s`:
+        a source silent this long may start its sequence numbers again (a restarted receiver).
+        """
         self.key = key
         self._session = session
         self._loop = loop
@@ -72,33 +83,83 @@ class RssInput:
         self.latest: RssReading | None = None
         self._recent: collections.deque[RssReading] = collections.deque(maxlen=256)
         self.received = 0
-        self.dropped = 0
-        self.on_dropped: Callable[[str], None] | None = None
-        """Called on the event loop with the problem of every malformed sample dropped."""
+        self.drops = DropTally()
+        self.on_dropped: Callable[[DropReport], None] | None = None
+        """Called on the event loop with each period's drops (at most once per `report_s`)."""
+        self.horizon: Callable[[], float | None] | None = None
+        """The latest sample time `t` a reading may carry now (None: no bound); later ones are
+        from the future and refused. Called on Zenoh's threads."""
+        self._report_s = report_s
+        self._restart_s = restart_s
+        self._tick: asyncio.TimerHandle | None = None
+        self._seq_lock = threading.Lock()
+        self._last_seq: dict[tuple[str, object], tuple[int, float]] = {}
+
+    @property
+    def dropped(self) -> int:
+        """Samples refused so far, for any reason."""
+        return self.drops.total
 
     def start(self) -> None:
         self._subscriber = self._session.declare_subscriber(self.key, self._on_sample)
+        self._tick = self._loop.call_later(self._report_s, self._report_tick)
 
     def close(self) -> None:
         if self._subscriber is not None:
             self._subscriber.undeclare()
             self._subscriber = None
+        if self._tick is not None:
+            self._tick.cancel()
+            self._tick = None
+            self.report_drops()
+
+    def report_drops(self) -> DropReport | None:
+        """Log and hand on the drops since the last report (on the event loop)."""
+        report = self.drops.take()
+        if report is not None:
+            self._log.warning("%s", report.line())
+            if self.on_dropped is not None:
+                self.on_dropped(report)
+        return report
+
+    def _report_tick(self) -> None:
+        self.report_drops()
+        self._tick = self._loop.call_later(self._report_s, self._report_tick)
 
     # -- Zenoh's thread ----------------------------------------------------------------------
 
     def _on_sample(self, sample: zenoh.Sample) -> None:
         now = time.monotonic()
+        key = str(sample.key_expr)
         try:
-            parsed = RssSample.from_json(sample.payload.to_bytes(), key=str(sample.key_expr))
+            parsed = RssSample.from_json(sample.payload.to_bytes(), key=key)
         except PayloadError as exc:
-            self.dropped += 1
-            self._log.warning("dropped a malformed RSS sample: %s", exc)
-            if self.on_dropped is not None:
-                with contextlib.suppress(RuntimeError):  # a closed loop: the flight is over
-                    self._loop.call_soon_threadsafe(self.on_dropped, str(exc))
+            self.drops.add(exc.reason, str(exc))
+            return
+        horizon = None if self.horizon is None else self.horizon()
+        if horizon is not None and parsed.t > horizon:
+            self.drops.add("future", f"{key}: t = {parsed.t:.3f} s is later than "
+                                     f"{horizon:.3f} s, the autopilot's clock and tolerance")
+            return
+        # tx_id: the transmitter a sample is of, where the payload carries one.
+        out_of_order = self._sequence(key, getattr(parsed, "tx_id", None), parsed.seq, now)
+        if out_of_order:
+            self.drops.add("out_of_order", out_of_order)
             return
         with contextlib.suppress(RuntimeError):  # a closed loop: the flight is over
             self._loop.call_soon_threadsafe(self._deliver, RssReading(parsed, now))
+
+    def _sequence(self, key: str, tx_id: object, seq: int, now: float) -> str:
+        """'' if `seq` goes forward for its source (by at most `MAX_SEQ_JUMP`, or after the
+        source was silent `restart_s`), else the problem."""
+        source = (key, tx_id)
+        with self._seq_lock:
+            last = self._last_seq.get(source)
+            if (last is None or 0 < seq - last[0] <= MAX_SEQ_JUMP
+                    or now - last[1] >= self._restart_s):
+                self._last_seq[source] = (seq, now)
+                return ""
+        return f"{key}: seq {seq} does not follow {last[0]} (at most {MAX_SEQ_JUMP} ahead)"
 
     # -- the event loop ----------------------------------------------------------------------
 

@@ -2,7 +2,9 @@
 
 After an arrival the search needs a reading taken after it. No fresh sample within
 `rss_timeout_s`: hold position at the nearest cell centre and report it; samples back: resume;
-still none `rss_land_s` after the hold began: land and end the flight (`SearchEnded`).
+still none `rss_land_s` after the hold began: land and end the flight (`SearchEnded`). When the
+receiver stamps samples on the autopilot's clock, one stamped more than `rss_future_s` after
+that clock now is refused by the input (`RssInput.horizon`).
 """
 
 from __future__ import annotations
@@ -12,11 +14,13 @@ import math
 import time
 
 from companion.flight.finishers import Finishers
+from companion.flight.link import Link
 from companion.flight.options import FlightOptions
 from companion.flight.pilot import Pilot
 from companion.flight.recorder import FlightRecorder
 from companion.flight.result import SearchEnded, Tally
 from companion.flight.rss import RssInput, RssReading, RssSilent
+from companion.flight.rss_clock import AutopilotClock
 
 __all__ = ["RssFailsafe"]
 
@@ -26,7 +30,7 @@ class RssFailsafe:
 
     def __init__(self, *, rss: RssInput, pilot: Pilot, finishers: Finishers,
                  recorder: FlightRecorder, tally: Tally, options: FlightOptions,
-                 logger: logging.Logger) -> None:
+                 logger: logging.Logger, link: Link | None = None) -> None:
         self._rss = rss
         self._pilot = pilot
         self._finishers = finishers
@@ -35,10 +39,21 @@ class RssFailsafe:
         self._opt = options
         self._log = logger
         self._clock_shared: bool | None = None
+        self._clock = None if link is None else AutopilotClock(link)
+        if self._clock is not None:
+            rss.horizon = self.horizon
 
     def forget_clock(self) -> None:
         """The autopilot restarted: its clock starts again, decide anew if samples share it."""
         self._clock_shared = None
+        if self._clock is not None:
+            self._clock.forget()
+
+    def horizon(self) -> float | None:
+        """The latest time a sample may be stamped with now (autopilot s), None for no bound:
+        the receiver is not (yet known to be) on the autopilot's clock. Any thread."""
+        now = None if self._clock is None or not self._clock_shared else self._clock.now_s()
+        return None if now is None else now + self._opt.rss_future_s
 
     async def fresh(self, mark: float) -> tuple[float | None, RssReading]:
         """The mean (dBm) of fresh readings that arrived after `mark` (monotonic s) and the last

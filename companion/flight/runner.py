@@ -95,7 +95,7 @@ class Flight:
                                    commands=reporter.commands, options=options, logger=logger)
         self.rss_failsafe = RssFailsafe(rss=rss, pilot=self.pilot, finishers=self.finishers,
                                         recorder=self.recorder, tally=self.tally,
-                                        options=options, logger=logger)
+                                        options=options, logger=logger, link=link)
         rng = np.random.default_rng(options.seed) if rng is None else rng
         self.search: RestartableSearch
         if policy is not None:
@@ -115,7 +115,7 @@ class Flight:
             search=self.search, link=link, pilot=self.pilot, rss=self.rss_failsafe,
             finishers=self.finishers, recorder=self.recorder, tally=self.tally,
             commands=reporter.commands, options=options, logger=logger)
-        rss.on_dropped = lambda problem: self.recorder.record("rss_dropped", problem=problem)
+        rss.on_dropped = lambda drops: self.recorder.record("rss_dropped", **drops.record())
 
     @property
     def state_name(self) -> str:
@@ -152,7 +152,9 @@ class Flight:
             self.log.warning("MQTT: %d event(s) not delivered (broker unreachable); they are "
                              "in the flight log", self.reporter.pending_events)
         result.events_undelivered = self.reporter.pending_events
+        self.rss.report_drops()  # the last period's, into the flight log before its end
         result.rss_dropped = self.rss.dropped
+        result.rss_dropped_reasons = dict(self.rss.drops.by_reason)
         result.commands_dropped = self.reporter.dropped_commands
         log_path = self.recorder.log_path
         result.flight_log = None if log_path is None else str(log_path)

@@ -114,7 +114,8 @@ def test_broker_outage_and_malformed_rss_lose_nothing(tmp_path: Path,
             stack.wait_steps(5)
             for junk in (b"{oops", b"[]", b'{"t": 1, "seq": 2, "rss_dbm": NaN}', b"\xff" * 9):
                 pub.put(junk)
-            stack.wait_records("rss_dropped", 4, 20)
+            wait_until(lambda: sum(r["count"] for r in stack.records("rss_dropped")) == 4, 20,
+                       "the 4 drops in the flight log")
         finally:
             injector.close()
         stack.broker.stop()  # returns once its port is closed
