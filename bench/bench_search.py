@@ -4,7 +4,7 @@
         [--methods q_policy,infotaxis,greedy,cell_oracle,shortest] [--worlds clean,noisy]
         [--plans missions/floorplan1.yaml,missions/floorplan2.yaml] [--world-engine fast]
         [--policy-a floorplan1=g1.npz --policy-a floorplan2=g2.npz] [--policy-b corpus.npz]
-        [--train] [--buildings-dir DIR] [--out DIR]
+        [--train] [--buildings-dir DIR] [--drift PCT,PCT,...] [--out DIR]
 
 Part (a): both paper plans x 50 random victims (issue 8's first bar: noisy, success >= 95 %,
 false finds <= 2 %, SPL >= 0.7). Part (b): generated buildings (office, hospital, warehouse)
@@ -18,6 +18,10 @@ there is no q_policy row. `--train` trains the missing policies over random vict
 (`companion.search.training`, what `companion train --victims random` runs; timed, the plan
 models included: the training time reported). Decision time is the
 median over searches of each search's median decision (a flight step's compute).
+
+`--drift 0,0.5,1,2` flies every search again on a position estimate that drifts by that
+percentage of the distance flown (companion/evaluation/drift.py) and ends with a table of
+success and SPL per method and drift.
 
 Writes OUT/bench_search.json (every summary and per-victim row) and a PNG per plan and world.
 """
@@ -36,6 +40,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from companion.evaluation.drift import Drift  # noqa: E402
 from companion.evaluation.truth import WorldDraw  # noqa: E402
 from companion.evaluation.unknown import (  # noqa: E402
     SearchRun,
@@ -117,7 +122,8 @@ def corpus(args: argparse.Namespace, out: Path) -> Path:
 
 
 def run_world(mission: Mission, n_victims: int, world: str, methods: tuple[str, ...],
-              policy: Path | None, args: argparse.Namespace, bar: Any) -> Any:
+              policy: Path | None, args: argparse.Namespace, bar: Any,
+              drift_pct: float = 0.0) -> Any:
     plan = KnownPlan.of(mission)
     draw = WorldDraw(**WORLDS[world])  # type: ignore[arg-type]
     victims = draw_victims(plan, n_victims, np.random.default_rng(args.seed))
@@ -133,7 +139,23 @@ def run_world(mission: Mission, n_victims: int, world: str, methods: tuple[str, 
     return evaluate_unknown(mission, victims, searchers=searchers, methods=here,
                             seed=args.seed, world_seed=args.world_seed, draw=draw,
                             engine=args.world_engine, engine_settings=settings, plan=plan,
-                            progress=bar.update)
+                            progress=bar.update,
+                            drift=Drift(drift_pct, seed=args.world_seed) if drift_pct else None)
+
+
+def drift_table(table: dict[tuple[str, str, float], dict[str, dict[str, Any]]]) -> str:
+    """Success and SPL per method and drift, each part and world (the drift bar: at 1 %,
+    success at most 3 points below 0 %)."""
+    lines = []
+    for part, world in dict.fromkeys((p, w) for p, w, _d in table):
+        drifts = sorted(d for p, w, d in table if (p, w) == (part, world))
+        lines.append(f"part {part}, {world}: success % / SPL by odometry drift")
+        lines.append(f"  {'method':<14}" + "".join(f"{f'{d:g} %':>16}" for d in drifts))
+        for method in table[(part, world, drifts[0])]:
+            cells = [table[(part, world, d)][method] for d in drifts]
+            lines.append(f"  {method:<14}" + "".join(
+                f"{100 * c['success_rate']:>9.1f} / {c['spl']:.2f}" for c in cells))
+    return "\n".join(lines)
 
 
 def bars_text(part: str, world: str, summaries: dict[str, dict[str, Any]]) -> list[str]:
@@ -177,8 +199,16 @@ def main() -> int:
     p.add_argument("--seed", type=int, default=0, help="seed of the victims and searchers")
     p.add_argument("--world-seed", type=int, default=1, help="seed of the world's draws")
     p.add_argument("--train-seed", type=int, default=0, help="seed of --train")
+    p.add_argument("--drift", default="0", metavar="PCT,...",
+                   help="odometry drift(s), %% of the distance flown (default 0: the truth)")
     p.add_argument("--out", default="bench/out/search", help="JSON and PNGs go here")
     args = p.parse_args()
+    try:
+        drifts = [float(x) for x in args.drift.split(",") if x.strip()]
+    except ValueError:
+        p.error(f"--drift: comma-separated percentages, got {args.drift!r}")
+    if not drifts or any(not 0 <= d <= 100 for d in drifts):
+        p.error(f"--drift: percentages in 0..100, got {args.drift!r}")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     worlds = [w.strip() for w in args.worlds.split(",") if w.strip()]
@@ -218,25 +248,28 @@ def main() -> int:
         parts.append(("b", files, {str(f): pb for f in files}, args.victims or 25))
     for name, wall in report["training_s"].items():
         print(f"training {name}: {wall:.1f} s (over random victims, plan models included)")
+    table: dict[tuple[str, str, float], dict[str, dict[str, Any]]] = {}
     for part, files, pol, n in parts:
         missions = [load_mission(f) for f in files]
-        for world in worlds:
+        for world, drift in ((w, d) for w in worlds for d in drifts):
             runs: dict[str, list[SearchRun]] = {}
             per_plan: dict[str, Any] = {}
             t0 = time.perf_counter()
-            with tqdm(total=n * len(missions), desc=f"part {part} {world}", unit="victim",
-                      leave=False) as bar:
+            tag = f"{part}-{world}" + (f"-drift{drift:g}" if drift else "")
+            with tqdm(total=n * len(missions), desc=f"part {part} {world} drift {drift:g} %",
+                      unit="victim", leave=False) as bar:
                 for f, m in zip(files, missions, strict=True):
-                    ev = run_world(m, n, world, methods, pol[str(f)], args, bar)
+                    ev = run_world(m, n, world, methods, pol[str(f)], args, bar, drift)
                     for k, v in ev.runs.items():
                         runs.setdefault(k, []).extend(v)
                     per_plan[m.name] = ev.to_json()
-                    plot_unknown(ev, out / f"{part}-{world}-{m.name}.png")
+                    plot_unknown(ev, out / f"{tag}-{m.name}.png")
             summaries = {k: summarise_runs(v) for k, v in runs.items()}
+            table[(part, world, drift)] = summaries
             decisions = {k: statistics.median([r.decision_ms_median for r in v])
                          for k, v in runs.items() if any(r.decisions for r in v)}
-            print(f"\npart {part}, {world} ({WORLDS[world]}): {len(missions)} plans x {n} "
-                  f"victims, {time.perf_counter() - t0:.0f} s")
+            print(f"\npart {part}, {world} ({WORLDS[world]}), odometry drift {drift:g} %: "
+                  f"{len(missions)} plans x {n} victims, {time.perf_counter() - t0:.0f} s")
             print(format_summary(summaries))
             oracle = [ev["notes"]["cell_oracle"]["train_s_median"] for ev in per_plan.values()
                       if ev["notes"].get("cell_oracle", {}).get("train_s_median") is not None]
@@ -246,9 +279,11 @@ def main() -> int:
             print("  decision time per step, median (ms): " + ", ".join(
                 f"{k} {v:.3f}" for k, v in decisions.items()))
             print("\n".join(bars_text(part, world, summaries)))
-            report["parts"][f"{part}-{world}"] = {
+            report["parts"][tag] = {"drift_pct": drift,
                 "plans": [m.name for m in missions], "victims_per_plan": n,
                 "summary": summaries, "median_decision_ms": decisions, "per_plan": per_plan}
+    if len(drifts) > 1:
+        print("\n" + drift_table(table))
     js = out / "bench_search.json"
     js.write_text(json.dumps(report, indent=1), encoding="utf-8")
     print(f"\nwrote {js} and the PNGs in {out}")

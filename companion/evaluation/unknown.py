@@ -282,10 +282,12 @@ def evaluate_unknown(mission: Any, victims: Sequence[tuple[float, float]], *,
                      seed: int, world_seed: int, draw: WorldDraw, engine: str = "fast",
                      engine_settings: Any = None, plan: KnownPlan | None = None,
                      oracle_episodes: int | None = None,
-                     progress: Callable[[int], None] | None = None) -> UnknownEvaluation:
+                     progress: Callable[[int], None] | None = None,
+                     drift: Any = None) -> UnknownEvaluation:
     """Fly every method for every victim. Victim k's world is seeded by (world_seed, k): its
     shadowing field from that seed, its readings from (world_seed, k, 1), the same stream for
-    every method; the searcher's generator from (seed, k)."""
+    every method; the searcher's generator from (seed, k). `drift`: an `evaluation.drift.Drift`
+    flies them on a drifting position estimate."""
     from companion.evaluation.oracle import DEFAULT_EPISODES, OracleTrainer
     from rf_world.geometry import FloorPlanGeometry
 
@@ -307,7 +309,8 @@ def evaluate_unknown(mission: Any, victims: Sequence[tuple[float, float]], *,
                 continue
             searcher = trainer.searcher(truth) if method == "cell_oracle" \
                 else searchers[method]()
-            runs[method].append(run_search(
+            fly = run_search if drift is None else drift.run_search  # evaluation/drift.py
+            runs[method].append(fly(
                 searcher, truth, method=method, victim=k,
                 search_rng=np.random.default_rng((seed, k)),
                 world_rng=np.random.default_rng((world_seed, k, 1)), geometry=geometry))
