@@ -85,6 +85,13 @@ def build_parser() -> argparse.ArgumentParser:
                          "digits): every frame sent is signed; unsigned, wrongly signed and "
                          "replayed frames are refused, counted (FAKE_SIG_* parameters) and "
                          "reported (one STATUSTEXT a second at most)")
+    ap.add_argument("--odometry-drift", type=float, default=0.0, metavar="PCT",
+                    help="LOCAL_POSITION_NED from an estimate that drifts by PCT %% of the "
+                         "distance flown (walls and the Zenoh pose keep the truth; default 0)")
+    ap.add_argument("--yaw-drift", type=float, default=0.0, metavar="DEG_PER_MIN",
+                    help="ATTITUDE's yaw estimate drifts at this rate (default 0)")
+    ap.add_argument("--odometry-seed", type=int, default=0, metavar="N",
+                    help="seed of the drift's random walk (default 0)")
     ap.add_argument("-v", "--verbose", action="store_true")
     return ap
 
@@ -111,7 +118,9 @@ def config_from_args(args: argparse.Namespace) -> AutopilotConfig:
         companion_loss_action=args.companion_loss_action,
         battery_endurance_s=args.battery_endurance, battery_start_pct=args.battery_start,
         max_speed_mps=args.max_speed, physics_rate_hz=args.physics_rate,
-        signing_key=SigningKey.load(args.signing_key) if args.signing_key else None)
+        signing_key=SigningKey.load(args.signing_key) if args.signing_key else None,
+        odometry_drift_pct=args.odometry_drift, yaw_drift_deg_per_min=args.yaw_drift,
+        odometry_seed=args.odometry_seed)
 
 
 def _zenoh_file(args: argparse.Namespace) -> Path | None:

@@ -82,6 +82,14 @@ class AutopilotConfig:
     signing_key: SigningKey | None = None
     """MAVLink 2 signing: sign every frame sent and refuse every frame received that is
     unsigned, wrongly signed or replayed (None: no signing, as the real SITLs by default)."""
+    odometry_drift_pct: float = 0.0
+    """The position estimate (LOCAL_POSITION_NED, and setpoints read in its frame) drifts by
+    this percentage of the distance flown (`sar_common.odometry`); walls and the Zenoh pose
+    keep the truth. 0: the estimate is the truth."""
+    yaw_drift_deg_per_min: float = 0.0
+    """The yaw estimate (ATTITUDE) drifts at this rate, and turns the odometry with it."""
+    odometry_seed: int = 0
+    """Seed of the drift's random walk."""
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.speed) and 0.01 <= self.speed <= 10000):
@@ -100,6 +108,13 @@ class AutopilotConfig:
                 raise ConfigError("--" + name.replace("_", "-"), value, "must be >= 0")
         if not 10 <= self.physics_rate_hz <= 1000:
             raise ConfigError("--physics-rate", self.physics_rate_hz, "must be in [10, 1000] Hz")
+        if not (math.isfinite(self.odometry_drift_pct) and 0 <= self.odometry_drift_pct <= 100):
+            raise ConfigError("--odometry-drift", self.odometry_drift_pct,
+                              "must be a percentage in [0, 100]")
+        if not (math.isfinite(self.yaw_drift_deg_per_min)
+                and abs(self.yaw_drift_deg_per_min) <= 360):
+            raise ConfigError("--yaw-drift", self.yaw_drift_deg_per_min,
+                              "must be in [-360, 360] deg/min")
         if self.home_lat_deg is not None and not -90 <= self.home_lat_deg <= 90:
             raise ConfigError("--home-lat", self.home_lat_deg, "must be in [-90, 90]")
         if self.home_lon_deg is not None and not -180 <= self.home_lon_deg <= 180:

@@ -22,7 +22,10 @@ TAKEOFF_TOLERANCE_M = 0.1
 
 def fly(v: Vehicle, dt: float) -> None:
     """Move by `dt` simulated seconds toward what the mode says; report walls."""
+    n0, e0 = v.kin.n, v.kin.e
     res = v.kin.step(dt, guidance(v))
+    v.odometry.moved(v.kin.n - n0, v.kin.e - e0)  # the estimate drifts with the truth flown
+    v.odometry.elapsed(dt)
     if res.blocked and not v.blocked_latched:
         v.blocked_latched = True
         v.params["FAKE_WALL_HITS"] += 1
@@ -51,7 +54,11 @@ def guidance(v: Vehicle) -> Guidance:
         if t.kind == SetpointKind.VELOCITY:
             return Guidance(GuidanceKind.VELOCITY, vn=t.vn, ve=t.ve, vd=t.vd, yaw_rad=t.yaw,
                             face_travel=face, speed_h_mps=speed)
-        return Guidance(GuidanceKind.POSITION, t.n, t.e, t.d, yaw_rad=t.yaw,
+        # The companion's setpoint is in the estimate's frame: fly to where the estimate
+        # would read it, with the yaw the estimate would call it.
+        n, e = v.odometry.truth(t.n, t.e)
+        yaw = None if t.yaw is None else t.yaw - v.odometry.yaw_error_rad
+        return Guidance(GuidanceKind.POSITION, n, e, t.d, yaw_rad=yaw,
                         face_travel=face, speed_h_mps=speed)
     if b == Behaviour.RTL:
         hn, he, _hd = v.home

@@ -32,6 +32,7 @@ from sar_common.mav.ids import (
     MsgId,
     TypeMask,
 )
+from sar_common.odometry import OdometryDrift
 
 __all__ = ["BUILDERS", "VehicleView", "autopilot_version", "build", "command_ack",
            "gps_global_origin", "heartbeat", "home_position", "message_interval", "mission_ack",
@@ -57,6 +58,7 @@ class VehicleView(Protocol):
     origin: tuple[float, float, float]
     home: tuple[float, float, float]
     target: Setpoint | None
+    odometry: OdometryDrift
     mode: int
     armed: bool
     sim_t: float
@@ -189,16 +191,24 @@ def _gps_raw_int(v: VehicleView) -> Msg:
         "satellites_visible": 12})
 
 
+def _yaw_estimate(v: VehicleView) -> float:
+    """The yaw the estimator reports (rad): the truth plus its drift (`--yaw-drift`)."""
+    if v.odometry.yaw_error_rad == 0.0:
+        return v.kin.yaw
+    yaw = v.kin.yaw + v.odometry.yaw_error_rad
+    return math.atan2(math.sin(yaw), math.cos(yaw))
+
+
 def _attitude(v: VehicleView) -> Msg:
     k = v.kin
     return Msg("ATTITUDE", {"time_boot_ms": v.time_boot_ms, "roll": k.roll, "pitch": k.pitch,
-                            "yaw": k.yaw, "rollspeed": 0.0, "pitchspeed": 0.0,
+                            "yaw": _yaw_estimate(v), "rollspeed": 0.0, "pitchspeed": 0.0,
                             "yawspeed": k.yaw_rate})
 
 
 def _attitude_quaternion(v: VehicleView) -> Msg:
     k = v.kin
-    q1, q2, q3, q4 = euler_to_quaternion(k.roll, k.pitch, k.yaw)
+    q1, q2, q3, q4 = euler_to_quaternion(k.roll, k.pitch, _yaw_estimate(v))
     return Msg("ATTITUDE_QUATERNION", {
         "time_boot_ms": v.time_boot_ms, "q1": q1, "q2": q2, "q3": q3, "q4": q4,
         "rollspeed": 0.0, "pitchspeed": 0.0, "yawspeed": k.yaw_rate,
@@ -209,8 +219,11 @@ def _local_position_ned(v: VehicleView) -> Msg | None:
     if not v.position_ok:
         return None
     k = v.kin
-    return Msg("LOCAL_POSITION_NED", {"time_boot_ms": v.time_boot_ms, "x": k.n, "y": k.e,
-                                      "z": k.d, "vx": k.vn, "vy": k.ve, "vz": k.vd})
+    n, e = v.odometry.estimate(k.n, k.e)  # `--odometry-drift`: the estimate, not the truth
+    c, s = math.cos(v.odometry.yaw_error_rad), math.sin(v.odometry.yaw_error_rad)
+    return Msg("LOCAL_POSITION_NED", {"time_boot_ms": v.time_boot_ms, "x": n, "y": e,
+                                      "z": k.d, "vx": c * k.vn - s * k.ve,
+                                      "vy": s * k.vn + c * k.ve, "vz": k.vd})
 
 
 def _global_position_int(v: VehicleView) -> Msg:

@@ -12,6 +12,8 @@ import math
 from collections import Counter
 from enum import StrEnum
 
+import numpy as np
+
 from fake_autopilot import messages
 from fake_autopilot.config import AutopilotConfig
 from fake_autopilot.outbox import Outbox
@@ -30,6 +32,7 @@ from fake_autopilot.telemetry import global_to_ned
 from rf_world.geometry import FloorPlanGeometry
 from rf_world.mission import Mission
 from sar_common.mav.ids import Frame, LandedState, MavResult, ModeFlag
+from sar_common.odometry import OdometryDrift
 
 __all__ = ["Phase", "Vehicle"]
 
@@ -103,6 +106,10 @@ class Vehicle:
         self.companion_failsafe = False
         self.battery_stage = 0
         self.speed_override: float | None = None
+        c = self.config  # the estimator starts again at each boot, from the truth
+        self.odometry = OdometryDrift(pct=c.odometry_drift_pct,
+                                      yaw_deg_per_min=c.yaw_drift_deg_per_min,
+                                      rng=np.random.default_rng(c.odometry_seed))
         self.out.forget_rate_limits()
 
     def at(self, now_wall: float) -> None:

@@ -53,6 +53,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--world-engine", choices=("fast", "sionna"), default="fast",
                         help="the propagation engine of rf-world serve's truth (sionna: Sionna "
                              "RT maps, the optional extra uav-rf-sar[sionna])")
+    parser.add_argument("--odometry-drift", type=float, default=0.0, metavar="PCT",
+                        help="the autopilot's position estimate drifts by PCT %% of the distance "
+                             "flown (fake-autopilot --odometry-drift; default 0)")
     parser.add_argument("--fly-arg", action="append", default=[], metavar="ARG",
                         help="extra argument for companion fly (repeatable), e.g. "
                              "--fly-arg=--samples=3")
@@ -92,6 +95,10 @@ def run(args: argparse.Namespace) -> int:
     if not (math.isfinite(args.speed) and args.speed > 0):
         print("companion sil: --speed must be > 0", file=sys.stderr)
         return 2
+    if not (math.isfinite(args.odometry_drift) and 0 <= args.odometry_drift <= 100):
+        print("companion sil: --odometry-drift must be a percentage in [0, 100]",
+              file=sys.stderr)
+        return 2
     cache = Path(args.cache_dir) if args.cache_dir else \
         Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "uav-rf-sar"
     try:
@@ -105,7 +112,8 @@ def run(args: argparse.Namespace) -> int:
     stack = Stack(mission_path=Path(args.mission), policy_path=policy, run_dir=run_dir,
                   uav=args.uav, speed=args.speed, personality=args.personality,
                   backend=args.backend, mqtt=not args.no_mqtt, fly_args=list(args.fly_arg),
-                  world_engine=args.world_engine, searcher=args.searcher, victim=args.victim)
+                  world_engine=args.world_engine, searcher=args.searcher, victim=args.victim,
+                  odometry_drift=args.odometry_drift)
     endpoints, observer = stack.zenoh_endpoints, None
     if args.secure:
         from companion.secure.stack import prepare, secure_endpoints

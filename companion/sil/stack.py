@@ -105,6 +105,8 @@ class Stack:
     world_engine: str = "fast"
     searcher: str | None = None
     victim: str | None = None
+    odometry_drift: float = 0.0
+    """fake-autopilot --odometry-drift: % of the distance flown (0: the estimate is the truth)."""
     zenoh_port: int = field(default_factory=free_port)
     pose_port: int = field(default_factory=free_port)
     mavlink_port: int = field(default_factory=lambda: free_port(socket.SOCK_DGRAM))
@@ -143,7 +145,9 @@ class Stack:
                              "--speed", f"{self.speed:g}", "--uav", self.uav,
                              "--link", f"udpout://127.0.0.1:{self.mavlink_port}",
                              "--zenoh-connect", z, "--zenoh-listen", self.pose_endpoint,
-                             "--tlog", str(self.run_dir / "autopilot.tlog")]
+                             "--tlog", str(self.run_dir / "autopilot.tlog"),
+                             *(["--odometry-drift", f"{self.odometry_drift:g}"]
+                               if self.odometry_drift else [])]
         what = [*(["--policy", str(self.policy_path)] if self.policy_path else []),
                 *(["--searcher", self.searcher] if self.searcher else [])]
         cmds["companion"] = [_bin("companion"), "fly", *what, "--mission", m, "--link", f"udpin://127.0.0.1:{self.mavlink_port}",
