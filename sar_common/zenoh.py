@@ -23,6 +23,7 @@ from sar_common.radio_limits import RSS_MAX_DBM, RSS_MIN_DBM
 from sar_common.zenoh_security import load_config_file
 
 __all__ = [
+    "MAX_BRACKETS",
     "MAX_PAYLOAD_BYTES",
     "RSS_MAX_DBM",
     "RSS_MIN_DBM",
@@ -40,6 +41,9 @@ __all__ = [
 DEFAULT_UAV = "uav1"
 MAX_PAYLOAD_BYTES = 4096
 """A pose or an RSS sample is about 150 bytes; anything over this is refused unparsed."""
+MAX_BRACKETS = 16
+"""A pose or an RSS sample is one flat JSON object; a payload with more brackets than this is
+refused unparsed (deep nesting is what makes the JSON decoder slow, and then recurse too far)."""
 _MAX_SEQ = 2**63 - 1
 _POSE_LIMITS_M = (-1e6, 1e6)  # far beyond any building: a position outside it is garbage
 
@@ -117,6 +121,11 @@ def _decode(key: str, payload: bytes | str) -> dict[str, Any]:
     if len(payload) > MAX_PAYLOAD_BYTES:
         raise PayloadError(key, f"{len(payload)} bytes, over the {MAX_PAYLOAD_BYTES}-byte limit",
                            "too_large")
+    raw = payload.encode(errors="replace") if isinstance(payload, str) else payload
+    brackets = raw.count(b"[") + raw.count(b"{")
+    if brackets > MAX_BRACKETS:
+        raise PayloadError(key, f"{brackets} brackets, nested deeper than a flat sample "
+                                f"(at most {MAX_BRACKETS})", "too_large")
     try:
         data = json.loads(payload)
     # ValueError: bad UTF-8 or JSON, an integer of too many digits; RecursionError: nesting;

@@ -26,7 +26,7 @@ from typing import Any
 
 import zenoh
 
-from companion.flight.rss_drops import DropReport, DropTally
+from companion.flight.rss_drops import DropReport, DropTally, ParseBudget
 from sar_common.zenoh import PayloadError, RssSample
 
 __all__ = ["RssInput", "RssReading", "RssSilent", "mean_dbm"]
@@ -70,9 +70,12 @@ class RssInput:
     """Subscriber to one drone's RSS key; readings go to the event loop that created it."""
 
     def __init__(self, session: zenoh.Session, key: str, *, loop: asyncio.AbstractEventLoop,
-                 logger: logging.Logger, report_s: float = 1.0, restart_s: float = 1.0) -> None:
+                 logger: logging.Logger, report_s: float = 1.0, restart_s: float = 1.0,
+                 parse_per_s: int = 1000) -> None:
         """`report_s`: drops are logged and reported at most this often (wall s); `restart_s`:
-        a source silent this long may start its sequence numbers again (a restarted receiver).
+        a source silent this long may start its sequence numbers again (a restarted receiver);
+        `parse_per_s`: samples parsed a second at most, the rest dropped unread (`flood`; a
+        receiver sends tens a second).
         """
         self.key = key
         self._session = session
@@ -89,6 +92,7 @@ class RssInput:
         self.horizon: Callable[[], float | None] | None = None
         """The latest sample time `t` a reading may carry now (None: no bound); later ones are
         from the future and refused. Called on Zenoh's threads."""
+        self._budget = ParseBudget(parse_per_s)
         self._report_s = report_s
         self._restart_s = restart_s
         self._tick: asyncio.TimerHandle | None = None
@@ -130,6 +134,9 @@ class RssInput:
 
     def _on_sample(self, sample: zenoh.Sample) -> None:
         now = time.monotonic()
+        if not self._budget.take(now):
+            self.drops.add("flood", f"over {self._budget.per_s} samples a second, unread")
+            return
         key = str(sample.key_expr)
         try:
             parsed = RssSample.from_json(sample.payload.to_bytes(), key=key)

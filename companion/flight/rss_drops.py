@@ -12,12 +12,13 @@ import time
 from collections import Counter
 from dataclasses import dataclass, field
 
-__all__ = ["DROP_REASONS", "DropReport", "DropTally"]
+__all__ = ["DROP_REASONS", "DropReport", "DropTally", "ParseBudget"]
 
-DROP_REASONS = ("too_large", "not_json", "malformed", "out_of_range", "future", "out_of_order")
+DROP_REASONS = ("too_large", "not_json", "malformed", "out_of_range", "future", "out_of_order",
+                "flood")
 """Why a sample was refused: the four of `PayloadError.reason`; `future`, stamped later than
 the autopilot's clock allows; `out_of_order`, a sequence number that does not go forward for
-its source."""
+its source; `flood`, over the input's parse budget (samples a second), dropped unread."""
 
 
 @dataclass(frozen=True)
@@ -41,6 +42,25 @@ class DropReport:
         by = ", ".join(f"{k} {v}" for k, v in sorted(self.reasons.items()))
         return (f"{self.count} RSS sample(s) dropped in {self.period_s:.1f} s ({by}; "
                 f"{self.total} in all); last: {self.last_problem}")
+
+
+class ParseBudget:
+    """At most `per_s` samples parsed in each wall second; beyond, `take()` says no. A flood then
+    costs a counter per sample, not a parse, and the flight's own work keeps the processor."""
+
+    def __init__(self, per_s: int) -> None:
+        if per_s < 1:
+            raise ValueError(f"parse budget: {per_s} samples a second must be >= 1")
+        self.per_s = per_s
+        self._window = time.monotonic()
+        self._used = 0
+
+    def take(self, now: float) -> bool:
+        # Zenoh calls back on one thread per subscriber; a race would only blur the budget.
+        if now - self._window >= 1.0:
+            self._window, self._used = now, 0
+        self._used += 1
+        return self._used <= self.per_s
 
 
 @dataclass

@@ -52,8 +52,11 @@ class RssFailsafe:
     def horizon(self) -> float | None:
         """The latest time a sample may be stamped with now (autopilot s), None for no bound:
         the receiver is not (yet known to be) on the autopilot's clock. Any thread."""
-        now = None if self._clock is None or not self._clock_shared else self._clock.now_s()
-        return None if now is None else now + self._opt.rss_future_s
+        clock = self._clock
+        now = None if clock is None or not self._clock_shared else clock.now_s()
+        if clock is None or now is None:
+            return None
+        return now + self._opt.rss_future_s + clock.lag_s()
 
     async def fresh(self, mark: float) -> tuple[float | None, RssReading]:
         """The mean (dBm) of fresh readings that arrived after `mark` (monotonic s) and the last

@@ -88,7 +88,8 @@ def test_every_valid_sample_round_trips(sample: RssSample) -> None:
      "out_of_range"),
     ('{"t": ' + "9" * 4095 + "}", "too_large"),
     ("[" * 100_000 + "]" * 100_000, "too_large"),
-    ("[" * 2000 + "]" * 2000, "not_json"),  # nesting within the size cap
+    ("[" * 2000 + "]" * 2000, "too_large"),  # nesting within the size cap: refused unparsed
+    ('{"t": [[[[[[[[[[[[[[[[1]]]]]]]]]]]]]]]]}', "too_large"),
     (json.dumps({**GOOD_RSS, "rss_dbm": 1e308}), "out_of_range"),
     (json.dumps({**GOOD_RSS, "rss_dbm": -1e308}), "out_of_range"),
     (json.dumps({**GOOD_RSS, "rss_dbm": 300.0}), "out_of_range"),
@@ -113,6 +114,18 @@ def test_an_integer_of_too_many_digits_is_not_json() -> None:
     finally:
         sys.set_int_max_str_digits(before)
     assert info.value.reason == "not_json" and "ValueError" in info.value.problem
+
+
+def test_nesting_within_the_bracket_cap_still_never_escapes(monkeypatch: pytest.MonkeyPatch
+                                                            ) -> None:
+    """With the bracket cap lifted, nesting the decoder cannot follow is a RecursionError
+    inside it, still a PayloadError."""
+    import sar_common.zenoh as z
+
+    monkeypatch.setattr(z, "MAX_BRACKETS", 10**9)
+    with pytest.raises(PayloadError) as info:
+        RssSample.from_json("[" * 2000 + "]" * 2000)
+    assert info.value.reason == "not_json" and "RecursionError" in info.value.problem
 
 
 def test_the_size_cap_is_checked_before_parsing() -> None:

@@ -6,6 +6,7 @@ import asyncio
 import logging
 import time
 import uuid
+from typing import Any
 
 import pytest
 import zenoh
@@ -77,7 +78,7 @@ async def test_fresh_samples_and_malformed_dropped() -> None:
 class _Pair:
     """A subscriber session with an `RssInput` and a publisher session on loopback."""
 
-    def __init__(self, **kw: float) -> None:
+    def __init__(self, **kw: Any) -> None:
         port = free_port()
         self.key = rss_key(f"t{uuid.uuid4().hex[:6]}")
         self.sub = zenoh.open(zenoh_config(listen=[f"tcp/127.0.0.1:{port}"]))
@@ -128,7 +129,7 @@ def test_a_source_silent_long_enough_may_start_its_sequence_again() -> None:
 
 
 async def test_a_flood_of_bad_samples_is_reported_once_per_period() -> None:
-    async with _Pair(report_s=0.2) as z:
+    async with _Pair(report_s=0.2, parse_per_s=10**6) as z:
         rss = z.rss
         t0 = time.monotonic()
         n = 3000
@@ -140,3 +141,16 @@ async def test_a_flood_of_bad_samples_is_reported_once_per_period() -> None:
         assert len(z.reports) <= elapsed / 0.2 + 2, (len(z.reports), elapsed)
         assert rss.drops.by_reason == {"malformed": n // 2, "out_of_range": n // 2}
         assert z.reports[-1].total == n
+
+
+async def test_over_the_parse_budget_samples_are_dropped_unread() -> None:
+    async with _Pair(parse_per_s=50) as z:
+        rss = z.rss
+        t0 = time.monotonic()
+        for _ in range(400):
+            z.pub.put(b"{oops")
+        await wait_until_async(lambda: rss.dropped == 400, 20, "every sample counted")
+        elapsed = time.monotonic() - t0
+        parsed = rss.drops.by_reason["not_json"]
+        assert parsed + rss.drops.by_reason["flood"] == 400
+        assert parsed <= 50 * (elapsed + 1), (parsed, elapsed)
