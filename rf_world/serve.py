@@ -7,9 +7,10 @@ seeded by `--seed` (default: the mission's `radio.seed`).
 
 It is a thin shell around `rf_world.radio.RadioScene`. Poses arrive on Zenoh's threads; one
 worker thread computes on the newest pose only, so a burst of poses never builds a backlog and
-the reading published is always for where the drone is now. A malformed pose is logged and
-dropped; a silent pose topic gets a clear log line. A liveliness token
-`sar/<uav>/alive/rf-world` is declared once the model is warm and samples can flow.
+the reading published is always for where the drone is now. A malformed pose is dropped and
+counted (one log line a second at most); a silent pose topic gets a clear log line. A
+liveliness token `sar/<uav>/alive/rf-world` is declared once the model is warm and samples can
+flow.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ import numpy as np
 from rf_world.engines import add_engine_args, engine_settings
 from rf_world.errors import EngineError, MissionError
 from rf_world.mission import Mission, load_mission
+from sar_common.drops import DropTally
 from sar_common.logs import configure_logging, parse_level
 from sar_common.zenoh import (
     DEFAULT_UAV,
@@ -99,6 +101,9 @@ class Receiver:
         self._pub: Any = None
         self._token: Any = None
         self._pose_from_zenoh = pose_from_zenoh
+        self.drops = DropTally()
+        """Malformed poses by reason, logged in one line a second at most (a flood of them
+        must not flood the log)."""
 
     def warm_up(self) -> None:
         """Evaluate the model once (JIT compilation happens here, not on the first pose)."""
@@ -144,7 +149,7 @@ class Receiver:
             pose = Pose.from_json(sample.payload.to_bytes(), key=str(sample.key_expr))
         except PayloadError as exc:
             self.stats.malformed += 1
-            self._log.warning("dropped a malformed pose: %s", exc)
+            self.drops.add(exc.reason, str(exc))  # logged once a second by the worker
             return
         self.offer(pose)
 
@@ -160,7 +165,7 @@ class Receiver:
     # -- the worker --------------------------------------------------------------------------
 
     def _work(self) -> None:
-        started = time.monotonic()
+        started = last_report = time.monotonic()
         warned_at: float | None = None
         while True:
             with self._lock:
@@ -170,6 +175,11 @@ class Receiver:
                     return
                 pose, self._pending = self._pending, None
             now = time.monotonic()
+            if now - last_report >= 1.0:
+                last_report = now
+                report = self.drops.take()
+                if report is not None:
+                    self._log.warning("%s", report.line("pose"))
             if pose is None:
                 since = self._last_pose_mono if self._last_pose_mono is not None else started
                 if now - since >= self._silence_s and (

@@ -46,7 +46,7 @@ class FlightResult:
     rss_dropped: int = 0
     """RSS samples refused during the flight (malformed, out of range, future, out of order)."""
     rss_dropped_reasons: dict[str, int] = field(default_factory=dict)
-    """`rss_dropped` by reason (`companion.flight.rss_drops.DROP_REASONS`)."""
+    """`rss_dropped` by reason (`sar_common.drops.DROP_REASONS`)."""
     commands_dropped: int = 0
     """Operator messages on the cmd topic that were not a command, dropped."""
     flight_log: str | None = None

@@ -3,7 +3,7 @@
 Zenoh calls back on its own threads. The callback parses the payload there and refuses what
 is not a reading (malformed, out of range, stamped in the future, a sequence number that does
 not go forward for its source): counted by reason and reported at most once per `report_s`
-(`rss_drops.py`), never fatal. A good one is stamped with its wall-clock arrival on the
+(`sar_common.drops`), never fatal. A good one is stamped with its wall-clock arrival on the
 monotonic clock and handed to the event loop with `loop.call_soon_threadsafe`. On the loop
 side the flight asks for "the next reading that arrived after time T" (a fresh sample after an
 arrival), or the mean of several. A sample with `"rss_dbm": null` is the receiver reporting no
@@ -26,7 +26,7 @@ from typing import Any
 
 import zenoh
 
-from companion.flight.rss_drops import DropReport, DropTally, ParseBudget
+from sar_common.drops import DropReport, DropTally, ParseBudget
 from sar_common.zenoh import PayloadError, RssSample
 
 __all__ = ["RssInput", "RssReading", "RssSilent", "mean_dbm"]

@@ -13,7 +13,7 @@ import zenoh
 from testkit import free_port, wait_until_async
 
 from companion.flight.rss import MAX_SEQ_JUMP, RssInput, RssSilent, mean_dbm
-from companion.flight.rss_drops import DropReport
+from sar_common.drops import DropReport
 from sar_common.zenoh import RssSample, rss_key, zenoh_config
 
 LOG = logging.getLogger("test.rss")

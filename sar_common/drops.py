@@ -1,8 +1,9 @@
-"""Counts of the RSS samples the input refused, reported at most once a second.
+"""Counts of the Zenoh samples an input refused, reported at most once a period.
 
 A flood of bad samples must not become a flood of log lines and flight-log records (issue 17:
-9,000 a second wrote 2.6 MB/s). Drops are counted by reason on Zenoh's threads; the event loop
-takes the counts of the last period and reports them as one line and one record.
+9,000 a second wrote 2.6 MB/s). Drops are counted by reason on Zenoh's threads; the consumer
+(the companion's event loop, rf-world's worker) takes the counts of the last period and reports
+them as one line (and, in a flight, one record).
 """
 
 from __future__ import annotations
@@ -37,10 +38,10 @@ class DropReport:
                 "last_problem": self.last_problem, "period_s": round(self.period_s, 3),
                 "total": self.total}
 
-    def line(self) -> str:
+    def line(self, what: str = "RSS sample") -> str:
         """One log line: `12 RSS sample(s) dropped in 1.0 s (out_of_range 10, not_json 2; ...)`."""
         by = ", ".join(f"{k} {v}" for k, v in sorted(self.reasons.items()))
-        return (f"{self.count} RSS sample(s) dropped in {self.period_s:.1f} s ({by}; "
+        return (f"{self.count} {what}(s) dropped in {self.period_s:.1f} s ({by}; "
                 f"{self.total} in all); last: {self.last_problem}")
 
 
