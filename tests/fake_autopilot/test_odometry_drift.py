@@ -89,3 +89,14 @@ def test_the_yaw_estimate_drifts_at_its_rate() -> None:
 def test_bad_drift_flags_are_refused(flag: str, value: float) -> None:
     with pytest.raises(ConfigError):
         AutopilotConfig(**{flag: value})  # type: ignore[arg-type]
+
+
+def test_the_cli_refuses_a_bad_drift_naming_the_flag() -> None:
+    import subprocess
+
+    from testkit import console_script
+
+    done = subprocess.run([console_script("fake-autopilot"), str(MISSIONS[0]),
+                           "--odometry-drift", "200", "--tlog", "none"],
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 2 and "--odometry-drift" in done.stderr
