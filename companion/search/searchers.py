@@ -136,6 +136,10 @@ class _CountingSearcher:
         core = self.core
         if not obs.blocked:
             self.visits[obs.cell] += 1
+        else:  # a wall the plan does not have stopped the move (a drifting estimate, issue 17)
+            refused = int(core.plan.next_state[obs.cell, int(round(obs.heading_deg / 45.0)) % 8])
+            if refused >= 0:  # counted as a visit: the tabu turns the searcher elsewhere
+                self.visits[refused] += 1
         core.observe(obs)
         if core.declares:
             choice = core.found_choice()
