@@ -101,6 +101,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help="stop moving horizontally for good after M metres flown")
     f.add_argument("--fault-position-lost-after", type=float, default=None, metavar="M",
                    help="stop sending LOCAL_POSITION_NED after M metres flown")
+    ap.add_argument("--odometry-drift", type=float, default=0.0, metavar="PCT",
+                    help="LOCAL_POSITION_NED from an estimate that drifts by PCT %% of the "
+                         "distance flown (walls and the Zenoh pose keep the truth; default 0)")
+    ap.add_argument("--yaw-drift", type=float, default=0.0, metavar="DEG_PER_MIN",
+                    help="ATTITUDE's yaw estimate drifts at this rate (default 0)")
+    ap.add_argument("--odometry-seed", type=int, default=0, metavar="N",
+                    help="seed of the drift's random walk (default 0)")
     ap.add_argument("-v", "--verbose", action="store_true")
     return ap
 
@@ -132,7 +139,9 @@ def config_from_args(args: argparse.Namespace) -> AutopilotConfig:
                       no_auto_disarm=args.fault_no_auto_disarm,
                       max_altitude_m=args.fault_max_altitude,
                       stuck_after_m=args.fault_stuck_after,
-                      position_lost_after_m=args.fault_position_lost_after))
+                      position_lost_after_m=args.fault_position_lost_after),
+        odometry_drift_pct=args.odometry_drift, yaw_drift_deg_per_min=args.yaw_drift,
+        odometry_seed=args.odometry_seed)
 
 
 def _zenoh_file(args: argparse.Namespace) -> Path | None:

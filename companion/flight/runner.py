@@ -76,7 +76,7 @@ class Flight:
                                    watch=self.pilot.watch)
         self.rss_failsafe = RssFailsafe(rss=rss, pilot=self.pilot, finishers=self.finishers,
                                         recorder=self.recorder, tally=self.tally,
-                                        options=options, logger=logger)
+                                        options=options, logger=logger, link=link)
         rng = np.random.default_rng(options.seed) if rng is None else rng
         self.search = SearchLoop(
             searcher=searcher, grid=grid, link=link, pilot=self.pilot,
@@ -86,7 +86,7 @@ class Flight:
             search=self.search, link=link, pilot=self.pilot, rss=self.rss_failsafe,
             finishers=self.finishers, recorder=self.recorder, tally=self.tally,
             commands=reporter.commands, options=options, logger=logger)
-        rss.on_dropped = lambda problem: self.recorder.record("rss_dropped", problem=problem)
+        rss.on_dropped = lambda drops: self.recorder.record("rss_dropped", **drops.record())
 
     @property
     def state_name(self) -> str:
@@ -115,7 +115,9 @@ class Flight:
             self.log.warning("MQTT: %d event(s) not delivered (broker unreachable); they are "
                              "in the flight log", self.reporter.pending_events)
         result.events_undelivered = self.reporter.pending_events
+        self.rss.report_drops()  # the last period's, into the flight log before its end
         result.rss_dropped = self.rss.dropped
+        result.rss_dropped_reasons = dict(self.rss.drops.by_reason)
         result.commands_dropped = self.reporter.dropped_commands
         result.commands_ignored = dict(self.reporter.ignored_commands)
         result.telemetry_refused = dict(self.link.wire.gate.refused)

@@ -75,6 +75,9 @@ def problems(args: argparse.Namespace, truth: Any) -> list[str]:
         out.append(f"--speed {args.speed:g}: {speed}")
     if not (math.isfinite(args.timeout_s) and args.timeout_s > 0):
         out.append(f"--timeout-s {args.timeout_s:g}: must be > 0")
+    drift = getattr(args, "odometry_drift", 0.0)
+    if not (math.isfinite(drift) and 0 <= drift <= 100):
+        out.append(f"--odometry-drift {drift:g}: must be a percentage in [0, 100]")
     searcher = searcher_problem(args.searcher)
     if searcher is not None:
         out.append(searcher)

@@ -69,6 +69,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--ground", nargs="?", const="127.0.0.1:0", metavar="HOST:PORT",
                         help="also serve the ground page (companion ground) on HOST:PORT "
                              "(default 127.0.0.1 and a free port) and print its URL")
+    parser.add_argument("--odometry-drift", type=float, default=0.0, metavar="PCT",
+                        help="the autopilot's position estimate drifts by PCT %% of the distance "
+                             "flown (fake-autopilot --odometry-drift; default 0)")
     parser.add_argument("--fly-arg", action="append", default=[], metavar="ARG",
                         help="extra argument for companion fly (repeatable), e.g. "
                              "--fly-arg=--samples=3")
@@ -134,7 +137,7 @@ def run(args: argparse.Namespace) -> int:
                   uav=args.uav, speed=1.0 if binary else args.speed, personality=personality,
                   backend=args.backend, mqtt=not args.no_mqtt, fly_args=list(args.fly_arg),
                   world_engine=args.world_engine, searcher=args.searcher, victim=args.victim,
-                  ground=ground)
+                  ground=ground, odometry_drift=args.odometry_drift)
     endpoints, observer = stack.zenoh_endpoints, None
     try:
         sitl = None if binary is None else SitlRun(binary, stack, origin_xy=mission.uav.start)
