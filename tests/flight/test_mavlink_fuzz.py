@@ -79,7 +79,7 @@ class Fuzzer(threading.Thread):
 
 
 @pytest.mark.parametrize(("backend", "personality"), [
-    ("pymavlink", "ardupilot"), pytest.param("mavsdk", "px4", marks=pytest.mark.slow)])
+    ("pymavlink", "ardupilot"), pytest.param("mavsdk", "px4", marks=pytest.mark.matrix)])
 def test_garbage_on_the_companion_port_leaves_it_flying(tmp_path: Path, backend: str,
                                                         personality: str) -> None:
     env = {"PYTHONPATH": os.pathsep.join([str(HERE), os.environ.get("PYTHONPATH", "")]),

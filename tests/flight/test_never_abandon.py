@@ -28,10 +28,10 @@ PAIRS = [(b, p) for p in ("px4", "ardupilot") for b in ("mavsdk", "pymavlink")]
 
 
 def matrix(fast: int) -> list[object]:
-    """All four backend x personality pairs; all but `PAIRS[fast]` marked slow (a flight is
-    ~15-30 s of process start-up and flying: the fast set covers each path and each pair once,
-    `-m slow` the rest of the matrix)."""
-    return [pytest.param(b, p, id=f"{b}-{p}", marks=() if i == fast else pytest.mark.slow)
+    """All four backend x personality pairs; all but `PAIRS[fast]` marked `matrix` (a flight
+    is ~15-30 s of process start-up and flying: the default run covers each path once and,
+    across the paths, each pair; `-m matrix` flies the rest of the matrix)."""
+    return [pytest.param(b, p, id=f"{b}-{p}", marks=() if i == fast else pytest.mark.matrix)
             for i, (b, p) in enumerate(PAIRS)]
 
 
@@ -194,7 +194,7 @@ def intervene(tmp: Path, backend: str, personality: str, *params: float
 
 
 @pytest.mark.parametrize(("backend", "personality"), [
-    ("mavsdk", "px4"), pytest.param("pymavlink", "ardupilot", marks=pytest.mark.slow)])
+    ("mavsdk", "px4"), pytest.param("pymavlink", "ardupilot", marks=pytest.mark.matrix)])
 def test_a_mode_change_by_someone_else_is_named_and_lands(tmp_path: Path, backend: str,
                                                           personality: str) -> None:
     stack, summary, obs = intervene(tmp_path, backend, personality, 176, *HOLD[personality])
@@ -205,7 +205,7 @@ def test_a_mode_change_by_someone_else_is_named_and_lands(tmp_path: Path, backen
 
 
 @pytest.mark.parametrize(("backend", "personality"), [
-    ("pymavlink", "px4"), pytest.param("mavsdk", "ardupilot", marks=pytest.mark.slow)])
+    ("pymavlink", "px4"), pytest.param("mavsdk", "ardupilot", marks=pytest.mark.matrix)])
 def test_a_disarm_by_someone_else_is_named(tmp_path: Path, backend: str,
                                            personality: str) -> None:
     stack, summary, obs = intervene(tmp_path, backend, personality, 400, 0, 21196)
