@@ -177,11 +177,10 @@ def _starts_job(args: argparse.Namespace) -> _Job:
 
 def _victims_job(args: argparse.Namespace) -> _Job:
     """Victims nobody knows the place of, drawn at random: every method searches for each."""
-    from tqdm import tqdm
-
     from companion.evaluation.plot import plot_victims
     from companion.evaluation.victims import evaluate_unknown
     from companion.evaluation.victims_setup import format_summary, prepare, training_seed
+    from sar_common.progress import progress as progress_bar
 
     p = prepare(args)
     mission, draw = p["mission"], p["draw"]
@@ -195,8 +194,8 @@ def _victims_job(args: argparse.Namespace) -> _Job:
               f"noise {draw.noise_db:g} dB; methods {', '.join(p['methods'])}")
 
     def evaluate() -> Any:
-        with tqdm(total=len(p["victims"]), desc="victims", unit="victim", leave=False,
-                  disable=not sys.stderr.isatty()) as bar:
+        with progress_bar(total=len(p["victims"]), desc="victims", unit="victim",
+                          leave=False) as bar:
             return evaluate_unknown(
                 mission, p["victims"], searchers=p["searchers"], methods=p["methods"],
                 seed=args.seed, world_seed=args.world_seed, draw=draw,

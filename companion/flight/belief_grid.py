@@ -61,6 +61,20 @@ def belief_grid(searcher: object, grid: GridMeta) -> BeliefGrid | None:
     return BeliefGrid(grid, u8, p_max, target)
 
 
+def mass_near(searcher: object, x: float, y: float, radius_m: float) -> float | None:
+    """The searcher's posterior mass within `radius_m` (horizontal) of plan (x, y); None when
+    it shows no posterior."""
+    found = _posterior(searcher)
+    if found is None:
+        return None
+    xy, p, _ = found
+    total = float(p.sum())
+    if not total > 0:
+        return None
+    near = np.hypot(xy[:, 0] - x, xy[:, 1] - y) <= radius_m + 1e-9
+    return float(p[near].sum() / total)
+
+
 def decode_belief(body: dict[str, Any]) -> NDArray[np.float64]:
     """[ny, nx] posterior (approximately: quantised) of a `BeliefGrid.json` payload."""
     ny, nx = body["shape"]

@@ -22,7 +22,7 @@ from typing import IO, Any
 
 import numpy as np
 
-from companion.flight.belief_grid import belief_grid
+from companion.flight.belief_grid import belief_grid, mass_near
 from companion.flight.link import Link
 from companion.flight.mcap_log import McapLog
 from companion.flight.mqtt import Reporter
@@ -62,10 +62,13 @@ class FlightRecorder:
 
     def __init__(self, *, reporter: Reporter, link: Link, grid: GridMeta, tally: Tally,
                  log_path: Path | None, belief_period_s: float = 1.0,
-                 logger: logging.Logger | None = None) -> None:
+                 logger: logging.Logger | None = None, near_m: float = 2.0) -> None:
         self._log = logger
         """Where each step's progress line goes (INFO), if given."""
         self._target: tuple[float, float] | None = None
+        self._near_m = near_m
+        """The radius of the belief mass a progress line gives (`search.found_radius_m`)."""
+        self._near_mass: float | None = None
         self.last_belief: dict[str, Any] | None = None
         """The last belief snapshot sent (`BeliefGrid.json`), for the trajectory PNG."""
         self._reporter = reporter
@@ -136,6 +139,9 @@ class FlightRecorder:
         sent by `close`, so the record ends on the final belief)."""
         now = time.monotonic()
         self._belief_source = searcher
+        fix = self.fix()
+        if fix is not None and not force:
+            self._near_mass = mass_near(searcher, fix.x, fix.y, self._near_m)
         if not force and now - self._belief_mono < self._belief_period_s:
             self._belief_skipped = True
             return
@@ -179,8 +185,9 @@ class FlightRecorder:
             await asyncio.sleep(pose_period_s)
 
     def _progress(self, step: dict[str, Any]) -> str:
-        """`step 12 at (5.00, 6.00) m heading 0 deg, -60.12 dBm: N -> arrived, target (38.0,
-        27.0) m`, in plan metres."""
+        """`step 12 at (5.00, 6.00) m heading 0 deg, -60.12 dBm: N -> arrived, belief within 2 m
+        0.31, belief's target (38.0, 27.0) m`, in plan metres (the belief's parts for a searcher
+        that shows one: its posterior mass near the drone at the decision, and its target)."""
         xy = step.get("xy") or ["?", "?"]
         rss = step.get("rss_dbm")
         heading = self._link.state.yaw_deg
@@ -188,6 +195,8 @@ class FlightRecorder:
                 f"{'?' if heading is None else f'{heading:.0f}'} deg, "
                 f"{'no signal' if rss is None else f'{rss:.2f} dBm'}: {step.get('action')} -> "
                 f"{step.get('outcome')}")
+        if self._near_mass is not None:
+            line += f", belief within {self._near_m:g} m {self._near_mass:.2f}"
         if self._target is not None:
             line += f", belief's target ({self._target[0]:.1f}, {self._target[1]:.1f}) m"
         return line

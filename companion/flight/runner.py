@@ -68,7 +68,9 @@ class Flight:
         self.signalled = False
         self.tally = Tally(threshold_dbm=threshold_dbm)
         self.recorder = FlightRecorder(reporter=reporter, link=link, grid=grid,
-                                       tally=self.tally, log_path=log_path, logger=logger)
+                                       tally=self.tally, log_path=log_path, logger=logger,
+                                       near_m=2.0 if mission is None else
+                                       mission.found_radius_m)
         self.pilot = Pilot(link=link, grid=grid, options=options, recorder=self.recorder,
                            logger=logger)
         self.finishers = Finishers(link=link, recorder=self.recorder,

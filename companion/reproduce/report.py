@@ -378,8 +378,12 @@ def main(out: Path, seeds: int = 3, log: Callable[[str], None] = print,
              "empty `includegraphics`), so the paper's side of every comparison is its tables' "
              "numbers and its captions.", ""]
     intro_end = len(rep.md)
-    for section in _SECTIONS:
-        section(rep)
+    from sar_common.progress import progress
+
+    with progress(total=len(_SECTIONS), desc="reproduce", unit="section") as bar:
+        for section in _SECTIONS:
+            section(rep)
+            bar.update(1)
     md = rep.md
     head_md = ["## Targets: the shortest paths of `default` and the training speed", ""]
     head_md += md_table(["target", "met", "measured"],

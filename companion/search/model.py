@@ -181,9 +181,9 @@ def _build(plan: KnownPlan, key: str, *, workers: int, progress: bool) -> PlanMo
     jobs = [(world, plan.xy[c], points, 1, floor) for c in chunks]
     bar = None
     if progress:
-        from tqdm import tqdm
-        bar = tqdm(total=len(cand), desc=f"plan model {mission.name}", unit="victim",
-                   leave=False)
+        from sar_common.progress import progress as progress_bar
+        bar = progress_bar(total=len(cand), desc=f"plan model {mission.name}", unit="victim",
+                           leave=False)
     at = 0
     with contextlib.ExitStack() as stack:
         mapper: Any = map

@@ -115,8 +115,9 @@ def train_random_victims(missions: list[Mission], config: RandomVictimsConfig, *
     truth = np.array([config.truth_shadow_db, config.truth_corr_m, config.truth_fast_db])
     bar = None
     if progress:
-        from tqdm import tqdm
-        bar = tqdm(total=config.episodes, desc="train random victims", unit="ep", leave=False)
+        from sar_common.progress import progress as progress_bar
+        bar = progress_bar(total=config.episodes, desc="train random victims", unit="ep",
+                           leave=False)
     ep = 0
     turn = 0
     while ep < config.episodes:

@@ -107,13 +107,14 @@ def run(args: argparse.Namespace) -> int:
 
 def main(config: TrainConfig, mission: Any, out: Path, curve: Path | None,
          progress: bool = True) -> int:
-    from tqdm import tqdm
+    import contextlib
 
     from companion.policy import save_policy
     from companion.training.curve import plot_learning_curve
     from companion.training.trainer import train
     from companion.training.world import SimWorld
     from rf_world.errors import RfWorldError
+    from sar_common.progress import progress as progress_bar
 
     print(f"companion train: mission {mission.name} (sha256 {mission.sha256[:12]}...), "
           f"receiver {mission.uav.receiver.antenna.pattern}, "
@@ -128,8 +129,11 @@ def main(config: TrainConfig, mission: Any, out: Path, curve: Path | None,
     print(f"  {'grid':24s} {world.grid.spec.ny} x {world.grid.spec.nx} cells, "
           f"{int(world.grid.free.sum())} free, {int(world.found.sum())} found, "
           f"threshold {world.threshold_dbm:.2f} dBm")
-    with tqdm(total=config.episodes, unit="ep", disable=not progress, file=sys.stderr) as bar:
-        result = train(config, mission, world=world, progress=bar.update)
+    bar_cm = progress_bar(total=config.episodes, desc="train", unit="ep") if progress \
+        else contextlib.nullcontext(None)
+    with bar_cm as bar:
+        result = train(config, mission, world=world,
+                       progress=None if bar is None else bar.update)
     out.parent.mkdir(parents=True, exist_ok=True)
     save_policy(out, result.policy)
     curve = curve or out.with_suffix(".curve.png")

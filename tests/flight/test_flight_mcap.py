@@ -41,6 +41,10 @@ def test_flight_mcap_matches_the_flight_log(tmp_path: Path) -> None:
     # names the MCAP file.
     progress = re.findall(r"step (\d+) at \(([-\d.]+), ([-\d.]+)\) m", console)
     assert [int(n) for n, _, _ in progress] == list(range(1, summary["steps"] + 1))
+    # Each line of a searcher that shows a posterior gives its mass near the drone (within
+    # search.found_radius_m, 2 m here), a probability.
+    near = [float(m) for m in re.findall(r"belief within 2 m ([\d.]+)", console)]
+    assert len(near) == summary["steps"] and all(0.0 <= m <= 1.0 for m in near)
     assert f"flight_mcap: {summary['flight_mcap']}" in console
     log_path = Path(summary["flight_log"])
     mcap_path = log_path.with_suffix(".mcap")
