@@ -70,11 +70,15 @@ class CompiledMission:
 
     def scene(self, *, transmitter: Transmitter | None = None, reflections: int | None = None,
               parallel: bool = False) -> RadioScene:
-        """The radio model with these parts (default: the mission's phone and order)."""
+        """The radio model with these parts (default: the mission's phone where the mission
+        places it, and its order). `MissionError` for the default phone of a mission that has
+        no victim position."""
+        if transmitter is None:
+            self.mission.victim_xy()  # raises, naming victim.position, when there is none
+            transmitter = self.phone
         return RadioScene(self.mission, reflections=reflections, geometry=self.geometry,
-                          parallel=parallel, surfaces=self.surfaces,
-                          transmitter=transmitter or self.phone, rx_antenna=self.rx_antenna,
-                          threshold_dbm=self.threshold_dbm)
+                          parallel=parallel, surfaces=self.surfaces, transmitter=transmitter,
+                          rx_antenna=self.rx_antenna, threshold_dbm=self.threshold_dbm)
 
 
 def compile_mission(mission: Mission) -> CompiledMission:

@@ -24,9 +24,10 @@ from typing import TYPE_CHECKING, Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from rf_world.compiled import CompiledMission, compile_mission
 from rf_world.engines import settings_meta
 from rf_world.errors import MapError
-from rf_world.grid import ACTION_NAMES, HEADINGS_DEG, SearchGrid
+from rf_world.grid import ACTION_NAMES, HEADINGS_DEG
 from rf_world.mission import Mission
 from rf_world.radio.scene import MODEL_VERSION, RadioScene
 
@@ -66,7 +67,7 @@ class RssMap:
         return np.asarray(np.fmax.reduce(self.rss_dbm, axis=0))
 
 
-def compute_map(mission: Mission, *, progress: bool = False,
+def compute_map(source: Mission | CompiledMission, *, progress: bool = False,
                 scene: RadioScene | None = None, parallel: bool = False,
                 engine: str = "fast", engine_settings: Any = None,
                 cache_dir: str | os.PathLike[str] | None = None) -> RssMap:
@@ -79,8 +80,10 @@ def compute_map(mission: Mission, *, progress: bool = False,
     `engine_settings` a `SionnaSettings`, its raw result cached in `cache_dir`); the
     shadowing field is ours either way.
     """
-    scene = scene or RadioScene(mission, parallel=parallel)
-    grid = SearchGrid(mission, scene.geometry)
+    world = source if isinstance(source, CompiledMission) else compile_mission(source)
+    mission = world.mission
+    scene = scene or world.scene(parallel=parallel)
+    grid = world.grid
     spec = grid.spec
     centres = spec.centers().reshape(-1, 2)
     points = np.column_stack([centres, np.full(len(centres), mission.uav.altitude_m)])
@@ -181,23 +184,29 @@ def default_cache_dir() -> Path:
     return Path(env) if env else Path.home() / ".cache" / "uav-rf-sar" / "maps"
 
 
-def cache_path(mission: Mission, cache_dir: str | os.PathLike[str] | None = None, *,
+def cache_path(mission: Mission | CompiledMission,
+               cache_dir: str | os.PathLike[str] | None = None, *,
                engine: str = "fast", engine_settings: Any = None) -> Path:
     """Where `map_for` keeps a mission's map: keyed by mission sha256 and model version, and
     for another engine than "fast" by the engine and its settings too."""
+    if isinstance(mission, CompiledMission):
+        mission = mission.mission
     base = Path(cache_dir) if cache_dir is not None else default_cache_dir()
     extra = "" if engine == "fast" else \
         f"-{engine}-{settings_meta(engine, engine_settings)['engine_key']}"
     return base / f"{mission.name}-{mission.sha256[:20]}-{MODEL_VERSION}{extra}.npz"
 
 
-def map_for(mission: Mission, cache_dir: str | os.PathLike[str] | None = None, *,
+def map_for(source: Mission | CompiledMission,
+            cache_dir: str | os.PathLike[str] | None = None, *,
             progress: bool = False, engine: str = "fast",
             engine_settings: Any = None) -> RssMap:
-    """The mission's map, from the cache when a matching one is there, else computed and cached.
+    """The mission's map, from the cache when a matching one is there, else computed (from the
+    compiled mission, compiled here from a parsed one) and cached.
 
     A damaged or mismatching cache file is recomputed and replaced.
     """
+    mission = source.mission if isinstance(source, CompiledMission) else source
     path = cache_path(mission, cache_dir, engine=engine, engine_settings=engine_settings)
     want = settings_meta(engine, engine_settings)
     if path.exists():
@@ -210,7 +219,7 @@ def map_for(mission: Mission, cache_dir: str | os.PathLike[str] | None = None, *
                 and cached.meta.get("engine", "fast") == engine
                 and cached.meta.get("engine_key") == want.get("engine_key")):
             return cached
-    m = compute_map(mission, progress=progress, engine=engine, engine_settings=engine_settings,
+    m = compute_map(source, progress=progress, engine=engine, engine_settings=engine_settings,
                     cache_dir=path.parent)
     # An unwritable cache only costs the next caller a recomputation.
     with contextlib.suppress(OSError):

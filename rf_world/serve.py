@@ -82,14 +82,15 @@ class Receiver:
                  silence_s: float = 3.0, engine: str = "fast", engine_settings: Any = None,
                  cache_dir: Any = None, pose_from_zenoh: bool = True) -> None:
         # Imported here so that `rf-world --help` stays light.
+        from rf_world.compiled import compile_mission
         from rf_world.frames import AirParams, phones_of
-        from rf_world.radio import RadioScene
 
         self.mission = mission
         self.uav = uav
-        # One scene per victim, each the mission with that victim alone (today's maps).
+        # One scene per victim, each the mission with that victim alone (today's maps),
+        # compiled once.
         one = mission.one_victim_form
-        self.scenes = [RadioScene(mission if one else mission.single_victim(i))
+        self.scenes = [compile_mission(mission if one else mission.single_victim(i)).scene()
                        for i in range(len(mission.victims))]
         self.scene = self.scenes[0]
         # The truth: our model at the exact pose, or another engine's grid interpolated there

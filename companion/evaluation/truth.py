@@ -142,7 +142,7 @@ class TruthWorld:
             shadow = field(self.plan.xy)
         self.shadowing_db = shadow  # [S]
         self.local_mean_dbm = self.mean_dbm + shadow[None, :]  # [H, S]
-        self.threshold_dbm = found_threshold(self.mission)
+        self.threshold_dbm = found_threshold(self.plan.world)  # compiled once, for the plan
         self.sensitivity_dbm = mission.uav.receiver.sensitivity_dbm
         d = np.hypot(*(self.plan.xy - np.array(self.victim_xy)).T)
         self.true_found: NDArray[np.bool_] = (

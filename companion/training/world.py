@@ -23,6 +23,7 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from rf_world.compiled import CompiledMission, compile_mission
 from rf_world.found import require_found
 from rf_world.grid import ACTIONS, SearchGrid
 from rf_world.mission import Mission
@@ -60,14 +61,16 @@ class SimWorld:
     mission_start: int
 
     @classmethod
-    def build(cls, mission: Mission, rss_map: Any = None) -> SimWorld:
-        """The world of `mission`; `rss_map` (an `RssMap` or any `RssMapLike`) defaults to
-        `rf_world.maps.map_for(mission)`."""
+    def build(cls, source: Mission | CompiledMission, rss_map: Any = None) -> SimWorld:
+        """The world of a mission (compiled here from a parsed one); `rss_map` (an `RssMap` or
+        any `RssMapLike`) defaults to `rf_world.maps.map_for` of it."""
+        world = source if isinstance(source, CompiledMission) else compile_mission(source)
+        mission = world.mission
         if rss_map is None:
             from rf_world.maps import map_for  # heavy: only when no map is given
 
-            rss_map = map_for(mission)
-        grid = SearchGrid(mission)
+            rss_map = map_for(world)
+        grid = world.grid
         ny, nx = grid.spec.shape
         rss_dbm = np.asarray(rss_map.rss_dbm, dtype=np.float64)
         if rss_dbm.ndim != 3 or rss_dbm.shape[1:] != (ny, nx) or rss_dbm.shape[0] not in (1, 8):
