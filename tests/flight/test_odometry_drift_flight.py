@@ -8,7 +8,9 @@ too far (seen at 1 %, floorplan2).
 Known failure (issue 17, left open): at 1 % the descent searcher declares the victim found
 2.2 m (seed 3) and 3.2 m (seed 2) from it, judged on the truth, where it finds it within the
 radius at 0 % and with seed 1; the evaluation's drift model (companion/evaluation/drift.py)
-shows no false find at 1 %, so the flight differs from it in a way not yet understood.
+shows no false find at 1 %, so the flight differs from it in a way not yet understood. The
+test is marked `known_gap` and deselected by default (a test that may fail or pass asserts
+nothing); `python -m pytest -m known_gap tests/flight/test_odometry_drift_flight.py` runs it.
 """
 
 from __future__ import annotations
@@ -22,8 +24,7 @@ from flight_support import FP2, FlightStack
 from rf_world.mission import load_mission
 
 
-@pytest.mark.xfail(reason="issue 17: false finds 2-3 m from the victim at 1 % drift in flight "
-                          "(module docstring)", strict=False)
+@pytest.mark.known_gap  # deselected by default: it fails on some seeds (module docstring)
 def test_a_drifting_estimate_still_finds_the_victim(tmp_path: Path) -> None:
     mission = load_mission(FP2)
     with FlightStack(tmp_path, mission=FP2, policy=None, personality="px4",
