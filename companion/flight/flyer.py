@@ -62,7 +62,8 @@ def what_flies(*, policy: str | None, searcher: str | None, mission_path: str | 
         return cell_policy_flyer(policy, mission)
     if mission is None or mission_path is None:
         flag = "--searcher" if searcher else f"--policy {policy} (victims: random)"
-        raise ValueError(f"{flag}: needs the mission, the building's plan it searches")
+        raise ValueError(f"{flag}: needs --mission (or the positional MISSION), the building's "
+                         "plan it searches")
     return build_searcher(kind, mission_path, policy=policy, expect_grid=mission.grid())
 
 

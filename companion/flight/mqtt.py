@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import asyncio
 import collections
-import contextlib
 import json
 import logging
 import math
@@ -31,7 +30,7 @@ from urllib.parse import urlsplit
 import aiomqtt
 
 __all__ = ["COMMANDS", "BrokerUrl", "Command", "Reporter", "command_time", "parse_command",
-           "topics"]
+           "stop_task", "topics"]
 
 COMMAND_CLOCK_SKEW_S = 2.0
 """A command stamped up to this long before the flight began still counts (clock skew)."""
@@ -223,10 +222,8 @@ class Reporter:
         return self
 
     async def __aexit__(self, *exc: object) -> None:
-        if self._task is not None:
-            self._task.cancel()
-            with contextlib.suppress(asyncio.CancelledError):
-                await self._task
+        if self._task is not None and not await stop_task(self._task):
+            self._log.warning("MQTT: the connection task did not stop; left behind")
 
     def _kick(self) -> None:
         self._idle.clear()
@@ -344,3 +341,18 @@ def _first(group: BaseExceptionGroup[Any]) -> str:
     while isinstance(exc, BaseExceptionGroup) and exc.exceptions:
         exc = exc.exceptions[0]
     return f"{type(exc).__name__}: {exc}"
+
+
+async def stop_task(task: asyncio.Task[Any], *, timeout_s: float = 5.0) -> bool:
+    """Cancel a connection task and wait for it to end, `timeout_s` at the most, then cancel it
+    once more: a reconnect loop can catch a cancel that aiomqtt turned into its own error while
+    connecting (seen: a ground bridge stopped during its connect never ended), and the process
+    must still stop. True when the task ended (its outcome retrieved)."""
+    for wait_s in (timeout_s, 1.0):
+        task.cancel()
+        done, _ = await asyncio.wait({task}, timeout=wait_s)
+        if done:
+            if not task.cancelled():
+                task.exception()  # retrieved: nothing to report at shutdown
+            return True
+    return False

@@ -20,7 +20,7 @@ from typing import Any
 
 import aiomqtt
 
-from companion.flight.mqtt import BrokerUrl, Command
+from companion.flight.mqtt import BrokerUrl, Command, stop_task
 from companion.ground.view import KINDS, GroundView
 
 __all__ = ["BrokerDown", "MqttBridge", "UnknownDrone"]
@@ -128,10 +128,8 @@ class MqttBridge:
         return self
 
     async def __aexit__(self, *exc: object) -> None:
-        if self._task is not None:
-            self._task.cancel()
-            with contextlib.suppress(asyncio.CancelledError):
-                await self._task
+        if self._task is not None and not await stop_task(self._task):
+            self._log.warning("MQTT: the connection task did not stop; left behind")
 
     async def _run(self) -> None:
         delay = self._backoff[0]

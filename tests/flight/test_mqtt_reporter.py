@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import json
 import logging
+import time
 import uuid
 
 import aiomqtt
@@ -124,3 +126,43 @@ async def test_retained_and_old_commands_are_ignored() -> None:
             got = [await asyncio.wait_for(rep.commands.get(), 5) for _ in range(2)]
             assert got == ["rtl", "land"] and rep.commands.empty()
             assert dict(rep.ignored_commands) == {"retained": 1, "older_than_flight": 1}
+
+
+async def test_stop_task_ends_a_loop_that_swallows_one_cancel() -> None:
+    """aiomqtt may turn a cancel during its connect into an MqttError, which a reconnect loop
+    catches: stopping cancels once more after the bound, and never waits unbounded."""
+    from companion.flight.mqtt import stop_task
+
+    swallowed = asyncio.Event()
+
+    async def reconnecting() -> None:
+        while True:
+            try:
+                await asyncio.sleep(3600)  # "connecting"
+            except asyncio.CancelledError:
+                if swallowed.is_set():
+                    raise  # the second cancel lands in the backoff: the loop ends
+                swallowed.set()  # the first: turned into a library's own error, and caught
+
+    task = asyncio.create_task(reconnecting())
+    await asyncio.sleep(0)
+    t0 = time.monotonic()
+    assert await stop_task(task, timeout_s=0.3)
+    assert swallowed.is_set() and task.cancelled() and time.monotonic() - t0 < 3.0
+
+    release = asyncio.Event()
+
+    async def deaf() -> None:
+        while not release.is_set():
+            with contextlib.suppress(asyncio.CancelledError):
+                await asyncio.sleep(3600)
+
+    stuck = asyncio.create_task(deaf())
+    await asyncio.sleep(0)
+    t0 = time.monotonic()
+    assert not await stop_task(stuck, timeout_s=0.2)  # given up on, within the bound
+    assert time.monotonic() - t0 < 3.0
+    release.set()
+    stuck.cancel()
+    await asyncio.wait({stuck}, timeout=1.0)
+    assert stuck.done()
