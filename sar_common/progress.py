@@ -36,6 +36,7 @@ class LineProgress:
         self._last = self._t0
         self._closed = False
         self._written_n = -1
+        self._postfix = ""
 
     def update(self, n: int = 1) -> None:
         self.n += n
@@ -43,6 +44,10 @@ class LineProgress:
         if now - self._last >= self._every_s:
             self._last = now
             self._write(now)
+
+    def set_postfix(self, **fields: Any) -> None:
+        """Figures shown after the count on the next line (tqdm's `set_postfix`)."""
+        self._postfix = ", ".join(f"{k}={v}" for k, v in fields.items())
 
     def close(self) -> None:
         """The last line (unless the last update just wrote it)."""
@@ -62,6 +67,8 @@ class LineProgress:
         line += f", {elapsed:.0f} s"
         if self.total and 0 < self.n < self.total:
             line += f", about {elapsed * (self.total - self.n) / self.n:.0f} s left"
+        if self._postfix:
+            line += f" ({self._postfix})"
         print(line, file=self._file, flush=True)
 
     def __iter__(self) -> Iterator[Any]:

@@ -50,3 +50,13 @@ def test_a_terminal_gets_tqdm() -> None:
     bar = progress(total=3, desc="x", file=Tty())
     assert type(bar).__name__ == "tqdm"
     bar.close()
+
+
+def test_a_postfix_is_shown_as_tqdm_shows_it() -> None:
+    """tqdm's `set_postfix` (the training over random victims shows its find rates)."""
+    out = io.StringIO()
+    bar = LineProgress(total=10, desc="train", unit="ep", file=out, clock=FakeClock())
+    bar.update(10)
+    bar.set_postfix(found="0.91", false="0.02")
+    bar.close()
+    assert out.getvalue() == "train: 10/10 ep (100 %), 0 s (found=0.91, false=0.02)\n"
