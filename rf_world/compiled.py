@@ -3,8 +3,8 @@
 `compile_mission(mission)` derives every piece the simulation and the searchers need from the
 parsed mission, once; downstream code takes the `CompiledMission` and reads its parts instead
 of handing the raw mission on and deriving them again in every module. The victim's position
-is optional (a flight's plan never has it): `transmitter` is then None and `transmitter_at`
-places the same phone anywhere (the plan model's candidate victims).
+is optional (a flight's plan never has it): `phone` then stands at (0, 0), `scene()` refuses
+it, and `transmitter_at` places the same phone anywhere (the plan model's candidate victims).
 """
 
 from __future__ import annotations
@@ -43,15 +43,6 @@ class CompiledMission:
     """The level a searcher for an unknown victim stops at: the override, else the ring rule
     even where the mission keeps the paper's rule for the reproduction."""
 
-    @property
-    def name(self) -> str:
-        return self.mission.name
-
-    @property
-    def transmitter(self) -> Transmitter | None:
-        """The victim's phone where the mission places it; None for an unknown victim."""
-        return self.phone if self.mission.victim.position is not None else None
-
     def transmitter_at(self, xy: tuple[float, float]) -> Transmitter:
         """The mission's phone (power, band, antenna, height) placed at plan `xy` metres."""
         return dataclasses.replace(
@@ -85,11 +76,7 @@ def compile_mission(mission: Mission) -> CompiledMission:
     """Derive every part of `mission` once (see the module docstring)."""
     geometry = FloorPlanGeometry(mission.floorplan)
     v = mission.victim
-    xy = v.position if v.position is not None else (0.0, 0.0)
-    phone = Transmitter(position_m=(float(xy[0]), float(xy[1]), v.height_m),
-                        power_dbm=v.tx_power_dbm, frequency_hz=v.frequency_hz,
-                        antenna=AntennaPattern.from_mission(v.antenna),
-                        boresight_deg=v.antenna.boresight_deg or 0.0)
+    phone = Transmitter.of_victim(v, v.position if v.position is not None else (0.0, 0.0))
     threshold = found_threshold_dbm(mission)
     s = mission.search
     # Where the mission's own rule is the searchers' (the ring rule or an override), once.

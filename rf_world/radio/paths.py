@@ -34,7 +34,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rf_world.geometry import MATERIALS, FloorPlanGeometry, Panels
-from rf_world.mission import Mission
+from rf_world.mission import Mission, Victim
 from rf_world.radio.antennas import AntennaPattern
 from rf_world.radio.beams import build_tree, node_candidates
 from rf_world.radio.freespace import wavelength_m
@@ -111,9 +111,13 @@ class Transmitter:
 
     @classmethod
     def from_mission(cls, mission: Mission) -> Transmitter:
-        v = mission.victim
-        vx, vy = mission.victim_xy()
-        return cls(position_m=(vx, vy, v.height_m),
+        """The mission's (first) victim where it lies; `MissionError` when it has no position."""
+        return cls.of_victim(mission.victim, mission.victim_xy())
+
+    @classmethod
+    def of_victim(cls, v: Victim, xy: tuple[float, float]) -> Transmitter:
+        """A victim's phone (power, band, antenna, height) placed at plan `xy` metres."""
+        return cls(position_m=(float(xy[0]), float(xy[1]), v.height_m),
                    power_dbm=v.tx_power_dbm, frequency_hz=v.frequency_hz,
                    antenna=AntennaPattern.from_mission(v.antenna),
                    boresight_deg=v.antenna.boresight_deg or 0.0)
