@@ -187,7 +187,6 @@ class CellPolicySearcher:
         self._progress = SearchProgress()
         self._loops = LoopDetector()
         self._at = -1
-        self.last: Decision | None = None
 
     def reset(self, cell: int, heading_deg: float, rng: np.random.Generator) -> None:
         self._rng = rng
@@ -215,7 +214,6 @@ class CellPolicySearcher:
         north, east = grid.center_ned(obs.cell)
         d = next_decision(self.policy, Observation(north, east, obs.rss_dbm, obs.heading_deg),
                           obs.rss_dbm, self._progress, self.limits, self._rng)
-        self.last = d
         if d.kind == "found":
             return Choice("found", reason=FOUND_REASON)
         if d.kind != "move":
