@@ -28,7 +28,7 @@ from companion.search.belief import belief_update, mass_near, normalise, target_
 from companion.search.paths import toward
 
 __all__ = ["ENCODERS", "N_STATES", "declares", "descent_costs", "descent_move", "encode_belief",
-           "encode_reactive", "observe_step", "push_reading"]
+           "encode_reactive", "locate_step", "observe_step", "push_reading"]
 
 N_STATES = {"belief": 108, "reactive": 192, "descent": 108}
 ENCODERS = tuple(N_STATES)
@@ -130,6 +130,19 @@ def observe_step(logw: np.ndarray, shadow: np.ndarray, var: float, p: np.ndarray
     var = belief_update(logw, shadow, var, pred_row, floor_dbm, step_db, bias_db, z, rho,
                         sens_dbm, params)
     normalise(logw, p)
+    here, target, state = locate_step(logw, p, params, cand_xy, nbr, x, y, declare_m, target,
+                                      next_state, step_m, dist_m, cell, rising, wall, descent)
+    return var, here, target, state
+
+
+@numba.njit(cache=True)
+def locate_step(logw: np.ndarray, p: np.ndarray, params: np.ndarray, cand_xy: np.ndarray,
+                nbr: np.ndarray, x: float, y: float, declare_m: float, target: int,
+                next_state: np.ndarray, step_m: np.ndarray, dist_m: np.ndarray, cell: int,
+                rising: bool, wall: bool, descent: bool) -> tuple:
+    """The belief as seen from the drone at `cell` (x, y), without a new reading: (mass
+    within `declare_m`, target candidate, belief state). `observe_step`'s second half, and
+    all of a step in which a phone among several was not heard."""
     here = mass_near(p, cand_xy, x, y, declare_m)
     target, conf = target_mass(p, nbr, target, params[4])
     tx = cand_xy[target, 0] - x
@@ -142,4 +155,4 @@ def observe_step(logw: np.ndarray, shadow: np.ndarray, var: float, p: np.ndarray
         direction = toward(next_state, step_m, dist_m[target], cell)
         if direction < 0:
             direction = 8
-    return var, here, target, encode_belief(direction, conf, rising, wall)
+    return here, target, encode_belief(direction, conf, rising, wall)

@@ -36,6 +36,7 @@ from companion.search.features import (
     declares,
     descent_costs,
     encode_reactive,
+    locate_step,
     observe_step,
     push_reading,
 )
@@ -111,6 +112,20 @@ class BeliefCore:
         self.z_best = push_reading(self.recent, z)
         self.rising = rising
 
+    def locate(self, obs: Observed) -> None:
+        """The drone is at `obs.cell` and this phone was not heard there (one of several, its
+        frames lost or none sent): no evidence, only the view from the new place."""
+        x, y = self.plan.xy[obs.cell]
+        self.here, self.target, self.state = locate_step(
+            self.logw, self.p, self.p_arr, self.cand_xy, self.nbr, float(x), float(y),
+            self.declare_m, self.target, self.next_state, self.step_m, self.model.dist_m,
+            obs.cell, self.rising, obs.blocked, self.descent)
+
+    def expected_path_m(self, cell: int) -> float:
+        """The posterior-expected path distance from `cell` to this phone (m; cells cut off
+        from `cell` count as 10 km)."""
+        return float(self.p @ np.minimum(self.model.dist_m[:, cell], 1e4))
+
     @property
     def declares(self) -> bool:
         return declares(self.here, self.z_best, self.threshold, self.p_arr)
@@ -121,8 +136,9 @@ class BeliefCore:
 
 
 class _CountingSearcher:
-    """A belief searcher that counts its visits per cell and moves by `_move` (one decision:
-    fold the reading in, declare by the stop rule, else move)."""
+    """A belief searcher that counts its visits per cell and moves by `move` (one decision:
+    fold the reading in, declare by the stop rule, else move). `count`, `core` and `move` are
+    also what `companion.search.multi.MultiSearcher` drives, one such searcher per phone."""
 
     core: BeliefCore
 
@@ -131,26 +147,31 @@ class _CountingSearcher:
         self.decision_s: list[float] = []
         self.visits = np.zeros(self.core.plan.n_cells, dtype=np.int64)
 
-    def decide(self, obs: Observed) -> Choice:
-        t0 = time.perf_counter()
-        core = self.core
+    def count(self, obs: Observed) -> None:
+        """One more visit of the cell the drone is in (or, after a wall, of the refused one)."""
         if not obs.blocked:
             self.visits[obs.cell] += 1
         else:  # a wall the plan does not have stopped the move (a drifting estimate, issue 17)
-            refused = int(core.plan.next_state[obs.cell, int(round(obs.heading_deg / 45.0)) % 8])
+            refused = int(self.core.plan.next_state[obs.cell,
+                                                    int(round(obs.heading_deg / 45.0)) % 8])
             if refused >= 0:  # counted as a visit: the tabu turns the searcher elsewhere
                 self.visits[refused] += 1
+
+    def decide(self, obs: Observed) -> Choice:
+        t0 = time.perf_counter()
+        core = self.core
+        self.count(obs)
         core.observe(obs)
         if core.declares:
             choice = core.found_choice()
         else:
-            a = self._move(obs)
+            a = self.move(obs)
             choice = (Choice("move", a) if a >= 0 else
                       Choice("give_up", reason="no move allowed from this cell"))
         self.decision_s.append(time.perf_counter() - t0)
         return choice
 
-    def _move(self, obs: Observed) -> int:
+    def move(self, obs: Observed) -> int:
         raise NotImplementedError
 
 
@@ -170,7 +191,7 @@ class QSearcher(_CountingSearcher):
         self.threshold = threshold_dbm
         self.decision_s = []
 
-    def _move(self, obs: Observed) -> int:
+    def move(self, obs: Observed) -> int:
         core = self.core
         state = core.state
         if self.encoder == "reactive":
@@ -192,7 +213,7 @@ class DescentSearcher(_CountingSearcher):
         self._cost = np.empty(9)
         self.decision_s = []
 
-    def _move(self, obs: Observed) -> int:
+    def move(self, obs: Observed) -> int:
         core = self.core
         descent_costs(core.logw, core.params.beta, core.model.dist_m, core.next_state,
                       obs.cell, self._cost)
@@ -220,6 +241,9 @@ class InfotaxisSearcher:
         self._rng = rng
         self.decision_s = []
 
+    def count(self, obs: Observed) -> None:
+        """Infotaxis keeps no visit counts (`MultiSearcher` calls this on every searcher)."""
+
     def decide(self, obs: Observed) -> Choice:
         t0 = time.perf_counter()
         core = self.core
@@ -227,15 +251,20 @@ class InfotaxisSearcher:
         if core.declares:
             choice = core.found_choice()
         else:
-            allowed = core.plan.allowed(obs.cell)
-            if not allowed:
-                choice = Choice("give_up", reason="no move allowed from this cell")
-            else:
-                h_now = _entropy_bits(core.p)
-                scores = [self._score(obs.cell, a, h_now) for a in allowed]
-                choice = Choice("move", allowed[int(np.argmin(scores))])
+            a = self.move(obs)
+            choice = (Choice("move", a) if a >= 0 else
+                      Choice("give_up", reason="no move allowed from this cell"))
         self.decision_s.append(time.perf_counter() - t0)
         return choice
+
+    def move(self, obs: Observed) -> int:
+        """The allowed move of the least objective (-1 when none is allowed)."""
+        allowed = self.core.plan.allowed(obs.cell)
+        if not allowed:
+            return -1
+        h_now = _entropy_bits(self.core.p)
+        scores = [self._score(obs.cell, a, h_now) for a in allowed]
+        return int(allowed[int(np.argmin(scores))])
 
     def _score(self, cell: int, action: int, h_now: float) -> float:
         """The move's objective (lower is better); `h_now` the posterior's entropy (bits)."""
