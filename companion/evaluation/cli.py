@@ -183,6 +183,8 @@ def _victims_job(args: argparse.Namespace) -> _Job:
     from sar_common.progress import progress as progress_bar
 
     p = prepare(args)
+    if p["k"] > 1:
+        return _phones_job(args, p)
     mission, draw = p["mission"], p["draw"]
     if args.policy and training_seed(Path(args.policy)) == args.world_seed:
         print(f"companion eval: warning: --world-seed {args.world_seed} is the policy's "
@@ -218,3 +220,38 @@ def _victims_job(args: argparse.Namespace) -> _Job:
                 table=lambda ev: format_summary(ev.summaries()), notes=notes,
                 plot=plot_victims,
                 main_rate=lambda ev: ev.summaries()[ev.methods[0]]["success_rate"])
+
+
+def _phones_job(args: argparse.Namespace, p: dict[str, Any]) -> _Job:
+    """N searches of K victims each (`--per-search K`): every method finds every phone."""
+    from companion.evaluation.plot import plot_phones
+    from companion.evaluation.several_eval import evaluate_phones
+    from companion.evaluation.victims_setup import format_phones_summary
+    from sar_common.progress import progress as progress_bar
+
+    mission, draw, sets = p["mission"], p["draw"], p["victims"]
+    header = (f"companion eval: {mission.name}, {len(sets)} searches of {p['k']} random "
+              f"victims (seed {args.seed}), world seed {args.world_seed}, engine "
+              f"{args.world_engine}, shadowing {draw.sigma_db:g} dB, fading {draw.fading}, "
+              f"noise {draw.noise_db:g} dB, interference "
+              f"{'off' if args.no_interference else 'on'}; methods {', '.join(p['methods'])}")
+
+    def evaluate() -> Any:
+        with progress_bar(total=len(sets), desc="searches", unit="search", leave=False) as bar:
+            return evaluate_phones(
+                mission, sets, searchers=p["searchers"], methods=p["methods"],
+                seed=args.seed, world_seed=args.world_seed, draw=draw,
+                engine=args.world_engine, engine_settings=p["settings"], plan=p["plan"],
+                oracle_episodes=args.oracle_episodes,
+                interference=not args.no_interference, progress=bar.update)
+
+    def notes(ev: Any) -> list[str]:
+        return ["found all = every victim of the search declared within found_radius_m of "
+                "it; false = declarations elsewhere, per victim; tour ratio = path / shortest "
+                "tour from the start through every victim's found disc (exact), over the "
+                "searches that found all; frames lost = frames lost to collisions"]
+
+    return _Job(header=header, evaluate=evaluate,
+                table=lambda ev: format_phones_summary(ev.summaries()), notes=notes,
+                plot=plot_phones,
+                main_rate=lambda ev: ev.summaries()[ev.methods[0]]["found_all_rate"])

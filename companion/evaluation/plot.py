@@ -1,6 +1,9 @@
 """The pictures of an evaluation (rf_world.maps.draw_plan draws the building).
 
 `plot_evaluation` (mission starts): the flown trajectories over the best-heading heat map.
+`plot_phones` (several victims per search): one search's tour per method, a panel each: the
+flown path, every victim (found, falsely found with a line to the declaration, missed) and
+the declarations numbered in their order.
 `plot_victims` (unknown victims): one plan, many victims, a panel per method. Each victim is
 marked where it lay: a green circle when the method found it, an orange diamond with a dashed
 line to where the method declared it (a false find), a red cross when the search failed
@@ -11,13 +14,14 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from companion.evaluation.starts import Evaluation
 from companion.evaluation.victims import UnknownEvaluation
 
-__all__ = ["plot_evaluation", "plot_victims"]
+__all__ = ["plot_evaluation", "plot_phones", "plot_victims"]
 
 _STYLE = {"q_policy": {"color": "white", "lw": 2.0, "ls": "-", "label": "Q-policy"},
           "greedy_rss": {"color": "yellow", "lw": 1.4, "ls": "--", "label": "greedy RSS ascent"},
@@ -171,6 +175,90 @@ def plot_victims(ev: UnknownEvaluation, path: str | Path, *, columns: int = 3) -
     fig.suptitle(f"{mission.name}: {len(ev.victims)} random victims, world seed "
                  f"{ev.world_seed}, shadowing {d.sigma_db:g} dB, fading {d.fading}, "
                  f"noise {d.noise_db:g} dB", fontsize=9)
+    fig.tight_layout(rect=(0, 0.07, 1, 0.95), h_pad=1.5)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+def plot_phones(ev: Any, path: str | Path, *, search: int | None = None,
+                columns: int = 3) -> Path:
+    """Write the PNG of one search for several phones (the module docstring): `search`, or
+    the first in which the main method did not find every victim (else search 0)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from rf_world.maps import draw_plan
+
+    mission = ev.mission
+    main = ev.runs[ev.methods[0]]
+    if search is None:
+        search = next((r.search for r in main if not r.found_all), 0)
+    methods = [m for m in ev.methods if m != "shortest"] or list(ev.methods)
+    n = len(methods)
+    cols = min(columns, n)
+    rows = math.ceil(n / cols)
+    w, h = mission.floorplan.size_m
+    panel = 4.2
+    fig, axes = plt.subplots(rows, cols, squeeze=False, dpi=80,
+                             figsize=(panel * cols,
+                                      rows * (panel * max(h / w, 0.45) + 0.9) + 1.0))
+    summaries = ev.summaries()
+    xy = ev.plan.xy
+    for ax, method in zip(axes.flat, methods, strict=False):
+        draw_plan(ax, mission, victim=False, legend=False)
+        r = ev.runs[method][search]
+        if len(r.cells) > 1:
+            pts = xy[list(r.cells)]
+            ax.plot(pts[:, 0], pts[:, 1], "-", color="white", lw=1.6, zorder=5)
+            ax.plot(pts[:, 0], pts[:, 1], "-", color="#313695", lw=0.8, zorder=5)
+        sx, sy = xy[ev.plan.start_cell]
+        ax.plot(sx, sy, "^", color="white", markeredgecolor="black", markersize=7, zorder=8)
+        order = sorted((v.step, v.tx_id) for v in r.victims if v.step is not None)
+        rank = {tx: i + 1 for i, (_s, tx) in enumerate(order)}
+        for v in r.victims:
+            vx, vy = v.victim_xy
+            style = {"found": ("o", "#1a9850"), "false": ("D", "#f46d43"),
+                     "missed": ("X", "#d73027")}[v.outcome]
+            if v.outcome == "false" and v.declared_xy is not None:
+                ax.plot([vx, v.declared_xy[0]], [vy, v.declared_xy[1]], "--", color="#f46d43",
+                        lw=0.9, zorder=6)
+                ax.plot(*v.declared_xy, "x", color="#f46d43", markersize=6, zorder=7)
+            ax.plot(vx, vy, style[0], color=style[1], markersize=7, markeredgecolor="black",
+                    markeredgewidth=0.5, zorder=7)
+            label = v.tx_id + (f" #{rank[v.tx_id]}" if v.tx_id in rank else "")
+            ax.annotate(label, (vx, vy), xytext=(4, 4), textcoords="offset points",
+                        fontsize=6, zorder=9)
+        s = summaries[method]
+        ratio = "-" if r.tour_ratio is None else f"{r.tour_ratio:.2f}"
+        ax.set_title(f"{_LABELS.get(method, method)}: tour ratio {ratio}, {r.steps} steps\n"
+                     f"over {s['n_searches']} searches: found all {s['found_all_rate']:.0%}, "
+                     f"false {s['false_find_rate']:.0%}", fontsize=8)
+        ax.tick_params(labelsize=6)
+    for i, ax in enumerate(axes.flat):
+        if i >= n:
+            ax.set_visible(False)
+    handles = [
+        plt.Line2D([], [], marker="o", ls="none", color="#1a9850", markeredgecolor="black",
+                   label="victim found (#: order declared)"),
+        plt.Line2D([], [], marker="D", ls="--", color="#f46d43", markeredgecolor="black",
+                   label="false find (x: where declared)"),
+        plt.Line2D([], [], marker="X", ls="none", color="#d73027", markeredgecolor="black",
+                   label="missed"),
+        plt.Line2D([], [], color="#313695", lw=1.2, label="path flown"),
+        plt.Line2D([], [], marker="^", ls="none", color="white", markeredgecolor="black",
+                   label="start"),
+    ]
+    fig.legend(handles=handles, loc="lower center", ncol=3, fontsize=7, frameon=False)
+    d = ev.draw
+    fig.suptitle(f"{mission.name}: search {search} of {len(ev.victim_sets)}, "
+                 f"{len(ev.victim_sets[search])} victims, shadowing {d.sigma_db:g} dB, fading "
+                 f"{d.fading}, noise {d.noise_db:g} dB, interference "
+                 f"{'on' if ev.interference else 'off'}", fontsize=9)
     fig.tight_layout(rect=(0, 0.07, 1, 0.95), h_pad=1.5)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

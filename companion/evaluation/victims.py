@@ -209,7 +209,8 @@ def run_shortest(truth: TruthWorld, *, victim: int, geometry: Any) -> SearchRun:
 
 def summarise_runs(runs: Sequence[SearchRun]) -> dict[str, Any]:
     """The summary of one method (docs/DESIGN.md sections 9 and 10). `median_steps` is over every
-    search; `mean_ratio` over the successes; rates over every search."""
+    search; `mean_ratio` over the successes; rates over every search. With one victim per
+    search issue 18's keys are today's figures under their K-victim names."""
     n = len(runs)
     ok = [r for r in runs if r.success]
     ratios = [r.ratio for r in ok if r.ratio is not None]
@@ -232,6 +233,12 @@ def summarise_runs(runs: Sequence[SearchRun]) -> dict[str, Any]:
         "wall_penetrations": sum(r.wall_penetrations for r in runs),
         "median_decision_ms": statistics.median(decision) if decision else 0.0,
         "compute_s": sum(r.compute_s for r in runs),
+        # issue 18's keys, the same figures for one victim per search (K = 1): found all is
+        # found, the tour is the shortest path, one phone read every pose loses no frame
+        "found_all_rate": rate(lambda r: r.success),
+        "victim_success_rate": rate(lambda r: r.success),
+        "tour_ratio": sum(ratios) / len(ratios) if ratios else None,
+        "frames_lost_rate": 0.0,
     }
 
 

@@ -17,12 +17,16 @@ import json
 from pathlib import Path
 from typing import Any
 
-__all__ = ["UsageError", "add_flags", "format_summary", "make_searchers", "parse_victims",
-           "prepare", "resolve_methods", "training_seed"]
+__all__ = ["SINGLE_PHONE", "UsageError", "add_flags", "format_phones_summary", "format_summary",
+           "make_searchers", "parse_victims", "prepare", "resolve_methods", "training_seed"]
 
 
 class UsageError(ValueError):
     """Bad command-line input; the message names the flag."""
+
+
+SINGLE_PHONE = ("greedy",)
+"""Methods without a belief per phone: not run with --per-search > 1."""
 
 
 def add_flags(parser: argparse.ArgumentParser) -> None:
@@ -53,6 +57,13 @@ def add_flags(parser: argparse.ArgumentParser) -> None:
                    help="the world's receiver noise std in dB (default: the mission's)")
     g.add_argument("--oracle-episodes", type=int, default=None, metavar="N",
                    help="training episodes of the cell oracle per victim (default 30000)")
+    g.add_argument("--per-search", type=int, default=1, metavar="K",
+                   help="victims per search (default 1): N searches of K phones each, at "
+                        "least 5 m apart, whose frames collide on air; every method searches "
+                        "for all of them at once")
+    g.add_argument("--no-interference", action="store_true",
+                   help="with --per-search K > 1: each phone on a carrier of its own, so that "
+                        "no frame collides (what the collisions cost)")
 
 
 def parse_victims(text: str) -> int:
@@ -114,6 +125,22 @@ def format_summary(summaries: dict[str, dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+def format_phones_summary(summaries: dict[str, dict[str, Any]]) -> str:
+    """The terminal table of a search for several phones, one row per method."""
+    head = (f"{'method':12s} {'searches':>8s} {'found all':>9s} {'victims':>8s} {'false':>6s} "
+            f"{'tour ratio':>10s} {'med steps':>9s} {'frames lost':>11s} {'blocks':>6s} "
+            f"{'pen':>3s} {'ms/dec':>7s}")
+    lines = [head, "-" * len(head)]
+    for m, s in summaries.items():
+        lines.append(
+            f"{m:12s} {s['n_searches']:8d} {s['found_all_rate']:9.1%} "
+            f"{s['victim_success_rate']:8.1%} {s['false_find_rate']:6.1%} "
+            f"{_fmt(s['tour_ratio'], '10.3f'):>10s} {s['median_steps']:9.1f} "
+            f"{s['frames_lost_rate']:11.2%} {s['wall_blocks']:6d} {s['wall_penetrations']:3d} "
+            f"{s['median_decision_ms']:7.3f}")
+    return "\n".join(lines)
+
+
 def _world_settings(engine: str) -> Any:
     from rf_world.engines import engine_settings
     from rf_world.errors import EngineError
@@ -163,10 +190,20 @@ def prepare(args: argparse.Namespace) -> dict[str, Any]:
     from companion.training.cli import load_world_mission
 
     n = parse_victims(args.victims)
+    k = getattr(args, "per_search", 1)
+    if k < 1:
+        raise UsageError(f"--per-search: K must be >= 1, got {k}")
     if args.oracle_episodes is not None and args.oracle_episodes <= 0:
         raise UsageError(f"--oracle-episodes: must be > 0, got {args.oracle_episodes}")
     kinds = tuple(factory.SEARCHER_KINDS)
     methods = resolve_methods(args.methods, bool(args.policy), kinds)
+    if k > 1:  # several phones: the searchers that keep a belief to copy per phone
+        if args.methods is None:
+            methods = tuple(m for m in methods if m not in SINGLE_PHONE)
+        elif any(m in SINGLE_PHONE for m in methods):
+            raise UsageError(f"--methods: {', '.join(m for m in methods if m in SINGLE_PHONE)}"
+                             " keeps no belief and cannot search for several phones "
+                             "(--per-search > 1); leave it out")
     settings = _world_settings(args.world_engine)
     mission = load_world_mission(args)
     try:
@@ -177,12 +214,18 @@ def prepare(args: argparse.Namespace) -> dict[str, Any]:
         raise UsageError(f"--shadowing-db/--noise-db/--shadowing-corr-m: {exc}") from exc
     plan = KnownPlan.of(mission)
     try:
-        victims = draw_victims(plan, n, np.random.default_rng(args.seed))
+        if k == 1:
+            victims: Any = draw_victims(plan, n, np.random.default_rng(args.seed))
+        else:
+            from companion.evaluation.several import draw_victim_sets
+
+            victims = draw_victim_sets(plan, n, k, np.random.default_rng(args.seed))
     except ValueError as exc:
-        raise UsageError(f"--victims: {exc}") from exc
+        raise UsageError(f"--victims/--per-search: {exc}") from exc
+
     searchers = make_searchers(mission, plan, methods, draw,
                                Path(args.policy) if args.policy else None)
-    return {"mission": mission, "plan": plan, "victims": victims, "methods": methods,
+    return {"mission": mission, "plan": plan, "victims": victims, "methods": methods, "k": k,
             "draw": draw, "settings": settings, "searchers": searchers}
 
 
