@@ -16,9 +16,13 @@ posterior of its own. Per decision (`Observed.readings`, docs/DESIGN.md section 
   (`Choice("found", tx_id=...)`), whichever phone the drone was heading for, and is not
   searched again; `final` is set when no phone heard is left;
 - otherwise the drone goes for the *target*: the phone not yet found with the least
-  posterior-expected path distance from the drone, kept until another's is below `switch`
-  times its own (hysteresis); the wrapped searcher's own move rule (the Q-table on that
-  phone's belief state, descent, infotaxis) chooses the move. The visit counts behind the
+  posterior-expected path distance from the drone, re-chosen at every decision (`switch` < 1
+  keeps the current one until another's is below `switch` times its own; measured on both
+  paper plans, K = 3, noisy, 50 searches, descent: switch 1.0, 0.9 and 0.75 give tour ratios
+  1.56, 1.60 and 1.70 at the same found-all; `rule="strongest"`, the phone with the strongest
+  of its last few readings, 2.17 with fewer found); the wrapped
+  searcher's own move rule (the Q-table on that phone's belief state, descent, infotaxis)
+  chooses the move. The visit counts behind the
   tabu are the drone's, shared by every phone's searcher;
 - before any phone is heard a scout searcher moves the drone; it reads each step in which no
   phone was heard as "no signal" (the best guess: every phone is out of range), and is
@@ -38,9 +42,10 @@ import numpy as np
 
 from companion.search.api import Choice, Observed
 
-__all__ = ["MAX_PHONES", "UNNAMED", "MultiSearcher", "supports_multi"]
+__all__ = ["MAX_PHONES", "TARGET_RULES", "UNNAMED", "MultiSearcher", "supports_multi"]
 
 MAX_PHONES = 32
+TARGET_RULES = ("expected_path", "strongest")
 UNNAMED = ""  # the id of the one phone without an id (read every pose; None is no signal)
 
 
@@ -52,14 +57,17 @@ def supports_multi(searcher: Any) -> bool:
 class MultiSearcher:
     """A search for every phone heard (the module docstring); a `Searcher`."""
 
-    def __init__(self, prototype: Any, *, switch: float = 0.75,
-                 max_phones: int = MAX_PHONES) -> None:
+    def __init__(self, prototype: Any, *, switch: float = 1.0,
+                 max_phones: int = MAX_PHONES, rule: str = "expected_path") -> None:
         if not supports_multi(prototype):
             raise ValueError(f"the {getattr(prototype, 'name', prototype)!r} searcher keeps no "
                              "belief to copy per phone (multi-victim: q, descent, infotaxis, "
                              "sa_infotaxis)")
         if not 0.0 < switch <= 1.0 or max_phones < 1:
             raise ValueError("switch must be in (0, 1] and max_phones >= 1")
+        if rule not in TARGET_RULES:
+            raise ValueError(f"unknown target rule {rule!r} (known: {', '.join(TARGET_RULES)})")
+        self.rule = rule
         self.prototype = prototype
         self.name = prototype.name
         self.switch = switch
@@ -165,9 +173,14 @@ class MultiSearcher:
     def _choose_target(self, cell: int) -> str:
         """The phone to go for (the module docstring's rule)."""
         left = [i for i in self.phones if i not in self.found]
-        cost = {i: self.phones[i].core.expected_path_m(cell) for i in left}
+        if self.rule == "expected_path":
+            cost = {i: self.phones[i].core.expected_path_m(cell) for i in left}
+        else:  # strongest: the loudest of the last few readings (-dBm: lower is better)
+            cost = {i: -_finite(self.phones[i].core.z_best) for i in left}
         best = min(left, key=lambda i: (cost[i], i))
-        if self.target not in cost or cost[best] < self.switch * cost[self.target]:
+        if self.target not in cost or (
+                cost[best] < self.switch * cost[self.target] if self.rule == "expected_path"
+                else cost[best] < cost[self.target] - 3.0):
             self.target = best
         return self.target
 
@@ -176,3 +189,8 @@ class MultiSearcher:
         if a < 0:
             return Choice("give_up", reason="no move allowed from this cell")
         return Choice("move", a)
+
+
+def _finite(z: float) -> float:
+    """A reading, with no reading (NaN) as the weakest possible."""
+    return -400.0 if z != z else float(z)
