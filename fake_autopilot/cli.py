@@ -77,7 +77,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="wall seconds without companion heartbeat before the failsafe")
     ap.add_argument("--companion-loss-action", choices=("land", "rtl", "hold", "off"),
                     default="land", help="companion heartbeat-loss failsafe (default land)")
-    ap.add_argument("--battery-endurance", type=float, default=1200.0, metavar="S",
+    ap.add_argument("--battery-endurance", "--battery-s", type=float, default=1200.0,
+                    metavar="S", dest="battery_endurance",
                     help="sim seconds from full to empty while armed (default 1200)")
     ap.add_argument("--battery-start", type=float, default=100.0, metavar="PCT")
     ap.add_argument("--max-speed", type=float, default=None, metavar="MPS",

@@ -52,9 +52,14 @@ def check_links(v: Vehicle, cfg: AutopilotConfig) -> None:
 
 
 def check_battery(v: Vehicle) -> None:
-    """Below the personality's RTL level: return; below its LAND level: land (once each)."""
+    """Below the personality's RTL level: return; below its LAND level: land (once each).
+    Empty while flying: counted (`out_of_battery_in_air`, which must stay 0) and told."""
     if not v.flying:
         return
+    if v.battery.fraction <= 0 and not v.battery_empty_in_air:
+        v.battery_empty_in_air = True
+        v.out_of_battery_in_air += 1
+        v.out.text(Severity.EMERGENCY, "Battery empty in the air")
     rtl_at, land_at = v.p.battery.thresholds(v.params, v.battery)
     f = v.battery.fraction
     if f <= land_at and v.battery_stage < 2:

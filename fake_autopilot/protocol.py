@@ -27,6 +27,7 @@ __all__ = [
 class Severity(IntEnum):
     """MAV_SEVERITY."""
 
+    EMERGENCY = 0
     CRITICAL = 2
     ERROR = 3
     WARNING = 4

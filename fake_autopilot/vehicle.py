@@ -71,6 +71,9 @@ class Vehicle:
                                      speed_up_mps=personality.takeoff_speed_mps,
                                      speed_down_mps=personality.land_speed_mps))
         self.battery = Battery(config.battery_endurance_s, config.battery_start_pct)
+        self.battery_empty_in_air = False
+        self.out_of_battery_in_air = 0
+        """Times the battery ran empty while flying (must be 0; the stats line reports it)."""
         self.origin = (
             config.home_lat_deg if config.home_lat_deg is not None else personality.home_lat_deg,
             config.home_lon_deg if config.home_lon_deg is not None else personality.home_lon_deg,

@@ -10,6 +10,7 @@ import argparse
 import asyncio
 import json
 import logging
+import math
 import signal
 import sys
 import time
@@ -95,6 +96,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
                    help="a move that neither arrives nor stops this long fails the flight")
     f.add_argument("--prepare-timeout-s", type=float, default=d.prepare_timeout_s,
                    help="health, arming, the climb and the switch to position control, each")
+    f.add_argument("--battery-reserve-pct", type=float, default=d.battery_reserve_pct,
+                   metavar="PCT",
+                   help="charge to land at home with: the search returns home along the "
+                        "known moves once the battery left above PCT only just covers the way "
+                        f"(default {d.battery_reserve_pct:g}; 0: never)")
     parser.add_argument("-v", "--verbose", action="store_true",
                         help="DEBUG logging for this project's loggers (libraries stay at INFO)")
     parser.add_argument("-q", "--quiet", action="store_true",
@@ -118,7 +124,9 @@ def _options(args: argparse.Namespace, mission: FlightMission | None) -> FlightO
         rss_future_s=args.rss_future_s,
         link_timeout_s=args.link_timeout_s, link_resume_s=args.link_resume_s,
         hover_s=args.hover_s, move_timeout_s=args.move_timeout_s,
-        prepare_timeout_s=args.prepare_timeout_s)
+        prepare_timeout_s=args.prepare_timeout_s,
+        speed_mps=mission.speed_mps if mission is not None else 1.0,
+        battery_reserve_pct=args.battery_reserve_pct)
     checks = [("--altitude-m", o.altitude_m > 0), ("--max-steps", o.max_steps > 0),
               ("--samples", o.samples_per_step > 0)]
     for name in ("connect_timeout_s", "rss_timeout_s", "rss_land_s", "link_timeout_s",
@@ -127,6 +135,11 @@ def _options(args: argparse.Namespace, mission: FlightMission | None) -> FlightO
     for flag, ok in checks:
         if not ok:
             raise ValueError(f"{flag}: must be > 0")
+    if not (math.isfinite(o.battery_reserve_pct) and o.battery_reserve_pct < 100):
+        raise ValueError(f"--battery-reserve-pct {o.battery_reserve_pct:g}: must be a "
+                         "percentage below 100 (0 or less: no low-battery return)")
+    if not o.speed_mps > 0:
+        raise ValueError(f"uav.speed_mps {o.speed_mps:g}: must be > 0")
     return o
 
 
@@ -202,7 +215,8 @@ async def _fly(args: argparse.Namespace, flyer: FlownSearcher, mission: FlightMi
             flight = Flight(searcher=flyer.searcher, grid=flyer.grid,
                             threshold_dbm=flyer.threshold_dbm, link=link, rss=rss,
                             reporter=reporter, options=options, logger=log,
-                            log_path=out / "flight.jsonl", mission=mission)
+                            log_path=out / "flight.jsonl", mission=mission,
+                            home_moves=flyer.moves)
 
             def on_signal(signum: signal.Signals) -> None:
                 # First SIGINT/SIGTERM: as an operator abort (land where it is); a second one,

@@ -46,6 +46,9 @@ class FlownSearcher:
     threshold_dbm: float
     label: str
     n_cells: int
+    moves: np.ndarray | None = None
+    """`[S, 8]` the cell each move leads to on the plan (-1: not allowed), the way home is
+    found on; None for a cell policy (no plan: the flight learns the moves it flies)."""
 
 
 def what_flies(*, policy: str | None, searcher: str | None, mission_path: str | None,
@@ -143,7 +146,8 @@ def build_searcher(kind: str, mission_path: str | Path, *, policy: str | Path | 
     n_cells = int(plan.free.sum())
     return FlownSearcher(searcher=searcher, grid=plan.grid, threshold_dbm=threshold,
                          label=f"searcher {label} on the plan of {mission_path} "
-                               f"({n_cells} free cells)", n_cells=n_cells)
+                               f"({n_cells} free cells)", n_cells=n_cells,
+                         moves=plan.next_state)
 
 
 def _warm_up(searcher: Searcher, cell: int) -> None:

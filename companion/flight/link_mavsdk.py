@@ -105,7 +105,8 @@ class MavsdkLink(Link):
         for setter, hz in ((telemetry.set_rate_position_velocity_ned, 50.0),
                            (telemetry.set_rate_attitude_euler, 20.0),
                            (telemetry.set_rate_landed_state, 5.0),
-                           (telemetry.set_rate_in_air, 5.0)):
+                           (telemetry.set_rate_in_air, 5.0),
+                           (telemetry.set_rate_battery, 1.0)):  # BATTERY_STATUS
             try:
                 await setter(hz)
             except Exception as exc:  # noqa: BLE001 - a rate the vehicle refuses is not fatal

@@ -32,6 +32,7 @@ _STREAMS_US = {
     MsgId.ATTITUDE: 50_000,
     MsgId.SYS_STATUS: 500_000,
     MsgId.EXTENDED_SYS_STATE: 200_000,
+    MsgId.BATTERY_STATUS: 1_000_000,   # ArduPilot sends it only when asked (traces/)
 }
 _HEALTH_BITS = (mavlink.MAV_SYS_STATUS_SENSOR_3D_GYRO | mavlink.MAV_SYS_STATUS_SENSOR_3D_ACCEL)
 _PREARM = mavlink.MAV_SYS_STATUS_PREARM_CHECK

@@ -29,6 +29,7 @@ from typing import Any, Literal
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from companion.flight.battery import BatteryReading, battery_status_reading, sys_status_reading
 from companion.flight.telemetry_gate import PositionFix, TelemetryGate
 from companion.flight.wire_socket import LinkSocket
 from sar_common.mav.ids import MavAutopilot, MsgId
@@ -112,6 +113,10 @@ class VehicleState:
     sensors_health: int | None = None
     sensors_present: int | None = None
     home_seen: bool = False
+    battery: BatteryReading | None = None
+    """The last battery report believed (BATTERY_STATUS id 0 once one has come, else
+    SYS_STATUS): `companion.flight.battery`."""
+    battery_status_seen: bool = False
 
     @property
     def personality(self) -> Literal["px4", "ardupilot", "unknown"]:
@@ -290,6 +295,15 @@ class Wire:
         elif kind == "SYS_STATUS":
             st.sensors_health = msg.onboard_control_sensors_health
             st.sensors_present = msg.onboard_control_sensors_present
+            if not st.battery_status_seen:
+                self._battery(*sys_status_reading(msg.battery_remaining, msg.voltage_battery,
+                                                  msg.current_battery, self._boot_s()))
+        elif kind == "BATTERY_STATUS":
+            if msg.id == 0:  # the first battery; another pack is not the one flown on
+                st.battery_status_seen = True
+                self._battery(*battery_status_reading(
+                    msg.battery_remaining, list(msg.voltages), msg.current_battery,
+                    getattr(msg, "time_remaining", 0), self._boot_s()))
         elif kind == "HOME_POSITION":
             st.home_seen = True
         elif kind == "STATUSTEXT":
@@ -299,6 +313,15 @@ class Wire:
             self._log.info("autopilot: %s", text.rstrip("\x00"))
         for cb in self.on_message:
             cb(msg)
+
+    def _boot_s(self) -> float:
+        """The autopilot's clock as of its last position (nan before one)."""
+        p = self.state.position
+        return math.nan if p is None else p.boot_s
+
+    def _battery(self, reading: BatteryReading, refused: list[str]) -> None:
+        self.gate.refused.update(refused)
+        self.state.battery = reading
 
     def _check_waiters(self) -> None:
         keep = []

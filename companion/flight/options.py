@@ -58,3 +58,9 @@ class FlightOptions:
     """After a landing: wait this long for the autopilot's own disarm before commanding one."""
     mqtt_flush_s: float = 5.0
     """At the end, wait this long for queued events to reach the broker."""
+    speed_mps: float = 1.0
+    """The mission's `uav.speed_mps`: how fast the way home is flown (low-battery return)."""
+    battery_reserve_pct: float = 20.0
+    """Charge (%) the vehicle must still have when it has flown home and landed: the search
+    returns once what is left above it only just covers the way home (battery_return.py).
+    0 or less: no low-battery return."""

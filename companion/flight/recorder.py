@@ -126,7 +126,12 @@ class FlightRecorder:
         fix = self.fix()
         self._reporter.status(self.state, position=None if fix is None else fix.json(),
                               rss_dbm=self._tally.last_rss_dbm,
-                              steps=self._tally.progress.steps)
+                              steps=self._tally.progress.steps, battery=self.battery())
+
+    def battery(self) -> dict[str, float | None] | None:
+        """The last battery reading believed (pct, voltage_v, current_a), None before one."""
+        reading = self._link.state.battery
+        return None if reading is None else reading.json()
 
     def event(self, kind: str, **fields: Any) -> None:
         """An event to the ground (kept until the broker has it) and to the flight log."""
@@ -178,7 +183,7 @@ class FlightRecorder:
                 if fix is not None:
                     self._reporter.telemetry(**fix.json(), heading_deg=heading,
                                              rss_dbm=self._tally.last_rss_dbm,
-                                             state=self.state)
+                                             state=self.state, battery=self.battery())
                 if self._mcap is not None:
                     self._mcap.write("/mavlink", self.elapsed_s, self._mavlink_state())
             n += 1

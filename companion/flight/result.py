@@ -67,6 +67,9 @@ class FlightResult:
     """`flight.mcap` beside the flight log: the same flight for Foxglove."""
     tlog: str | None = None
     plot: str | None = None
+    battery: dict[str, Any] | None = None
+    """The low-battery return: `returned_low_battery`, `level_at_return_pct`, `home_path_m`,
+    `reserve_pct`, `landed_pct`, and the last reading (`last`: pct, voltage_v, current_a)."""
 
     @property
     def exit_code(self) -> int:

@@ -10,6 +10,8 @@ RSS input, the MQTT reporter and the flight log. It is put together from one par
 - `RssFailsafe` (rss_failsafe.py): fresh readings; hold, resume or land when they stop;
 - `Supervisor` (supervisor.py): the search under watch of operator commands and the link;
 - `Finishers` (finishers.py): land, return to launch, hover;
+- `BatteryReturn` (battery_return.py): home along the known moves while the charge still
+  covers the way;
 - `Tally` and `FlightResult` (result.py): the figures and how the flight ended.
 
 All durations are wall-clock seconds (the autopilot may run its physics faster).
@@ -26,7 +28,9 @@ from pathlib import Path
 
 import numpy as np
 
+from companion.flight.battery_return import BatteryReturn
 from companion.flight.finishers import Finishers
+from companion.flight.home_route import HomeRoute
 from companion.flight.link import Link, LinkError
 from companion.flight.mission_file import FlightMission
 from companion.flight.mqtt import Reporter
@@ -49,14 +53,17 @@ class Flight:
 
     `searcher` (a cell policy is one: `companion.search.cell.CellPolicySearcher`) navigates
     `grid`; `threshold_dbm` is only reported (the searcher decides when it has found the
-    victim). `rng` is the searcher's (default: seeded with `options.seed`).
+    victim). `rng` is the searcher's (default: seeded with `options.seed`). `home_moves`
+    (`[S, 8]`, -1 where a move is not allowed) is the plan's move table the way home is found
+    on; None: the moves this flight flies, learnt as it goes (a cell policy has no plan).
     """
 
     def __init__(self, *, link: Link, rss: RssInput, reporter: Reporter,
                  options: FlightOptions, logger: logging.Logger, searcher: Searcher,
                  grid: GridMeta, threshold_dbm: float = math.nan,
                  log_path: Path | None = None, mission: FlightMission | None = None,
-                 rng: np.random.Generator | None = None) -> None:
+                 rng: np.random.Generator | None = None,
+                 home_moves: np.ndarray | None = None) -> None:
         self.searcher = searcher
         self.grid = grid
         self.link = link
@@ -79,6 +86,13 @@ class Flight:
         self.rss_failsafe = RssFailsafe(rss=rss, pilot=self.pilot, finishers=self.finishers,
                                         recorder=self.recorder, tally=self.tally,
                                         options=options, logger=logger, link=link)
+        home = grid.state(*grid.cell_of_plan(grid.takeoff_x, grid.takeoff_y))
+        route = HomeRoute.learnt(grid.n_states, home, grid.spacing_m) if home_moves is None \
+            else HomeRoute(home_moves, home, grid.spacing_m)
+        self.battery = BatteryReturn(link=link, pilot=self.pilot, finishers=self.finishers,
+                                     recorder=self.recorder, tally=self.tally, grid=grid,
+                                     route=route, options=options, logger=logger,
+                                     learn=home_moves is None)
         rng = np.random.default_rng(options.seed) if rng is None else rng
         self.search = SearchLoop(
             searcher=searcher, grid=grid, link=link, pilot=self.pilot,
@@ -87,7 +101,7 @@ class Flight:
         self.supervisor = Supervisor(
             search=self.search, link=link, pilot=self.pilot, rss=self.rss_failsafe,
             finishers=self.finishers, recorder=self.recorder, tally=self.tally,
-            commands=reporter.commands, options=options, logger=logger)
+            commands=reporter.commands, options=options, logger=logger, battery=self.battery)
         rss.on_dropped = lambda drops: self.recorder.record("rss_dropped", **drops.record())
 
     @property
@@ -113,6 +127,7 @@ class Flight:
             with contextlib.suppress(asyncio.CancelledError):
                 await telemetry
         result.flight_wall_s = self.recorder.elapsed_s
+        result.battery = self.battery.summary()
         if not await self.reporter.flush(self.opt.mqtt_flush_s):
             self.log.warning("MQTT: %d event(s) not delivered (broker unreachable); they are "
                              "in the flight log", self.reporter.pending_events)

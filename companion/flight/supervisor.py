@@ -16,7 +16,9 @@ round at once. Then:
   the ground) with a new round; later: give the search up and land when it can;
 - someone else disarmed the vehicle or changed its mode (`intervention.py`): the search ends
   under that failsafe's name (`disarmed_by_other`, `mode_changed`); the flight then secures the
-  vehicle (runner.py).
+  vehicle (runner.py);
+- the charge left only just covers the way home (`battery_return.py`): the search is stopped,
+  the drone flies home along the known moves and lands (`returned_low_battery`).
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ import contextlib
 import logging
 from typing import Literal, Protocol
 
+from companion.flight.battery_return import BatteryReturn, ReturnCall
 from companion.flight.finishers import Finishers
 from companion.flight.intervention import OutsideIntervention
 from companion.flight.link import Link
@@ -50,7 +53,8 @@ _RECANCEL_S = 0.05
 """How soon a search that went on after being cancelled is cancelled again."""
 
 _Interrupt = (tuple[Literal["operator"], Command] | tuple[Literal["link_lost"], None]
-              | tuple[Literal["intervention"], OutsideIntervention])
+              | tuple[Literal["intervention"], OutsideIntervention]
+              | tuple[Literal["battery"], ReturnCall])
 
 
 class Supervisor:
@@ -59,8 +63,9 @@ class Supervisor:
     def __init__(self, *, search: RestartableSearch, link: Link, pilot: Pilot, rss: RssFailsafe,
                  finishers: Finishers, recorder: FlightRecorder, tally: Tally,
                  commands: asyncio.Queue[Command], options: FlightOptions,
-                 logger: logging.Logger) -> None:
+                 logger: logging.Logger, battery: BatteryReturn | None = None) -> None:
         self._search = search
+        self._battery = battery
         self._link = link
         self._pilot = pilot
         self._rss = rss
@@ -81,6 +86,8 @@ class Supervisor:
                 return await self._operator(outcome[1])
             if outcome[0] == "intervention":
                 return self._intervention(outcome[1])
+            if outcome[0] == "battery" and self._battery is not None:
+                return await self._battery.fly_home(outcome[1])
             result = await self._link_lost()
             if result is not None:
                 return result
@@ -93,9 +100,10 @@ class Supervisor:
                 command = tg.create_task(self._commands.get(), name="command")
                 watchdog = tg.create_task(self._link_watchdog(), name="link-watchdog")
                 outside = tg.create_task(self._intervention_watchdog(), name="intervention")
-                done, _ = await asyncio.wait({search, command, watchdog, outside},
+                battery = tg.create_task(self._battery_watchdog(), name="battery")
+                done, _ = await asyncio.wait({search, command, watchdog, outside, battery},
                                              return_when=asyncio.FIRST_COMPLETED)
-                for task in (command, watchdog, outside):
+                for task in (command, watchdog, outside, battery):
                     if not task.done():
                         task.cancel()
                 interrupted = search not in done and not self._finishers.finishing
@@ -118,7 +126,16 @@ class Supervisor:
             return ("operator", command.result())
         if outside.done() and not outside.cancelled():
             return ("intervention", outside.result())
+        if battery.done() and not battery.cancelled():
+            return ("battery", battery.result())
         return ("link_lost", None)
+
+    async def _battery_watchdog(self) -> ReturnCall:
+        """Returns when the low-battery return is due (never without a `BatteryReturn`)."""
+        if self._battery is not None and self._opt.battery_reserve_pct > 0:
+            return await self._battery.due()
+        while True:
+            await asyncio.sleep(3600.0)
 
     async def _intervention_watchdog(self) -> OutsideIntervention:
         """Returns when the heartbeat shows a disarm or a mode the companion did not ask for

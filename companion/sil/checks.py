@@ -78,6 +78,12 @@ def problems(args: argparse.Namespace, truth: Any) -> list[str]:
     drift = getattr(args, "odometry_drift", 0.0)
     if not (math.isfinite(drift) and 0 <= drift <= 100):
         out.append(f"--odometry-drift {drift:g}: must be a percentage in [0, 100]")
+    battery = getattr(args, "battery_s", None)
+    if battery is not None and not (math.isfinite(battery) and battery > 0):
+        out.append(f"--battery-s {battery:g}: must be > 0 sim seconds")
+    if battery is not None and getattr(args, "ardupilot_sitl", None) is not None:
+        out.append("--battery-s with --ardupilot-sitl: the SITL's battery is its own "
+                   "(set its BATT_* parameters)")
     searcher = searcher_problem(args.searcher)
     if searcher is not None:
         out.append(searcher)

@@ -72,6 +72,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--odometry-drift", type=float, default=0.0, metavar="PCT",
                         help="the autopilot's position estimate drifts by PCT %% of the distance "
                              "flown (fake-autopilot --odometry-drift; default 0)")
+    parser.add_argument("--battery-s", type=float, default=None, metavar="S",
+                        help="the autopilot's battery lasts S sim seconds from full to empty "
+                             "(fake-autopilot --battery-endurance; default its 1200 s): the "
+                             "companion returns home in time (companion fly "
+                             "--battery-reserve-pct)")
     parser.add_argument("--fly-arg", action="append", default=[], metavar="ARG",
                         help="extra argument for companion fly (repeatable), e.g. "
                              "--fly-arg=--samples=3")
@@ -137,7 +142,8 @@ def run(args: argparse.Namespace) -> int:
                   uav=args.uav, speed=1.0 if binary else args.speed, personality=personality,
                   backend=args.backend, mqtt=not args.no_mqtt, fly_args=list(args.fly_arg),
                   world_engine=args.world_engine, searcher=args.searcher, victim=args.victim,
-                  ground=ground, odometry_drift=args.odometry_drift)
+                  ground=ground, odometry_drift=args.odometry_drift,
+                  battery_s=args.battery_s)
     endpoints, observer = stack.zenoh_endpoints, None
     try:
         sitl = None if binary is None else SitlRun(binary, stack, origin_xy=mission.uav.start)

@@ -107,6 +107,8 @@ class Stack:
     victim: str | None = None
     odometry_drift: float = 0.0
     """fake-autopilot --odometry-drift: % of the distance flown (0: the estimate is the truth)."""
+    battery_s: float | None = None
+    """fake-autopilot --battery-endurance: sim seconds from full to empty (None: its own)."""
     zenoh_port: int = field(default_factory=free_port)
     pose_port: int = field(default_factory=free_port)
     mavlink_port: int = field(default_factory=lambda: free_port(socket.SOCK_DGRAM))
@@ -157,7 +159,9 @@ class Stack:
                              "--zenoh-connect", z, "--zenoh-listen", self.pose_endpoint,
                              "--tlog", str(self.run_dir / "autopilot.tlog"),
                              *(["--odometry-drift", f"{self.odometry_drift:g}"]
-                               if self.odometry_drift else [])]
+                               if self.odometry_drift else []),
+                             *(["--battery-endurance", f"{self.battery_s:g}"]
+                               if self.battery_s is not None else [])]
         what = [*(["--policy", str(self.policy_path)] if self.policy_path else []),
                 *(["--searcher", self.searcher] if self.searcher else [])]
         cmds["companion"] = [_bin("companion"), "fly", *what, "--mission", m, "--link",

@@ -110,6 +110,7 @@ def print_summary(args: argparse.Namespace, mission: Any, stack: Stack, watcher:
         ("failsafes", ", ".join(flight.get("failsafes") or []) or "none"),
         ("autopilot", "-" if not ap_stats else
          f"wall hits {ap_stats.get('wall_hits')}, sim {ap_stats.get('sim_s')} s"),
+        ("battery", _battery_line(flight, ap_stats, xy, mission.uav.start)),
         ("flown", _flown(stack)),
         ("logs", str(stack.run_dir)),
         ("trajectory", "-" if picture is None else f"{picture} (with the true victim)"),
@@ -135,11 +136,13 @@ def print_summary(args: argparse.Namespace, mission: Any, stack: Stack, watcher:
             "estimate_xy": est, "estimate_error_m": err, "latency_ms": lat,
             "decide_ms": dec, "cells": flight.get("cells"), "path_xy": flight.get("path_xy"),
             "failsafes": flight.get("failsafes"),
+            **_battery_figures(flight, ap_stats, xy, mission.uav.start),
         }
         figures: dict[str, Any] = {"success_rate": 1.0 if success else 0.0,
                                    "false_find_rate": 1.0 if per_start["false_find"] else 0.0,
                                    "mean_ratio": per_start["ratio"], "spl": per_start["spl"],
-                                   "wall_penetrations": pen}
+                                   "wall_penetrations": pen,
+                                   "out_of_battery": per_start["out_of_battery"]}
         if sitl:  # the flown path is the SITL's LOCAL_POSITION_NED; walls are ours only
             figures.update(wall_crossings=pen, positions_checked=len(xy))
         out = {"mission": {"name": mission.name, "sha256": mission.sha256},
@@ -150,6 +153,36 @@ def print_summary(args: argparse.Namespace, mission: Any, stack: Stack, watcher:
             out["secure"] = stack.secure.ground_info()
         Path(args.json).write_text(json.dumps(out, indent=2))
     return code
+
+
+def _battery_figures(flight: dict[str, Any], ap_stats: dict[str, Any] | None, xy: np.ndarray,
+                     home: Any) -> dict[str, Any]:
+    """The battery of one flight: the companion's return, the autopilot's own count of an
+    empty battery in the air (`out_of_battery`, must be 0), where it landed (m from home)."""
+    battery = flight.get("battery") or {}
+    stats = ap_stats or {}
+    landed_m = None if len(xy) == 0 else \
+        round(math.hypot(xy[-1][0] - home[0], xy[-1][1] - home[1]), 3)
+    return {"returned_low_battery": bool(battery.get("returned_low_battery")),
+            "battery_landed_pct": battery.get("landed_pct"),
+            "battery_left_pct": stats.get("battery_pct"),
+            "battery_failsafe": stats.get("battery_failsafe"),
+            "out_of_battery": int(stats.get("out_of_battery_in_air") or 0),
+            "landed_from_home_m": landed_m}
+
+
+def _battery_line(flight: dict[str, Any], ap_stats: dict[str, Any] | None, xy: np.ndarray,
+                  home: Any) -> str:
+    f = _battery_figures(flight, ap_stats, xy, home)
+    left = f["battery_left_pct"]
+    line = "-" if left is None else f"{left:.1f} % left at the end"
+    if f["returned_low_battery"]:
+        line += f", returned low ({(flight.get('battery') or {}).get('level_at_return_pct')} %)"
+    if f["landed_from_home_m"] is not None:
+        line += f", landed {f['landed_from_home_m']:.2f} m from home"
+    if f["battery_failsafe"] not in (None, "none"):
+        line += f", autopilot battery failsafe: {f['battery_failsafe']}"
+    return line + f"; out of battery in the air: {f['out_of_battery']}"
 
 
 def _rss_at_end(flight: dict[str, Any]) -> str:
