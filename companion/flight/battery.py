@@ -7,17 +7,17 @@ optional `time_remaining` s). MAVLink's "unknown" values (-1, UINT16_MAX, 0 for
 counted by reason (`BATTERY_REFUSALS`), so a glitch never reaches the estimate and never raises.
 
 `BatteryGauge` turns the readings into seconds until the charge falls to a floor: the level is
-the median of the last three readings (one glitch is outvoted), the drain rate an upper bound
-measured since the gauge began, `(first - level + 1 %) / elapsed` on the autopilot's clock
-(the percentage is whole: the true drop is at most one point more than the one seen), and, if
-the autopilot reports its own `time_remaining`, the smaller of the two estimates. No rate is
-claimed before `min_span_s` of readings.
+the median of the last three readings (one glitch is outvoted), taken one point low (the
+percentage is whole, rounded or truncated); the drain rate an upper bound measured since the
+gauge began, `(first - level + 1 %) / elapsed` on the autopilot's clock (the true drop is at
+most one point more than the one seen); and, if the autopilot reports its own
+`time_remaining`, the smaller of the two estimates. No rate is claimed before `min_span_s` of
+readings. Rate and time are taken as of the median reading's time and aged to the latest one.
 """
 
 from __future__ import annotations
 
 import math
-import statistics
 from collections import deque
 from dataclasses import dataclass, field
 
@@ -139,34 +139,43 @@ class BatteryGauge:
         self.recent.append((t, pct))
         self.time_remaining_s = reading.time_remaining_s
 
-    @property
-    def level_pct(self) -> float | None:
-        """The charge now (%): the median of the last three readings."""
+    def _median(self) -> tuple[float, float] | None:
+        """The reading (boot s, %) whose level is the median of the last three (the latest of
+        equal ones)."""
         if not self.recent:
             return None
-        return float(statistics.median(p for _, p in self.recent))
+        ranked = sorted(self.recent, key=lambda r: (r[1], -r[0]))
+        return ranked[(len(ranked) - 1) // 2] if len(ranked) != 2 else max(ranked)
+
+    @property
+    def level_pct(self) -> float | None:
+        """The charge (%) as the median of the last three readings says."""
+        median = self._median()
+        return None if median is None else median[1]
 
     def drain_pct_per_s(self) -> float | None:
         """An upper bound of the drain rate (% per autopilot second), None before `min_span_s`."""
-        level = self.level_pct
-        if self.first is None or level is None:
+        median = self._median()
+        if self.first is None or median is None:
             return None
-        span = self.recent[-1][0] - self.first[0]
+        span = median[0] - self.first[0]
         if span < self.min_span_s:
             return None
-        return max(self.first[1] - level, 0.0) / span + self.quantum_pct / span
+        return max(self.first[1] - median[1], 0.0) / span + self.quantum_pct / span
 
     def seconds_to(self, floor_pct: float) -> float | None:
-        """Autopilot seconds until the level reaches `floor_pct` (0 at or below it); None while
-        no rate is known."""
-        level = self.level_pct
-        if level is None:
+        """Autopilot seconds from the latest reading until the level reaches `floor_pct` (0 at
+        or below it); None while no rate is known."""
+        median = self._median()
+        if median is None:
             return None
+        level = median[1] - self.quantum_pct  # the least the true charge may be
         if level <= floor_pct:
             return 0.0
         rate = self.drain_pct_per_s()
-        ours = None if rate is None else (level - floor_pct) / rate
-        theirs = None if self.time_remaining_s is None or level <= 0 else \
-            self.time_remaining_s * (level - floor_pct) / level
+        age = self.recent[-1][0] - median[0]  # the median's reading is this much older
+        ours = None if rate is None else max(0.0, (level - floor_pct) / rate - age)
+        theirs = None if self.time_remaining_s is None or median[1] <= 0 else \
+            self.time_remaining_s * (level - floor_pct) / median[1]
         known = [s for s in (ours, theirs) if s is not None]
         return min(known) if known else None

@@ -159,7 +159,10 @@ class BatteryReturn:
             legs = self.route.legs(call.cell)
         except ValueError:
             legs = None
-        rec.event("returned_low_battery", battery=call.reading.json(),
+        rec.event("returned_low_battery",
+                  reason=f"battery {call.level_pct:.0f} %: {call.seconds_left_s:.0f} s left "
+                         f"above the {o.battery_reserve_pct:g} % reserve, the way home "
+                         f"{call.home_s:.0f} s", battery=call.reading.json(),
                   level_pct=round(call.level_pct, 1), reserve_pct=o.battery_reserve_pct,
                   seconds_left_s=round(call.seconds_left_s, 1),
                   home_s=round(call.home_s, 1), home_path_m=round(call.home_m, 2),

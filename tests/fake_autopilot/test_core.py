@@ -252,6 +252,24 @@ def test_low_battery_returns_then_lands() -> None:
     assert not ap.vehicle.flying
 
 
+def test_a_battery_empty_in_the_air_is_counted_and_told() -> None:
+    """With its own battery failsafes off, the vehicle can run empty in the air: counted once
+    (`out_of_battery_in_air`, what `companion sil` reports and must stay 0) and told."""
+    ap = make("px4", battery_endurance_s=100.0, battery_start_pct=8.0)
+    ap.params["BAT_CRIT_THR"] = 0.0
+    ap.params["BAT_EMERGEN_THR"] = 0.0
+    ap.handle(cmd(400, 1), 0, 0.0)
+    ap.handle(cmd(22, 0, 0, 0, math.nan, math.nan, math.nan, math.nan), 0, 0.0)
+    run(ap, 4)
+    assert ap.vehicle.flying and ap.vehicle.out_of_battery_in_air == 0
+    run(ap, 6)
+    assert ap.vehicle.battery.fraction == 0 and ap.vehicle.out_of_battery_in_air == 1
+    run(ap, 2)
+    assert ap.vehicle.out_of_battery_in_air == 1  # once per flight, not once per step
+    texts = [m.fields["text"] for _, m in ap.outbox if m.name == "STATUSTEXT"]
+    assert "Battery empty in the air" in texts
+
+
 def test_unknown_command_is_unsupported_and_other_systems_ignored() -> None:
     ap = make("px4")
     ap.handle(cmd(31000), 0, 0.0)
