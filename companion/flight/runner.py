@@ -89,6 +89,7 @@ class Flight:
         home = grid.state(*grid.cell_of_plan(grid.takeoff_x, grid.takeoff_y))
         route = HomeRoute.learnt(grid.n_states, home, grid.spacing_m) if home_moves is None \
             else HomeRoute(home_moves, home, grid.spacing_m)
+        route.distance_m(home)  # the plan's shortest paths, computed now rather than in flight
         self.battery = BatteryReturn(link=link, pilot=self.pilot, finishers=self.finishers,
                                      recorder=self.recorder, tally=self.tally, grid=grid,
                                      route=route, options=options, logger=logger,
