@@ -80,6 +80,15 @@ class BatteryReturn:
         self.call: ReturnCall | None = None
         """The decision, once taken."""
         self.landed_pct: float | None = None
+        link.wire.on_message.append(self._heard)
+
+    def _heard(self, _msg: object) -> None:
+        """Every message from the vehicle (on the loop): a new battery reading goes to the
+        gauge at once, so that none is missed between two checks."""
+        reading = self._link.state.battery
+        if reading is not None and reading is not self._last:
+            self._last = reading
+            self.gauge.add(reading)
 
     def rested_cell(self) -> int:
         """The cell centre the search last stood at (the take-off cell before any)."""
@@ -113,10 +122,8 @@ class BatteryReturn:
 
     def check(self) -> ReturnCall | None:
         """Take in what is new; the call to return if it is due now."""
-        reading = self._link.state.battery
-        if reading is not None and reading is not self._last:
-            self._last = reading
-            self.gauge.add(reading)
+        self._heard(None)
+        reading = self._last
         if self._learn:
             self._learn_flown()
         level = self.gauge.level_pct
