@@ -80,6 +80,8 @@ class BatteryReturn:
         self.call: ReturnCall | None = None
         """The decision, once taken."""
         self.landed_pct: float | None = None
+        self.home_xy: list[list[float]] = []
+        """The cell centres the way home went through (plan metres), for the pictures."""
         link.wire.on_message.append(self._heard)
 
     def _heard(self, _msg: object) -> None:
@@ -187,6 +189,7 @@ class BatteryReturn:
                 break
             at = target
             tally.at(g.center_plan(target))
+            self.home_xy.append([round(v, 3) for v in g.center_plan(target)])
         if legs is None:
             where = "no known way home: landed where it was"
         if where != "home":
@@ -210,6 +213,7 @@ class BatteryReturn:
                 "home_path_m": None if call is None else round(call.home_m, 2),
                 "reserve_pct": self._opt.battery_reserve_pct,
                 "landed_pct": self.landed_pct,
+                "home_xy": list(self.home_xy),
                 "last": None if last is None else last.json()}
 
 

@@ -250,6 +250,7 @@ async def _fly(args: argparse.Namespace, flyer: FlownSearcher, mission: FlightMi
             out / "trajectory.png", mission=mission, grid=flyer.grid,
             trace_xy=flight.trace_xy, cells=result.cells, estimate_xy=result.estimate_xy,
             belief=flight.recorder.final_belief(), found_radius_m=mission.found_radius_m,
+            home_xy=(result.battery or {}).get("home_xy"),
             title=f"{mission.name}: {result.outcome}, {result.steps} steps, "
                   f"{result.path_m:.1f} m ({args.backend} x {link.state.personality})"))
     return result, dict(link.wire.refused)

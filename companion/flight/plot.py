@@ -19,11 +19,12 @@ def plot_trajectory(path: Path, *, mission: FlightMission, grid: GridMeta,
                     estimate_xy: tuple[float, float] | None, title: str,
                     belief: dict[str, Any] | None = None, found_radius_m: float | None = None,
                     victim_xy: tuple[float, float] | None = None,
-                    trace_label: str = "flown (telemetry)") -> Path:
+                    trace_label: str = "flown (telemetry)",
+                    home_xy: Sequence[Sequence[float]] | None = None) -> Path:
     """Walls (grey), doors (green), windows (blue), the flown trace, cell centres, the estimate
     with its confidence circle (`found_radius_m`), the last belief (`BeliefGrid.json`) as a
-    faint heat map and, when it is known (SIL), the true victim. The legend is beside the
-    plan, never on it."""
+    faint heat map, the low-battery way home (`home_xy`, plan metres, if it was flown) and,
+    when it is known (SIL), the true victim. The legend is beside the plan, never on it."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -42,6 +43,10 @@ def plot_trajectory(path: Path, *, mission: FlightMission, grid: GridMeta,
     if trace_xy:
         xs, ys = zip(*trace_xy, strict=True)
         ax.plot(xs, ys, color="tab:orange", lw=1.0, alpha=0.8, label=trace_label)
+    if home_xy:
+        hx, hy = zip(*((float(x), float(y)) for x, y in home_xy), strict=True)
+        ax.plot(hx, hy, color="tab:blue", lw=2.0, ls="--", alpha=0.8,
+                label="way home (low battery)")
     start_state = grid.state(*grid.cell_of_plan(grid.takeoff_x, grid.takeoff_y))
     centres = [grid.center_plan(start_state)] + [grid.center_plan(grid.state(*c))
                                                  for c in cells]

@@ -69,7 +69,8 @@ class FlightResult:
     plot: str | None = None
     battery: dict[str, Any] | None = None
     """The low-battery return: `returned_low_battery`, `level_at_return_pct`, `home_path_m`,
-    `reserve_pct`, `landed_pct`, and the last reading (`last`: pct, voltage_v, current_a)."""
+    `reserve_pct`, `landed_pct`, `home_xy` (the cell centres the way home went through), and
+    the last reading (`last`: pct, voltage_v, current_a)."""
 
     @property
     def exit_code(self) -> int:

@@ -45,4 +45,5 @@ def truth_trajectory(mission_path: Path, run_dir: Path, flight: dict[str, Any],
     return plot_trajectory(out, mission=mission, grid=mission.grid(), trace_xy=trace,
                            cells=cells, estimate_xy=estimate, title=title, belief=belief,
                            found_radius_m=mission.found_radius_m, victim_xy=victim_xy,
-                           trace_label="flown (ground truth)")
+                           trace_label="flown (ground truth)",
+                           home_xy=(flight.get("battery") or {}).get("home_xy"))

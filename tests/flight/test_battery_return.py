@@ -52,6 +52,7 @@ def test_a_searcher_flies_home_on_the_plan_before_the_battery_runs_out(tmp_path:
     battery = summary["battery"]
     assert battery["returned_low_battery"] is True
     assert battery["landed_pct"] >= battery["reserve_pct"] == 20.0
+    assert battery["home_xy"][-1] == list(load_mission(FP2).uav.start)
     assert "returned_low_battery" in summary["failsafes"] and summary["vehicle_secured"]
     assert event["reserve_pct"] == 20.0 and event["seconds_left_s"] <= event["home_s"]
     assert "returning" in statuses and statuses[-1] == "landed"
