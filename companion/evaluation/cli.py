@@ -183,6 +183,8 @@ def _victims_job(args: argparse.Namespace) -> _Job:
     from sar_common.progress import progress as progress_bar
 
     p = prepare(args)
+    if p["uavs"] > 1:
+        return _team_job(args, p)
     if p["k"] > 1:
         return _phones_job(args, p)
     mission, draw = p["mission"], p["draw"]
@@ -254,4 +256,38 @@ def _phones_job(args: argparse.Namespace, p: dict[str, Any]) -> _Job:
     return _Job(header=header, evaluate=evaluate,
                 table=lambda ev: format_phones_summary(ev.summaries()), notes=notes,
                 plot=plot_phones,
+                main_rate=lambda ev: ev.summaries()[ev.methods[0]]["found_all_rate"])
+
+
+def _team_job(args: argparse.Namespace, p: dict[str, Any]) -> _Job:
+    """A team of U drones (`--uavs U`), sharing and not sharing, N searches of K victims."""
+    from companion.evaluation.team_eval import evaluate_team, format_team_summary
+    from sar_common.progress import progress as progress_bar
+
+    mission, draw, sets = p["mission"], p["draw"], p["victims"]
+    header = (f"companion eval: {mission.name}, a team of {p['uavs']} drones, {len(sets)} "
+              f"searches of {p['k']} random victims (seed {args.seed}), world seed "
+              f"{args.world_seed}, shadowing {draw.sigma_db:g} dB, fading {draw.fading}, "
+              f"noise {draw.noise_db:g} dB; methods {', '.join(p['methods'])} (and each alone)")
+
+    def evaluate() -> Any:
+        with progress_bar(total=len(sets), desc="searches", unit="search", leave=False) as bar:
+            return evaluate_team(mission, sets, searchers=p["searchers"], methods=p["methods"],
+                                 uavs=p["uavs"], seed=args.seed, world_seed=args.world_seed,
+                                 draw=draw, plan=p["plan"], engine=args.world_engine,
+                                 engine_settings=p["settings"], progress=bar.update)
+
+    def notes(ev: Any) -> list[str]:
+        return ["time to all = sim time of the declaration that completed the victims found "
+                "(median; a search that missed one counts its budget); <method>_alone: the "
+                "same drones without sharing; near misses = two drones closer than 2 x "
+                "uav.radius_m; holds = moves refused to keep them apart"]
+
+    def plot(ev: Any, path: str) -> Any:
+        from companion.evaluation.plot import plot_team
+
+        return plot_team(ev, path)
+
+    return _Job(header=header, evaluate=evaluate,
+                table=lambda ev: format_team_summary(ev.summaries()), notes=notes, plot=plot,
                 main_rate=lambda ev: ev.summaries()[ev.methods[0]]["found_all_rate"])

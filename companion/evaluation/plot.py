@@ -4,6 +4,7 @@
 `plot_phones` (several victims per search): one search's tour per method, a panel each: the
 flown path, every victim (found, falsely found with a line to the declaration, missed) and
 the declarations numbered in their order.
+`plot_team` (a team of drones): one search per method, every drone's path in its colour.
 `plot_victims` (unknown victims): one plan, many victims, a panel per method. Each victim is
 marked where it lay: a green circle when the method found it, an orange diamond with a dashed
 line to where the method declared it (a false find), a red cross when the search failed
@@ -21,7 +22,7 @@ import numpy as np
 from companion.evaluation.starts import Evaluation
 from companion.evaluation.victims import UnknownEvaluation
 
-__all__ = ["plot_evaluation", "plot_phones", "plot_victims"]
+__all__ = ["plot_evaluation", "plot_phones", "plot_team", "plot_victims"]
 
 _STYLE = {"q_policy": {"color": "white", "lw": 2.0, "ls": "-", "label": "Q-policy"},
           "greedy_rss": {"color": "yellow", "lw": 1.4, "ls": "--", "label": "greedy RSS ascent"},
@@ -260,6 +261,68 @@ def plot_phones(ev: Any, path: str | Path, *, search: int | None = None,
                  f"{d.fading}, noise {d.noise_db:g} dB, interference "
                  f"{'on' if ev.interference else 'off'}", fontsize=9)
     fig.tight_layout(rect=(0, 0.07, 1, 0.95), h_pad=1.5)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+_UAV_COLOURS = ("#1f78b4", "#e31a1c", "#33a02c", "#ff7f00", "#6a3d9a", "#b15928")
+
+
+def plot_team(ev: Any, path: str | Path, *, search: int = 0, columns: int = 2) -> Path:
+    """Write the PNG of one team search: a panel per method (sharing, and alone), each
+    drone's path in its colour from its take-off cell, the victims with who found them."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from rf_world.maps import draw_plan
+
+    mission = ev.mission
+    methods = list(ev.methods)
+    n = len(methods)
+    cols = min(columns, n)
+    rows = math.ceil(n / cols)
+    w, h = mission.floorplan.size_m
+    panel = 4.6
+    fig, axes = plt.subplots(rows, cols, squeeze=False, dpi=80,
+                             figsize=(panel * cols,
+                                      rows * (panel * max(h / w, 0.45) + 0.9) + 1.0))
+    summaries = ev.summaries()
+    xy = ev.plan.xy
+    for ax, method in zip(axes.flat, methods, strict=False):
+        draw_plan(ax, mission, victim=False, legend=False)
+        r = ev.runs[method][search]
+        for u, cells in enumerate(r.cells):
+            pts = xy[list(cells)]
+            colour = _UAV_COLOURS[u % len(_UAV_COLOURS)]
+            ax.plot(pts[:, 0], pts[:, 1], "-", color=colour, lw=1.0, zorder=5,
+                    label=f"uav{u + 1}")
+            ax.plot(pts[0, 0], pts[0, 1], "^", color=colour, markeredgecolor="black",
+                    markersize=6, zorder=8)
+        for v, by in zip(r.victims, r.found_by, strict=True):
+            style = {"found": ("o", "#1a9850"), "false": ("D", "#f46d43"),
+                     "missed": ("X", "#d73027")}[v.outcome]
+            ax.plot(*v.victim_xy, style[0], color=style[1], markersize=7,
+                    markeredgecolor="black", markeredgewidth=0.5, zorder=7)
+            ax.annotate(v.tx_id + ("" if by is None else f" (uav{by})"), v.victim_xy,
+                        xytext=(4, 4), textcoords="offset points", fontsize=6, zorder=9)
+        s = summaries[method]
+        t = "-" if r.time_to_all_s is None else f"{r.time_to_all_s:.0f} s"
+        ax.set_title(f"{method}: all found in {t}, near misses {r.near_misses}\n"
+                     f"over {s['n_searches']} searches: found all {s['found_all_rate']:.0%}",
+                     fontsize=8)
+        ax.legend(fontsize=6, loc="upper right")
+        ax.tick_params(labelsize=6)
+    for i, ax in enumerate(axes.flat):
+        if i >= n:
+            ax.set_visible(False)
+    fig.suptitle(f"{mission.name}: a team of {ev.uavs}, search {search} of "
+                 f"{len(ev.victim_sets)}, {len(ev.victim_sets[search])} victims", fontsize=9)
+    fig.tight_layout(rect=(0, 0, 1, 0.95), h_pad=1.5)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path)

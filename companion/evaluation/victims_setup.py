@@ -17,14 +17,16 @@ import json
 from pathlib import Path
 from typing import Any
 
-__all__ = ["SINGLE_PHONE", "UsageError", "add_flags", "format_phones_summary", "format_summary",
-           "make_searchers", "parse_victims", "prepare", "resolve_methods", "training_seed"]
+__all__ = ["MAX_UAVS", "SINGLE_PHONE", "UsageError", "add_flags", "format_phones_summary",
+           "format_summary", "make_searchers", "parse_victims", "prepare", "resolve_methods",
+           "training_seed"]
 
 
 class UsageError(ValueError):
     """Bad command-line input; the message names the flag."""
 
 
+MAX_UAVS = 16
 SINGLE_PHONE = ("greedy",)
 """Methods without a belief per phone: not run with --per-search > 1."""
 
@@ -61,6 +63,10 @@ def add_flags(parser: argparse.ArgumentParser) -> None:
                    help="victims per search (default 1): N searches of K phones each, at "
                         "least 5 m apart, whose frames collide on air; every method searches "
                         "for all of them at once")
+    g.add_argument("--uavs", type=int, default=1, metavar="U",
+                   help="a team of U drones (default 1): every belief method flies as a team "
+                        "sharing one posterior per phone and, as the baseline, as U drones "
+                        "that do not share (<method>_alone)")
     g.add_argument("--no-interference", action="store_true",
                    help="with --per-search K > 1: each phone on a carrier of its own, so that "
                         "no frame collides (what the collisions cost)")
@@ -193,11 +199,16 @@ def prepare(args: argparse.Namespace) -> dict[str, Any]:
     k = getattr(args, "per_search", 1)
     if k < 1:
         raise UsageError(f"--per-search: K must be >= 1, got {k}")
+    uavs = getattr(args, "uavs", 1)
+    if not 1 <= uavs <= MAX_UAVS:
+        raise UsageError(f"--uavs: U must be in 1..{MAX_UAVS}, got {uavs}")
     if args.oracle_episodes is not None and args.oracle_episodes <= 0:
         raise UsageError(f"--oracle-episodes: must be > 0, got {args.oracle_episodes}")
     kinds = tuple(factory.SEARCHER_KINDS)
     methods = resolve_methods(args.methods, bool(args.policy), kinds)
-    if k > 1:  # several phones: the searchers that keep a belief to copy per phone
+    if uavs > 1:  # a team flies the belief searchers only
+        methods = tuple(m for m in methods if m not in ("cell_oracle", "shortest"))
+    if k > 1 or uavs > 1:  # several phones: the searchers that keep a belief to copy per phone
         if args.methods is None:
             methods = tuple(m for m in methods if m not in SINGLE_PHONE)
         elif any(m in SINGLE_PHONE for m in methods):
@@ -214,7 +225,7 @@ def prepare(args: argparse.Namespace) -> dict[str, Any]:
         raise UsageError(f"--shadowing-db/--noise-db/--shadowing-corr-m: {exc}") from exc
     plan = KnownPlan.of(mission)
     try:
-        if k == 1:
+        if k == 1 and uavs == 1:
             victims: Any = draw_victims(plan, n, np.random.default_rng(args.seed))
         else:
             from companion.evaluation.several import draw_victim_sets
@@ -225,7 +236,10 @@ def prepare(args: argparse.Namespace) -> dict[str, Any]:
 
     searchers = make_searchers(mission, plan, methods, draw,
                                Path(args.policy) if args.policy else None)
+    if not methods:
+        raise UsageError("--methods: a team (--uavs > 1) flies the belief searchers; none named")
     return {"mission": mission, "plan": plan, "victims": victims, "methods": methods, "k": k,
+            "uavs": uavs,
             "draw": draw, "settings": settings, "searchers": searchers}
 
 
