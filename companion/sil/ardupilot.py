@@ -244,9 +244,12 @@ class ArduPilotSitl:
     """One SITL process from a temporary working directory; `start()`, then `stop()`."""
 
     def __init__(self, binary: SitlBinary, *, log_path: Path, home: str = DEFAULT_HOME,
-                 instance: int | None = None) -> None:
+                 instance: int | None = None, speedup: float = 1.0) -> None:
+        """`speedup`: the SITL's `--speedup` (simulated seconds per wall second; 1: real
+        time)."""
         self.binary = binary
         self.home = home
+        self.speedup = speedup
         self.log_path = log_path
         self.ports = SitlPorts(free_instance() if instance is None else instance)
         self.child: Child | None = None
@@ -255,7 +258,7 @@ class ArduPilotSitl:
     def argv(self) -> list[str]:
         return [str(self.binary.path), "-w", "--model", "+", "--defaults",
                 str(self.binary.defaults), "-I", str(self.ports.instance), "--home", self.home,
-                "--serial0", "tcp:0"]
+                "--speedup", f"{self.speedup:g}", "--serial0", "tcp:0"]
 
     def start(self) -> Child:
         self.workdir = Path(tempfile.mkdtemp(prefix=f"ardupilot-sitl-I{self.ports.instance}-"))
@@ -281,7 +284,8 @@ class SitlRun:
                  say: Callable[[str], None] = print) -> None:
         self.binary = binary
         self.stack = stack
-        self.sitl = ArduPilotSitl(binary, log_path=stack.run_dir / "autopilot.log", home=home)
+        self.sitl = ArduPilotSitl(binary, log_path=stack.run_dir / "autopilot.log", home=home,
+                                  speedup=stack.speed)
         ports = self.sitl.ports
         stack.autopilot = "ardupilot-sitl"
         stack.pose_from = f"mavlink:tcp:127.0.0.1:{ports.serial1}"

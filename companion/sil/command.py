@@ -18,6 +18,7 @@ from companion.sil.policy_cache import policy_for, random_victims_policy_for
 from companion.sil.stack import Child, Stack, find_mosquitto, free_port
 from companion.sil.summary import print_summary
 from companion.sil.watch import FlightProgress, PoseWatcher
+from sar_common.sim import speed_problem
 
 __all__ = ["configure", "run"]
 
@@ -59,8 +60,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
                              "RT maps, the optional extra uav-rf-sar[sionna])")
     parser.add_argument("--ardupilot-sitl", metavar="PATH",
                         help="fly a real ArduCopter SITL binary instead of fake-autopilot "
-                             "(real time; walls are not enforced, their crossings are "
-                             "counted; companion/sil/ardupilot.py)")
+                             "(real time unless --sitl-speedup; walls are not enforced, their "
+                             "crossings are counted; companion/sil/ardupilot.py)")
+    parser.add_argument("--sitl-speedup", type=float, default=1.0, metavar="K",
+                        help="with --ardupilot-sitl: the SITL's own --speedup, simulated time "
+                             "K times faster than wall time (default 1, real time; --speed is "
+                             "fake-autopilot's)")
     parser.add_argument("--sitl-defaults", metavar="PARM",
                         help="with --ardupilot-sitl: the parameter defaults it boots with "
                              "(default: copter.parm next to the binary)")
@@ -134,7 +139,8 @@ def run(args: argparse.Namespace) -> int:
     run_dir = Path(args.out) / f"{mission.name}-{kind}-{args.backend}-{stamp}"
     run_dir.mkdir(parents=True, exist_ok=True)
     stack = Stack(mission_path=Path(args.mission), policy_path=policy, run_dir=run_dir,
-                  uav=args.uav, speed=1.0 if binary else args.speed, personality=personality,
+                  uav=args.uav, speed=args.sitl_speedup if binary else args.speed,
+                  personality=personality,
                   backend=args.backend, mqtt=not args.no_mqtt, fly_args=list(args.fly_arg),
                   world_engine=args.world_engine, searcher=args.searcher, victim=args.victim,
                   ground=ground, odometry_drift=args.odometry_drift)
@@ -224,10 +230,17 @@ def _sitl_binary(args: argparse.Namespace) -> SitlBinary | None:
     if args.ardupilot_sitl is None:
         if args.sitl_defaults is not None:
             raise SitlError("--sitl-defaults needs --ardupilot-sitl")
+        if args.sitl_speedup != 1.0:
+            raise SitlError("--sitl-speedup needs --ardupilot-sitl (fake-autopilot's is "
+                            "--speed)")
         return None
     if args.secure:
         raise SitlError("--secure with --ardupilot-sitl: the SITL has no signing key set up")
-    return SitlBinary.resolve(args.ardupilot_sitl, args.sitl_defaults)
+    binary = SitlBinary.resolve(args.ardupilot_sitl, args.sitl_defaults)
+    speedup = speed_problem(args.sitl_speedup)
+    if speedup is not None:
+        raise SitlError(f"--sitl-speedup {args.sitl_speedup:g}: {speedup}")
+    return binary
 
 
 def _fly(stack: Stack, watcher: PoseWatcher, timeout_s: float,

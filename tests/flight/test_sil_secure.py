@@ -13,8 +13,7 @@ import urllib.request
 from pathlib import Path
 
 import pytest
-from conftest import FP2
-from flight_support import Proc
+from flight_support import FP2, Proc
 from testkit import console_script, free_port, wait_until
 
 pytestmark = pytest.mark.timeout(300)

@@ -7,6 +7,7 @@ import json
 import math
 import os
 import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -23,6 +24,9 @@ pytestmark = pytest.mark.timeout(420)
 
 VICTIM = (9.0, 5.0)
 """In the second room, through the door from the start (3, 5)."""
+SPEEDUP = 5
+"""The SITL's own --speedup: its physics, EKF and streams run on its simulated clock, which
+the assertions below are in; only the wall time shrinks (EKF about 8 s instead of 40 s)."""
 SIL = [console_script("companion"), "sil"]
 
 
@@ -46,13 +50,14 @@ def test_a_search_against_the_real_sitl_finds_the_victim(
     build_searcher("descent", plan_path, policy=None)
     res = subprocess.run([*SIL, str(plan_path), "--ardupilot-sitl", str(sitl_path),
                           "--victim", f"{VICTIM[0]:g},{VICTIM[1]:g}", "--searcher", "descent",
-                          "--backend", backend, "--no-mqtt", "--json", str(out_json),
+                          "--backend", backend, "--sitl-speedup", str(SPEEDUP),
+                          "--no-mqtt", "--json", str(out_json),
                           "--out", str(tmp_path / "runs"), "--timeout-s", "240"],
                          capture_output=True, text=True, cwd=REPO, timeout=400)
     log = res.stdout[-4000:] + res.stderr[-3000:]
     assert res.returncode == 0, log
     figures = json.loads(out_json.read_text())
-    assert figures["autopilot"] == "ardupilot-sitl"
+    assert figures["autopilot"] == "ardupilot-sitl" and figures["speed"] == SPEEDUP
     summary, flight = figures["summary"], figures["per_start"][0]
     mission = load_mission(plan_path)
     assert summary["success_rate"] == 1.0 and flight["outcome"] == "found", log
@@ -85,4 +90,14 @@ def test_a_missing_or_non_executable_binary_is_bad_input(tmp_path: Path,
                           "--out", str(tmp_path / "runs")],
                          capture_output=True, text=True, cwd=REPO, timeout=60)
     assert res.returncode == 2 and "--px4-sitl" in res.stderr, res.stderr
+    for extra, problem in ((["--sitl-speedup", "5"], "--sitl-speedup needs --ardupilot-sitl"),
+                           (["--ardupilot-sitl", str(not_exe), "--sitl-speedup", "0"],
+                            "not executable"),
+                           (["--ardupilot-sitl", sys.executable, "--sitl-defaults",
+                             str(plan_path), "--sitl-speedup", "nan"],
+                            "--sitl-speedup nan: must be between")):
+        res = subprocess.run([*SIL, str(plan_path), "--victim", "9,5", *extra,
+                              "--out", str(tmp_path / "runs")],
+                             capture_output=True, text=True, cwd=REPO, timeout=60)
+        assert res.returncode == 2 and problem in res.stderr, (extra, res.stderr)
     assert not (tmp_path / "runs").exists()  # nothing started, nothing written
