@@ -16,11 +16,15 @@ ENV PYTHONUNBUFFERED=1 \
 EXPOSE 14540/udp 7447/tcp 8080/tcp
 WORKDIR /app
 
-# Dependencies first (a layer that survives source edits), then the project itself.
+# Dependencies first (a layer that survives source edits), then the project itself. The
+# build system's own requirements (setuptools) go into this layer too, so that installing the
+# project below needs no isolated build environment, which pip would fetch from PyPI on every
+# source edit (about 10 s).
 COPY pyproject.toml README.md ./
 RUN python3 -m venv /opt/venv \
  && python3 -c "import tomllib; d = tomllib.load(open('pyproject.toml', 'rb')); \
-print('\n'.join(d['project']['dependencies']))" > /tmp/requirements.txt \
+print('\n'.join(d['project']['dependencies'] + d['build-system']['requires']))" \
+    > /tmp/requirements.txt \
  && pip install -q -r /tmp/requirements.txt && rm /tmp/requirements.txt
 
 # The packages and missions (.dockerignore keeps tests, docs and local state out). Train the
@@ -28,7 +32,7 @@ print('\n'.join(d['project']['dependencies']))" > /tmp/requirements.txt \
 # command a user types; deterministic under the mission's training seed); others: run
 # `companion train` in a container, or mount a policies directory.
 COPY . .
-RUN pip install -q --no-deps . \
+RUN pip install -q --no-deps --no-build-isolation . \
  && mkdir -p policies \
  && companion train missions/floorplan1.yaml --out policies/floorplan1.npz --no-progress
 
