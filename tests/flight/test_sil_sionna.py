@@ -36,10 +36,12 @@ def test_sil_flies_a_fast_engine_policy_in_sionnas_world(tmp_path: Path,
     result_for(mission, SionnaSettings(), cache)
     assert raw_cache_path(mission, SionnaSettings(), cache).is_file()
     uav = f"sion{os.getpid()}"
+    # With sil's own broker (no --no-mqtt): without one, companion fly waits 5 s at its end
+    # for a broker to take its events.
     res = subprocess.run([*SIL, str(FP2), "--policy", str(policies["floorplan2"]),
                           "--world-engine", "sionna", "--speed", "20", "--json",
                           str(tmp_path / "sil.json"), "--out", str(tmp_path / "runs"),
-                          "--uav", uav, "--no-mqtt"],
+                          "--uav", uav],
                          capture_output=True, text=True, cwd=REPO, timeout=300,
                          env={**os.environ, "SAR_CACHE_DIR": str(cache)})
     figures = json.loads((tmp_path / "sil.json").read_text())

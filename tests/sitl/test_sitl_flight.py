@@ -48,10 +48,12 @@ def test_a_search_against_the_real_sitl_finds_the_victim(
     out_json = tmp_path / "sil.json"
     # The descent searcher's plan model is built (and cached) here, not in the flight's time.
     build_searcher("descent", plan_path, policy=None)
+    # With sil's own broker (no --no-mqtt): without one, companion fly waits 5 s at its end
+    # for a broker to take its events.
     res = subprocess.run([*SIL, str(plan_path), "--ardupilot-sitl", str(sitl_path),
                           "--victim", f"{VICTIM[0]:g},{VICTIM[1]:g}", "--searcher", "descent",
                           "--backend", backend, "--sitl-speedup", str(SPEEDUP),
-                          "--no-mqtt", "--json", str(out_json),
+                          "--json", str(out_json),
                           "--out", str(tmp_path / "runs"), "--timeout-s", "240"],
                          capture_output=True, text=True, cwd=REPO, timeout=400)
     log = res.stdout[-4000:] + res.stderr[-3000:]
