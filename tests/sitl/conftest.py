@@ -1,5 +1,5 @@
 """Fixtures of the real-SITL tests: the binary (or a clean skip), the two-room plan, and one
-SITL booted for the whole session (its EKF takes about 40 s)."""
+SITL booted for the whole session (its EKF takes about 40 s of its own time)."""
 
 from __future__ import annotations
 
@@ -34,7 +34,10 @@ def real_sitl(sitl_path: Path, tmp_path_factory: pytest.TempPathFactory
     waited for: `telemetry.ready` says when the EKF gives a position). The flight test asks
     for it too, so that this boot overlaps that flight instead of adding to it."""
     tmp = tmp_path_factory.mktemp("sitl")
-    sitl = ArduPilotSitl(SitlBinary.resolve(sitl_path, None), log_path=tmp / "sitl.log")
+    # At --speedup 3, as the fake it is compared with runs at --speed 3: every answer is on the
+    # SITL's own clock (ACKs, modes, states, arrival within tolerances), none on wall time.
+    sitl = ArduPilotSitl(SitlBinary.resolve(sitl_path, None), log_path=tmp / "sitl.log",
+                         speedup=3)
     child = sitl.start()
     telemetry = SitlTelemetry(sitl.ports.serial0, origin_xy=START, tlog=tmp / "sitl.tlog")
     try:

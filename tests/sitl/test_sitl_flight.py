@@ -16,8 +16,10 @@ from pymavlink import mavutil
 from sitl_support import START
 from testkit import REPO, console_script
 
+from companion.cli import main as companion_main
 from companion.flight.flyer import build_searcher
 from companion.sil import wall_penetrations
+from companion.sil.ardupilot import ArduPilotSitl, SitlBinary
 from rf_world.mission import load_mission
 
 pytestmark = pytest.mark.timeout(420)
@@ -92,14 +94,26 @@ def test_a_missing_or_non_executable_binary_is_bad_input(tmp_path: Path,
                           "--out", str(tmp_path / "runs")],
                          capture_output=True, text=True, cwd=REPO, timeout=60)
     assert res.returncode == 2 and "--px4-sitl" in res.stderr, res.stderr
+    assert not (tmp_path / "runs").exists()  # nothing started, nothing written
+
+
+def test_a_bad_sitl_speedup_is_bad_input(tmp_path: Path, plan_path: Path,
+                                        capsys: pytest.CaptureFixture[str]) -> None:
     for extra, problem in ((["--sitl-speedup", "5"], "--sitl-speedup needs --ardupilot-sitl"),
-                           (["--ardupilot-sitl", str(not_exe), "--sitl-speedup", "0"],
-                            "not executable"),
                            (["--ardupilot-sitl", sys.executable, "--sitl-defaults",
                              str(plan_path), "--sitl-speedup", "nan"],
-                            "--sitl-speedup nan: must be between")):
-        res = subprocess.run([*SIL, str(plan_path), "--victim", "9,5", *extra,
-                              "--out", str(tmp_path / "runs")],
-                             capture_output=True, text=True, cwd=REPO, timeout=60)
-        assert res.returncode == 2 and problem in res.stderr, (extra, res.stderr)
-    assert not (tmp_path / "runs").exists()  # nothing started, nothing written
+                            "--sitl-speedup nan: must be between"),
+                           (["--ardupilot-sitl", sys.executable, "--sitl-defaults",
+                             str(plan_path), "--sitl-speedup", "0"],
+                            "--sitl-speedup 0: must be between")):
+        code = companion_main(["sil", str(plan_path), "--victim", "9,5", *extra,
+                               "--out", str(tmp_path / "runs")])
+        assert code == 2 and problem in capsys.readouterr().err, extra
+    assert not (tmp_path / "runs").exists()
+
+
+def test_the_speedup_reaches_the_sitl_command_line(tmp_path: Path) -> None:
+    binary = SitlBinary(path=Path(sys.executable), defaults=tmp_path / "copter.parm")
+    for speedup, expected in ((1.0, "1"), (5.0, "5"), (2.5, "2.5")):
+        argv = ArduPilotSitl(binary, log_path=tmp_path / "sitl.log", speedup=speedup).argv()
+        assert argv[argv.index("--speedup") + 1] == expected
