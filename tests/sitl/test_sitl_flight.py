@@ -34,8 +34,8 @@ SIL = [console_script("companion"), "sil"]
 
 BACKENDS = [
     "pymavlink",
-    # MAVSDK on the SITL's TCP port directly (no MAVProxy): the same flight, about 2.5 more
-    # minutes of real time, so CI flies it only with SAR_SITL_ALL_BACKENDS=1.
+    # MAVSDK on the SITL's TCP port directly (no MAVProxy): the same flight, about a minute
+    # more, so CI flies it only with SAR_SITL_ALL_BACKENDS=1.
     pytest.param("mavsdk", marks=pytest.mark.skipif(
         os.environ.get("SAR_SITL_ALL_BACKENDS") != "1",
         reason="set SAR_SITL_ALL_BACKENDS=1 to fly mavsdk against the real SITL too")),
