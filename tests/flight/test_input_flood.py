@@ -43,7 +43,7 @@ def test_a_flood_of_bad_samples_leaves_the_victim_found_and_the_logs_small(
     import zenoh
 
     with FlightStack(tmp_path, mission=FP2, policy=policies["floorplan2"], personality="px4",
-                     backend="pymavlink", speed=3.0) as stack:
+                     backend="pymavlink", speed=5.0) as stack:
         injector = zenoh.open(zenoh_config(connect=[f"tcp/127.0.0.1:{stack.z_fly}"]))
         stop, sent = threading.Event(), []
         try:

@@ -60,7 +60,7 @@ def test_secure_sil_finds_the_victim_and_refuses_anonymous(
     page = free_port()
     sil = Proc([console_script("companion"), "sil", str(FP2), "--secure", "--policy",
                 str(policies["floorplan2"]), "--personality", personality, "--backend", backend,
-                "--speed", "5", "--out", str(out), "--json", str(tmp_path / "sil.json"),
+                "--speed", "10", "--out", str(out), "--json", str(tmp_path / "sil.json"),
                 "--ground", f"127.0.0.1:{page}"],
                tmp_path / "sil.log")
     try:
