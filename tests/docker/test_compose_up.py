@@ -3,8 +3,9 @@ image built, `up` until the companion exits, which must be 0: the victim found. 
 with docker-compose.secure.yml over it (TLS, passwords and ACL, Zenoh mutual TLS and
 user/password, MAVLink signing).
 
-Needs root, debootstrap and a running Docker engine (`.ci/run` starts `dockerd
---storage-driver=vfs`); skipped without an engine, except under CI, where that is a failure.
+Needs root, debootstrap and a running Docker engine (`.ci/run` starts `dockerd` on overlay2,
+else vfs, which copies the whole image per layer and per container: about 2 minutes more);
+skipped without an engine, except under CI, where that is a failure.
 The world runs at SIL_SPEED 20 (as `companion sil`) so the flights take seconds, not minutes;
 the times of each part are printed (pytest -s) and written to $SAR_DOCKER_TIMES if set.
 """
@@ -53,7 +54,7 @@ def images() -> Iterator[None]:
     if not docker_ready():
         if os.environ.get("CI"):
             pytest.fail("no Docker engine under CI: .ci/run must start dockerd")
-        pytest.skip("no Docker engine (dockerd --storage-driver=vfs as root)")
+        pytest.skip("no Docker engine (dockerd as root; .ci/run starts one)")
     out = timed("base images (debootstrap, cached tarball, docker import)",
                 ["bash", str(REPO / "docker" / "base-images.sh")])
     assert out.returncode == 0, out.stderr[-3000:]
