@@ -109,35 +109,55 @@ class TeamRun:
                             for v, b in zip(self.victims, self.found_by, strict=True)]}
 
 
+_DRONE_STATE = ("shadow", "var", "last_xy", "prev_z", "recent", "z_best", "rising")
+"""What of a phone's belief is a drone's own: the correlated-residual filter along its path
+(and its last readings), while the posterior weights are the team's."""
+
+
 class _SharedBeliefs:
-    """The team's posteriors: a `MultiSearcher` used as the store, fed every drone's readings,
-    with each drone's own recent readings per phone for its stop rule."""
+    """The team's posteriors: a `MultiSearcher` used as the store, fed every drone's readings.
+
+    The posterior weights of a phone are shared; the Kalman filter of the correlated residual
+    (shadowing and model error, `companion.search.belief`) runs along each drone's own path:
+    folding two drones' readings alternately into one filter would take readings metres apart
+    for independent looks at each step and make the team overconfident."""
 
     def __init__(self, prototype: Any, uavs: int, rng: np.random.Generator, cell: int) -> None:
         self.multi = MultiSearcher(prototype)
         self.multi.reset(cell, 0.0, rng)
-        self.recent: list[dict[str, list[float]]] = [{} for _ in range(uavs)]
-        self.n_recent = int(prototype.core.params.recent)
+        self.state: list[dict[str, dict[str, Any]]] = [{} for _ in range(uavs)]
+
+    def load(self, u: int) -> None:
+        """Put drone `u`'s own part into every phone's belief (a fresh one where it has none)."""
+        for tx_id, sub in self.multi.phones.items():
+            mine = self.state[u].get(tx_id)
+            core = sub.core
+            if mine is None:
+                mine = {"shadow": np.zeros(core.model.n_cand), "var": 0.0, "last_xy": None,
+                        "prev_z": math.nan, "recent": np.full(core.params.recent, math.nan),
+                        "z_best": math.nan, "rising": False}
+            for k in _DRONE_STATE:
+                setattr(core, k, mine[k])
+
+    def save(self, u: int) -> None:
+        for tx_id, sub in self.multi.phones.items():
+            self.state[u][tx_id] = {k: getattr(sub.core, k) for k in _DRONE_STATE}
 
     def fold(self, u: int, obs: Observed) -> None:
-        self.multi._fold(obs, obs.readings)
-        for tx_id, z in obs.readings:
-            if z is not None:
-                r = self.recent[u].setdefault(tx_id, [])
-                r.insert(0, float(z))
-                del r[self.n_recent:]
+        self.load(u)
+        self.multi._fold(obs, obs.readings)  # a phone first heard starts with u's part fresh
+        self.save(u)
 
     def declared_here(self, u: int, cell: int) -> str | None:
         """A phone not yet found whose stop rule holds for drone `u` at `cell`."""
+        self.load(u)
         for tx_id, sub in self.multi.phones.items():
             if tx_id in self.multi.found:
                 continue
             core = sub.core
             x, y = core.plan.xy[cell]
             here = mass_near(core.p, core.cand_xy, float(x), float(y), core.declare_m)
-            mine = self.recent[u].get(tx_id, [])
-            z_best = max(mine) if mine else math.nan
-            if declares(here, z_best, core.threshold, core.p_arr):
+            if declares(here, core.z_best, core.threshold, core.p_arr):
                 return tx_id
         return None
 
@@ -185,6 +205,7 @@ def _plan_moves(beliefs: _SharedBeliefs, cells: list[int], headings: list[float]
             groups.setdefault(left.index(pick[u]), []).append(u)
     moves = []
     for u in range(u_n):
+        beliefs.load(u)  # drone u's own residual filter, before any view of the posterior
         sub = subs[u]
         mates = next(g for g in groups.values() if u in g)
         if split == "assign" and len(mates) > 1:
