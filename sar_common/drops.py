@@ -16,10 +16,11 @@ from dataclasses import dataclass, field
 __all__ = ["DROP_REASONS", "DropReport", "DropTally", "ParseBudget"]
 
 DROP_REASONS = ("too_large", "not_json", "malformed", "out_of_range", "future", "out_of_order",
-                "flood")
+                "flood", "too_many_ids")
 """Why a sample was refused: the four of `PayloadError.reason`; `future`, stamped later than
 the autopilot's clock allows; `out_of_order`, a sequence number that does not go forward for
-its source; `flood`, over the input's parse budget (samples a second), dropped unread."""
+its source; `flood`, over the input's parse budget (samples a second), dropped unread;
+`too_many_ids`, a transmitter id beyond the ones the input follows (a flood of made-up ids)."""
 
 
 @dataclass(frozen=True)

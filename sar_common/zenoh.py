@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, Literal
@@ -30,6 +31,7 @@ __all__ = [
     "PayloadError",
     "Pose",
     "RssSample",
+    "TX_ID_RE",
     "add_zenoh_args",
     "alive_key",
     "open_session",
@@ -45,6 +47,8 @@ MAX_BRACKETS = 16
 """A pose or an RSS sample is one flat JSON object; a payload with more brackets than this is
 refused unparsed (deep nesting is what makes the JSON decoder slow, and then recurse too far)."""
 _MAX_SEQ = 2**63 - 1
+TX_ID_RE = re.compile(r"[A-Za-z0-9._:-]{1,64}")
+"""A transmitter id on the wire: a mission's victim id or a MAC address (rf_world's VictimId)."""
 _POSE_LIMITS_M = (-1e6, 1e6)  # far beyond any building: a position outside it is garbage
 
 
@@ -249,8 +253,9 @@ def _rss_dbm(key: str, d: dict[str, Any]) -> float | None:
 
 def _optional_tx_id(key: str, data: dict[str, Any]) -> str | None:
     v = data.get("tx_id")
-    if v is not None and (not isinstance(v, str) or not v or len(v) > 64):
-        raise PayloadError(key, f"field 'tx_id' must be a string of 1..64 characters, got {v!r}")
+    if v is not None and (not isinstance(v, str) or not TX_ID_RE.fullmatch(v)):
+        raise PayloadError(key, "field 'tx_id' must be 1..64 characters of A-Za-z0-9._:-, "
+                                f"got {_short(v)}")
     return v
 
 

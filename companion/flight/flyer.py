@@ -12,6 +12,11 @@ without it.
 `--searcher KIND` names one of `companion.search.kinds.SEARCHER_KINDS`, or
 `MODULE:FUNCTION`, a callable `(mission) -> Searcher` of one's own; `--policy g.npz` with
 `"victims": "random"` in its meta is flown as the `q` searcher.
+
+A searcher that keeps a belief (q, descent, infotaxis, sa_infotaxis) flies inside a
+`companion.search.multi.MultiSearcher`: one belief per phone heard when the receiver tags its
+samples with `tx_id`; over the one phone of a receiver without ids it decides exactly as the
+searcher itself.
 """
 
 from __future__ import annotations
@@ -137,6 +142,7 @@ def build_searcher(kind: str, mission_path: str | Path, *, policy: str | Path | 
         except (ValueError, RfWorldError) as exc:
             where = f"--policy {policy}" if policy is not None else f"--searcher {kind}"
             raise ValueError(f"{where}: {exc}") from exc
+        searcher = _per_phone(searcher)
     _warm_up(searcher, plan.start_cell)
     threshold = plan.world.search_threshold_dbm  # only reported: a searcher decides itself
     label = kind if policy is None else f"{kind} ({policy})"
@@ -144,6 +150,13 @@ def build_searcher(kind: str, mission_path: str | Path, *, policy: str | Path | 
     return FlownSearcher(searcher=searcher, grid=plan.grid, threshold_dbm=threshold,
                          label=f"searcher {label} on the plan of {mission_path} "
                                f"({n_cells} free cells)", n_cells=n_cells)
+
+
+def _per_phone(searcher: Searcher) -> Searcher:
+    """A belief searcher wrapped to search every phone heard (others as they are)."""
+    from companion.search.multi import MultiSearcher, supports_multi
+
+    return MultiSearcher(searcher) if supports_multi(searcher) else searcher
 
 
 def _warm_up(searcher: Searcher, cell: int) -> None:
@@ -155,6 +168,10 @@ def _warm_up(searcher: Searcher, cell: int) -> None:
     searcher.reset(cell, 0.0, np.random.default_rng(0))
     searcher.decide(Observed(cell, 0.0, None))
     searcher.decide(Observed(cell, 0.0, -80.0))
+    if hasattr(searcher, "phones"):  # a MultiSearcher: a phone heard, then not heard
+        searcher.reset(cell, 0.0, np.random.default_rng(0))
+        searcher.decide(Observed(cell, 0.0, None, readings=(("warm-up", -80.0),)))
+        searcher.decide(Observed(cell, 0.0, None, readings=(("warm-up", None),)))
 
 
 def _custom(spec: str, mission: Mission) -> Searcher:

@@ -33,6 +33,12 @@ class FlightResult:
     searcher: str | None = None
     """The searcher flown (`cell` for a cell policy, `greedy`, `q_descent`, ...)."""
     estimate_xy: tuple[float, float] | None = None
+    declarations: list[dict[str, Any]] = field(default_factory=list)
+    """Every `victim_found` of the flight, in order: `tx_id` (None: a receiver without ids),
+    `position` [x, y] (the estimate: where the drone was), `cell`, `steps`, `path_m`, `rss_dbm`,
+    `final`, `reason`, `sim_time_s`."""
+    tx_ids: list[str] = field(default_factory=list)
+    """Transmitter ids heard with a signal, in the order first heard (none without ids)."""
     rss_dbm: float | None = None
     threshold_dbm: float = math.nan
     search_wall_s: float = 0.0
@@ -113,6 +119,8 @@ class Tally:
     latencies_ms: list[float] = field(default_factory=list)
     decide_ms: list[float] = field(default_factory=list)
     failsafes: list[str] = field(default_factory=list)
+    declarations: list[dict[str, Any]] = field(default_factory=list)
+    tx_ids: list[str] = field(default_factory=list)
     searcher: str | None = None
     last_rss_dbm: float | None = None
     last_rss_t: float | None = None
@@ -149,6 +157,7 @@ class Tally:
             outcome=outcome, reason=reason, steps=p.steps, path_m=p.path_m,
             wall_blocks=p.wall_blocks, cells=list(self.cells), path_xy=list(self.path_xy),
             searcher=self.searcher, estimate_xy=estimate, rss_dbm=rss,
+            declarations=[dict(d) for d in self.declarations], tx_ids=list(self.tx_ids),
             threshold_dbm=self.threshold_dbm, search_wall_s=self.search_wall_s(),
             search_sim_s=self.search_sim_s(), latencies_ms=list(self.latencies_ms),
             decide_ms=list(self.decide_ms), failsafes=list(self.failsafes))

@@ -9,6 +9,11 @@ side the flight asks for "the next reading that arrived after time T" (a fresh s
 arrival), or the mean of several. A sample with `"rss_dbm": null` is the receiver reporting no
 signal (below its sensitivity): a valid reading, carried as None, that never counts as a silent
 receiver.
+
+Samples tagged with a `tx_id` (several phones, docs/DESIGN.md section 5) also go, per id, into
+`phones` (`companion.flight.rss_phones.PhoneReadings`), which the search reads per step. At most
+`max_ids` ids are followed, in the order their first sample came; samples of any other id are
+dropped and counted (`too_many_ids`), so a flood of made-up ids cannot grow memory.
 """
 
 from __future__ import annotations
@@ -26,11 +31,14 @@ from typing import Any
 
 import zenoh
 
+from companion.flight.rss_phones import PhoneReadings
 from sar_common.drops import DropReport, DropTally, ParseBudget
 from sar_common.zenoh import PayloadError, RssSample
 
 __all__ = ["RssInput", "RssReading", "RssSilent", "mean_dbm"]
 
+MAX_IDS = 32
+"""Transmitter ids followed at most (`companion.search.multi.MAX_PHONES`)."""
 MAX_SEQ_JUMP = 1000
 """A source's sequence number may skip this many ahead (lost samples); more is refused."""
 
@@ -71,11 +79,11 @@ class RssInput:
 
     def __init__(self, session: zenoh.Session, key: str, *, loop: asyncio.AbstractEventLoop,
                  logger: logging.Logger, report_s: float = 1.0, restart_s: float = 1.0,
-                 parse_per_s: int = 1000) -> None:
+                 parse_per_s: int = 1000, max_ids: int = MAX_IDS) -> None:
         """`report_s`: drops are logged and reported at most this often (wall s); `restart_s`:
         a source silent this long may start its sequence numbers again (a restarted receiver);
         `parse_per_s`: samples parsed a second at most, the rest dropped unread (`flood`; a
-        receiver sends tens a second).
+        receiver sends tens a second); `max_ids`: transmitter ids followed at most.
         """
         self.key = key
         self._session = session
@@ -98,6 +106,10 @@ class RssInput:
         self._tick: asyncio.TimerHandle | None = None
         self._seq_lock = threading.Lock()
         self._last_seq: dict[tuple[str, object], tuple[int, float]] = {}
+        self.max_ids = max_ids
+        self._followed: set[str] = set()
+        self.phones = PhoneReadings()
+        """Per transmitter id, the current step's readings (tagged samples only)."""
 
     @property
     def dropped(self) -> int:
@@ -148,13 +160,27 @@ class RssInput:
             self.drops.add("future", f"{key}: t = {parsed.t:.3f} s is later than "
                                      f"{horizon:.3f} s, the autopilot's clock and tolerance")
             return
-        # tx_id: the transmitter a sample is of, where the payload carries one.
-        out_of_order = self._sequence(key, getattr(parsed, "tx_id", None), parsed.seq, now)
+        if parsed.tx_id is not None and not self._follow(parsed.tx_id):
+            self.drops.add("too_many_ids", f"{key}: tx_id {parsed.tx_id!r}: already "
+                                           f"following {self.max_ids} ids")
+            return
+        out_of_order = self._sequence(key, parsed.tx_id, parsed.seq, now)
         if out_of_order:
             self.drops.add("out_of_order", out_of_order)
             return
         with contextlib.suppress(RuntimeError):  # a closed loop: the flight is over
             self._loop.call_soon_threadsafe(self._deliver, RssReading(parsed, now))
+
+    def _follow(self, tx_id: str) -> bool:
+        """Whether samples of `tx_id` are read: an id followed, or a new one while fewer than
+        `max_ids` are."""
+        with self._seq_lock:
+            if tx_id in self._followed:
+                return True
+            if len(self._followed) >= self.max_ids:
+                return False
+            self._followed.add(tx_id)
+            return True
 
     def _sequence(self, key: str, tx_id: object, seq: int, now: float) -> str:
         """'' if `seq` goes forward for its source (by at most `MAX_SEQ_JUMP`, or after the
@@ -182,6 +208,8 @@ class RssInput:
     def _deliver(self, reading: RssReading) -> None:
         self.latest = reading
         self._recent.append(reading)
+        if reading.sample.tx_id is not None:
+            self.phones.add(reading.sample.tx_id, reading.sample.rss_dbm, reading.sample.t)
         self.received += 1
         if not self._waiters:
             return
@@ -235,3 +263,19 @@ class RssInput:
             readings.append(reading)
             mark = reading.received_mono
         return mean_dbm([r.sample.rss_dbm for r in readings]), readings
+
+    async def settle(self, last: RssReading, grace_s: float) -> None:
+        """Wait (at most `grace_s`) until every id followed has a sample taken at or after
+        `last`'s time: the rest of the pose's batch (a receiver sends one sample per phone and
+        pose, back to back), so that a step is not cut between two phones of one pose."""
+        loop = self._loop
+        deadline = loop.time() + grace_s
+        mark = last.received_mono
+        while not self.phones.complete(last.sample.t):
+            left = deadline - loop.time()
+            if left <= 0:
+                return
+            try:
+                mark = (await self.next_after(mark, left)).received_mono
+            except RssSilent:
+                return

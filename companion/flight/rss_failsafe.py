@@ -4,7 +4,8 @@ After an arrival the search needs a reading taken after it. No fresh sample with
 `rss_timeout_s`: hold position at the nearest cell centre and report it; samples back: resume;
 still none `rss_land_s` after the hold began: land and end the flight (`SearchEnded`). When the
 receiver stamps samples on the autopilot's clock, one stamped more than `rss_future_s` after
-that clock now is refused by the input (`RssInput.horizon`).
+that clock now is refused by the input (`RssInput.horizon`). With several phones (samples
+tagged with `tx_id`) a step's readings are per id (`phone_readings`).
 """
 
 from __future__ import annotations
@@ -21,8 +22,12 @@ from companion.flight.recorder import FlightRecorder
 from companion.flight.result import SearchEnded, Tally
 from companion.flight.rss import RssInput, RssReading, RssSilent
 from companion.flight.rss_clock import AutopilotClock
+from companion.flight.rss_phones import Readings
 
-__all__ = ["RssFailsafe"]
+__all__ = ["BATCH_GRACE_S", "RssFailsafe"]
+
+BATCH_GRACE_S = 0.2
+"""Wall seconds a step waits for the rest of a pose's samples (one per phone)."""
 
 
 class RssFailsafe:
@@ -92,6 +97,21 @@ class RssFailsafe:
         last = readings[-1]
         self._tally.reading(mean, last.sample.t)
         return mean, last
+
+    def begin_step(self) -> None:
+        """The search starts (or resumes) here: what the phones' current step heard before is
+        forgotten."""
+        self._rss.phones.begin()
+
+    async def phone_readings(self, last: RssReading) -> Readings | None:
+        """The step's reading per transmitter id, once the pose of `last` is complete (None:
+        the stream has no ids, the step's reading is `fresh`'s). The step ran from the previous
+        call: the move to this cell and the wait for a fresh sample here."""
+        phones = self._rss.phones
+        if not phones.tagged:
+            return None
+        await self._rss.settle(last, BATCH_GRACE_S)
+        return phones.take()
 
     def _min_sample_t(self) -> float | None:
         """The arrival on the autopilot's clock, if the receiver stamps samples on that clock.

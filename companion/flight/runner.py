@@ -83,7 +83,9 @@ class Flight:
         self.search = SearchLoop(
             searcher=searcher, grid=grid, link=link, pilot=self.pilot,
             rss=self.rss_failsafe, finishers=self.finishers, recorder=self.recorder,
-            tally=self.tally, options=options, logger=logger, rng=rng)
+            tally=self.tally, options=options, logger=logger, rng=rng,
+            found_radius_m=None if mission is None else mission.found_radius_m)
+        self.tally.tx_ids = rss.phones.heard  # the ids heard, as the input learns them
         self.supervisor = Supervisor(
             search=self.search, link=link, pilot=self.pilot, rss=self.rss_failsafe,
             finishers=self.finishers, recorder=self.recorder, tally=self.tally,

@@ -10,7 +10,8 @@ signal", is a reading like any other), `decide`, and either one grid move flown 
 the action's heading, or the end of the search:
 
 - `found`: the `victim_found` event with the drone's plan (x, y) as the estimated position,
-  then the mission's `on_found`;
+  then the mission's `on_found`; a declaration that is not `final` (one phone of several) is
+  the event alone, and the search goes on;
 - `give_up`, or a move asked for once `max_steps` moves have been flown: `search_failed`, land.
 
 A move the motion shows stopped short (a wall) is flown back to the cell's centre and reported
@@ -20,6 +21,11 @@ drone only turns to its heading). The heading told to the searcher is the one la
 (the autopilot holds it within `yaw_tol_deg`), so a flight sees what the evaluation of the same
 searcher sees. Resumed after an interruption the searcher is not reset: it keeps what it learnt,
 is told the cell the drone is at, and, if it has one, its `resume(cell)` is called.
+
+Several phones (samples tagged with `tx_id`): a step's readings are per id
+(`companion.flight.rss_phones`); a `MultiSearcher` (or a searcher with `reads_phones = True`)
+gets them all, any other searcher follows the first id heard and is told that id's readings
+only (a warning says so).
 """
 
 from __future__ import annotations
@@ -40,11 +46,18 @@ from companion.flight.recorder import FlightRecorder
 from companion.flight.result import FlightResult, SearchEnded, Tally
 from companion.flight.rss import RssReading
 from companion.flight.rss_failsafe import RssFailsafe
+from companion.flight.rss_phones import StepView
 from companion.policy import GridMeta
-from companion.search.api import Choice, Observed, Searcher
+from companion.search.api import Choice, Searcher
+from companion.search.multi import MultiSearcher
 from sar_common.actions import ACTION_NAMES, HEADINGS_DEG
 
-__all__ = ["SearchLoop", "recentre", "run_loop"]
+__all__ = ["SearchLoop", "reads_phones", "recentre", "run_loop"]
+
+
+def reads_phones(searcher: object) -> bool:
+    """Whether `searcher` takes every phone's readings (`Observed.readings`)."""
+    return isinstance(searcher, MultiSearcher) or getattr(searcher, "reads_phones", False) is True
 
 
 async def run_loop(rss: RssFailsafe, start: Callable[[], Awaitable[None]],
@@ -81,8 +94,11 @@ class SearchLoop:
     def __init__(self, *, searcher: Searcher, grid: GridMeta, link: Link, pilot: Pilot,
                  rss: RssFailsafe, finishers: Finishers, recorder: FlightRecorder,
                  tally: Tally, options: FlightOptions, logger: logging.Logger,
-                 rng: np.random.Generator) -> None:
+                 rng: np.random.Generator, found_radius_m: float | None = None) -> None:
+        """`found_radius_m`: the confidence radius a `victim_found` event carries."""
         self._searcher = searcher
+        self._radius_m = found_radius_m
+        self._view = StepView(multi=reads_phones(searcher))
         self._grid = grid
         self._link = link
         self._pilot = pilot
@@ -110,6 +126,7 @@ class SearchLoop:
         if p0 is None or cell is None:
             raise LinkError("telemetry", "no position")
         pilot.arrival_boot_s = p0.boot_s
+        self._rss.begin_step()
         self._tally.at(self._grid.center_plan(cell))
         if not self._started:
             self._heading = pilot.yaw_now() % 360.0
@@ -128,7 +145,17 @@ class SearchLoop:
         cell = self._pilot.state_here()
         if cell is None:
             raise LinkError("telemetry", "no position")
-        obs = Observed(cell, self._heading, rss_dbm, self._blocked)
+        readings = await self._rss.phone_readings(last)
+        viewed = self._view.view(cell, self._heading, rss_dbm, self._blocked, readings)
+        obs, rss_dbm = viewed.obs, viewed.rss_dbm
+        if readings is not None:
+            tally.reading(rss_dbm, last.sample.t)
+        if viewed.followed_now is not None:
+            self._log.warning("the %s searcher keeps no belief per phone: it follows %s (the "
+                              "first heard) and no other phone's readings", self._searcher.name,
+                              viewed.followed_now)
+            self._recorder.record("follow", tx_id=viewed.followed_now,
+                                  searcher=self._searcher.name)
         t_dec = time.perf_counter()
         choice = self._searcher.decide(obs)
         decide_ms = (time.perf_counter() - t_dec) * 1e3
@@ -136,6 +163,9 @@ class SearchLoop:
         self._recorder.belief(self._searcher)  # the ground's heat map (at most 1 Hz), MCAP
         xy = grid.center_plan(cell)
         if choice.kind == "found":
+            if not choice.final:
+                self._declare(choice, cell, rss_dbm)
+                return None
             return await self._found(choice, cell, rss_dbm)
         if choice.kind == "give_up":
             return await self._failed(choice.reason or "the searcher gave up", xy, rss_dbm)
@@ -149,6 +179,12 @@ class SearchLoop:
             "rss_dbm": None if rss_dbm is None else round(rss_dbm, 3),
             "rss_seq": last.sample.seq, "rss_t": last.sample.t, "blocked_before": obs.blocked,
             "decide_ms": round(decide_ms, 4)}
+        if readings is not None:
+            step["readings"] = {i: None if z is None else round(z, 3) for i, z in readings}
+            target = getattr(self._searcher, "target", None) if self._view.multi else \
+                self._view.followed
+            if target:
+                step["tx_id"] = target
         if choice.reason == "random":
             step["random"] = True  # the cell policy's replacement of a refused move
         elif choice.reason:
@@ -196,29 +232,51 @@ class SearchLoop:
             raise LinkError("search", "could not return to the cell after a wall block")
         return None
 
-    async def _found(self, choice: Choice, cell: int, rss_dbm: float | None) -> FlightResult:
-        """Declared found: report where the drone is, then the mission's `on_found`."""
+    def _declare(self, choice: Choice, cell: int, rss_dbm: float | None) -> tuple[float, float]:
+        """One `victim_found` event (MQTT and the flight log) for the phone `choice` names;
+        the estimated position (where the drone is) is returned."""
         rec, tally = self._recorder, self._tally
         progress = tally.progress
-        self._finishers.begin()
-        rec.set_state("found")
         fix = rec.fix()
         xy = fix.xy if fix is not None else self._grid.center_plan(cell)
         reason = choice.reason or f"declared by the {self._searcher.name} searcher"
-        self._log.warning("victim found near (%.2f, %.2f) after %d steps, %.1f m: %s", *xy,
-                          progress.steps, progress.path_m, reason)
+        tx_id = choice.tx_id or self._view.followed or None
+        self._log.warning("victim %sfound near (%.2f, %.2f) after %d steps, %.1f m: %s",
+                          "" if tx_id is None else f"{tx_id} ", *xy, progress.steps,
+                          progress.path_m, reason)
         sim = tally.search_sim_s()
         threshold = tally.threshold_dbm
-        rec.event("victim_found", position={"x": round(xy[0], 3), "y": round(xy[1], 3)},
-                  cell=list(self._grid.cell(cell)), xy=_xy(self._grid.center_plan(cell)),
-                  rss_dbm=None if rss_dbm is None else round(rss_dbm, 3),
-                  threshold_dbm=None if not math.isfinite(threshold) else round(threshold, 3),
-                  searcher=self._searcher.name, reason=reason, steps=progress.steps,
-                  path_m=round(progress.path_m, 3), wall_blocks=progress.wall_blocks,
-                  time_s=round(tally.search_wall_s(), 3),
-                  sim_time_s=None if sim is None else round(sim, 3))
+        position = {"x": round(xy[0], 3), "y": round(xy[1], 3)}
+        fields: dict[str, Any] = {
+            "position": position, "cell": list(self._grid.cell(cell)),
+            "xy": _xy(self._grid.center_plan(cell)),
+            "rss_dbm": None if rss_dbm is None else round(rss_dbm, 3),
+            "threshold_dbm": None if not math.isfinite(threshold) else round(threshold, 3),
+            "searcher": self._searcher.name, "reason": reason, "steps": progress.steps,
+            "path_m": round(progress.path_m, 3), "wall_blocks": progress.wall_blocks,
+            "time_s": round(tally.search_wall_s(), 3),
+            "sim_time_s": None if sim is None else round(sim, 3),
+            "tx_id": tx_id, "final": choice.final}
+        if tx_id is not None:
+            fields["victim"] = tx_id  # the ground's name for it (docs/DESIGN.md section 7.4)
+        if self._radius_m is not None:
+            fields["radius_m"] = self._radius_m
+        rec.event("victim_found", **fields)
+        tally.declarations.append({
+            "tx_id": tx_id, "position": [position["x"], position["y"]],
+            "cell": fields["cell"], "steps": progress.steps, "path_m": fields["path_m"],
+            "rss_dbm": fields["rss_dbm"], "final": choice.final, "reason": reason,
+            "sim_time_s": fields["sim_time_s"]})
+        return xy
+
+    async def _found(self, choice: Choice, cell: int, rss_dbm: float | None) -> FlightResult:
+        """The last declaration: report it, then the mission's `on_found`."""
+        self._finishers.begin()
+        self._recorder.set_state("found")
+        xy = self._declare(choice, cell, rss_dbm)
         await self._finishers.after_found()
-        return tally.result("found", reason, xy, rss_dbm)
+        reason = choice.reason or f"declared by the {self._searcher.name} searcher"
+        return self._tally.result("found", reason, xy, rss_dbm)
 
     async def _failed(self, reason: str, xy: tuple[float, float],
                       rss_dbm: float | None) -> FlightResult:

@@ -1,0 +1,71 @@
+"""Several phones in the flight (issue 18): a step's readings per transmitter id, the searcher
+the flight wraps, what a searcher that keeps no belief per phone is told.
+
+Differential: `companion fly` wraps every belief searcher in a `MultiSearcher`; over the one
+phone of a receiver without ids it must decide exactly as the searcher itself, so today's
+one-victim flights are unchanged (the same searches, seeded, step for step).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from flight_support import FP2
+
+from companion.evaluation.truth import TruthWorld, WorldDraw
+from companion.evaluation.victims import run_search
+from companion.flight.flyer import build_searcher
+from companion.flight.rss_phones import PhoneReadings, StepView
+from companion.search.multi import MultiSearcher
+from companion.search.plan import KnownPlan
+from rf_world.geometry import FloorPlanGeometry
+from rf_world.mission import load_mission
+
+
+@pytest.mark.parametrize("kind", ["descent", "sa_infotaxis"])
+def test_wrapped_searcher_decides_as_the_searcher_alone(kind: str) -> None:
+    flown = build_searcher(kind, FP2, policy=None)
+    wrapped = flown.searcher
+    assert isinstance(wrapped, MultiSearcher)
+    alone = wrapped.prototype
+    mission = load_mission(FP2)
+    plan = KnownPlan.of(mission)
+    draw = WorldDraw(sigma_db=4.0, fading="rician", noise_db=2.0)
+    geometry = FloorPlanGeometry(mission.floorplan)
+    paths = {}
+    for victim in [(55.0, 38.0), (10.0, 35.0)]:
+        truth = TruthWorld(mission=mission, victim_xy=victim, world_seed=3, draw=draw, plan=plan)
+        runs = [run_search(s, truth, method=kind, victim=0, search_rng=np.random.default_rng(1),
+                           world_rng=np.random.default_rng(2), geometry=geometry,
+                           max_steps=150)
+                for s in (alone, wrapped)]
+        assert runs[0].cells == runs[1].cells
+        assert runs[0].outcome == runs[1].outcome
+        paths[victim] = runs[0].cells
+    assert paths[(55.0, 38.0)] != paths[(10.0, 35.0)]  # the comparison could have failed
+
+
+def test_step_readings_are_the_last_heard_per_id() -> None:
+    phones = PhoneReadings()
+    assert not phones.tagged
+    for t, tx, z in [(1.0, "a", None), (1.0, "b", -60.0), (1.1, "a", -70.0), (1.1, "b", None),
+                     (1.2, "a", -72.0), (1.2, "b", None)]:
+        phones.add(tx, z, t)
+    assert phones.tagged and phones.ids == ("a", "b") and phones.heard == ["b", "a"]
+    assert phones.complete(1.2) and not phones.complete(1.3)
+    assert phones.take() == (("a", -72.0), ("b", -60.0))
+    phones.add("a", None, 1.3)  # the next step: b not heard at all, a only as null
+    assert phones.take() == (("a", None), ("b", None))
+
+
+def test_a_searcher_without_beliefs_follows_one_id_only() -> None:
+    view = StepView(multi=False)
+    first = view.view(5, 0.0, -50.0, False, (("a", None), ("b", -61.0)))
+    assert first.followed_now == "b" and first.obs.rss_dbm == -61.0 and first.obs.readings == ()
+    later = view.view(6, 0.0, -40.0, False, (("a", -30.0), ("b", None)))
+    # a's stronger reading is never given to a searcher following b: b was not heard
+    assert later.followed_now is None and later.obs.rss_dbm is None
+    untagged = StepView(multi=False).view(6, 45.0, -44.0, True, None)
+    assert untagged.obs.rss_dbm == -44.0 and untagged.obs.blocked and untagged.followed_now is None
+    multi = StepView(multi=True).view(6, 0.0, None, False, (("a", -30.0), ("b", None)))
+    assert multi.obs.readings == (("a", -30.0), ("b", None)) and multi.rss_dbm == -30.0
