@@ -19,11 +19,14 @@ def plot_trajectory(path: Path, *, mission: FlightMission, grid: GridMeta,
                     estimate_xy: tuple[float, float] | None, title: str,
                     belief: dict[str, Any] | None = None, found_radius_m: float | None = None,
                     victim_xy: tuple[float, float] | None = None,
-                    trace_label: str = "flown (telemetry)") -> Path:
+                    trace_label: str = "flown (telemetry)",
+                    victims: Sequence[tuple[str, tuple[float, float]]] = (),
+                    declarations: Sequence[tuple[str, tuple[float, float]]] = ()) -> Path:
     """Walls (grey), doors (green), windows (blue), the flown trace, cell centres, the estimate
     with its confidence circle (`found_radius_m`), the last belief (`BeliefGrid.json`) as a
     faint heat map and, when it is known (SIL), the true victim. The legend is beside the
-    plan, never on it."""
+    plan, never on it. Several phones (SIL): `victims` (id, true (x, y)) and the flight's
+    `declarations` (id, estimate), each with its id written beside it."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -56,6 +59,18 @@ def plot_trajectory(path: Path, *, mission: FlightMission, grid: GridMeta,
     if victim_xy is not None:
         ax.plot(*victim_xy, "X", color="tab:green", ms=11, mec="k", mew=0.8,
                 label="true victim (SIL)")
+    for vid, (x, y) in victims:
+        ax.plot(x, y, "X", color="tab:green", ms=11, mec="k", mew=0.8,
+                label="true victim (SIL)")
+        ax.annotate(vid, (x, y), xytext=(6, 6), textcoords="offset points", fontsize=7,
+                    color="darkgreen")
+    for vid, (x, y) in declarations:
+        ax.plot(x, y, "*", color="tab:red", ms=14, label="declared found")
+        if found_radius_m is not None:
+            ax.add_patch(Circle((x, y), found_radius_m, fill=False, color="tab:red", lw=1.0,
+                                ls="--"))
+        ax.annotate(vid, (x, y), xytext=(6, -10), textcoords="offset points", fontsize=7,
+                    color="tab:red")
     if belief is not None and belief.get("target") is not None:
         ax.plot(*belief["target"], "+", color="purple", ms=12, mew=2,
                 label="belief's last target")

@@ -22,6 +22,7 @@ __all__ = ["KINDS", "GroundView", "UAV_ID"]
 
 KINDS = ("status", "telemetry", "events", "belief")
 UAV_ID = re.compile(r"[A-Za-z0-9_.-]{1,64}")
+VICTIM_ID = re.compile(r"[A-Za-z0-9_.:-]{1,64}")  # a phone's tx_id: an id or a MAC address
 MAX_PAYLOAD = 512 * 1024
 TRAIL_POINTS = 5000
 EVENTS_KEPT = 50
@@ -158,7 +159,7 @@ class GroundView:
         if not isinstance(pos, dict):
             raise _Bad("victim_found without a position")
         victim = body.get("victim")
-        vid = victim if isinstance(victim, str) and UAV_ID.fullmatch(victim) \
+        vid = victim if isinstance(victim, str) and VICTIM_ID.fullmatch(victim) \
             else f"{uav}-{eid}"
         radius = _num(body, "radius_m", None)
         return {"id": vid, "uav": uav, "x": _num(pos, "x"), "y": _num(pos, "y"), "t": t,

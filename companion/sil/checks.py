@@ -66,6 +66,13 @@ def cell_policy_victim_problem(policy: str | None, victim_xy: tuple[float, float
             "with --victims random, or --searcher descent")
 
 
+def policy_victims_of(policy: str) -> str:
+    """`random` or `mission`: what the policy file was trained for (`flyer.policy_victims`)."""
+    from companion.flight.flyer import policy_victims
+
+    return policy_victims(policy)
+
+
 def problems(args: argparse.Namespace, truth: Any) -> list[str]:
     """Every problem of sil's flags found without starting anything (`truth`: the mission with
     the victim that rf-world will serve)."""
@@ -83,7 +90,12 @@ def problems(args: argparse.Namespace, truth: Any) -> list[str]:
         out.append(searcher)
     if args.policy is not None and not Path(args.policy).is_file():
         out.append(f"--policy {args.policy}: no such file")
-    elif args.searcher is None and args.victim is not None:
+    elif args.searcher is None and len(truth.victims) > 1 and args.policy is not None and \
+            policy_victims_of(args.policy) != "random":
+        out.append(f"--policy {args.policy} is a cell policy: it knows the way to one victim, "
+                   f"and {len(truth.victims)} are served. Fly a policy trained with --victims "
+                   "random, or --searcher descent")
+    elif args.searcher is None and args.victim:
         victim = cell_policy_victim_problem(args.policy, truth.victim.position,
                                             truth.search.found_radius_m)
         if victim is not None:

@@ -33,10 +33,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--searcher", metavar="KIND",
                         help="fly a searcher for an unknown victim (companion fly --searcher: "
                              f"{', '.join(SEARCHER_KINDS)}, or MODULE:FUNCTION)")
-    parser.add_argument("--victim", metavar="X,Y",
-                        help="the true victim position (plan metres) rf-world serves; the "
-                             "flight is judged on it: found within search.found_radius_m, "
-                             "else a false find (exit 1)")
+    parser.add_argument("--victim", metavar="[ID@]X,Y", action="append", default=None,
+                        help="a true victim position (plan metres) rf-world serves, with an "
+                             "optional id (ids phone-1, phone-2, ... where none is given); "
+                             "repeatable, one per phone. The flight is judged on them: each "
+                             "found within search.found_radius_m, else a false find (exit 1); "
+                             "exit 0 only when every victim was found and no find was false"),
     parser.add_argument("--speed", type=float, default=20.0,
                         help="simulated time runs K times faster than wall time (default 20)")
     parser.add_argument("--personality", choices=("px4", "ardupilot"), default="px4")
@@ -95,7 +97,7 @@ def run(args: argparse.Namespace) -> int:
     from companion.policy import PolicyError
     from rf_world.errors import MissionError
     from rf_world.mission import load_mission
-    from rf_world.serve import with_victim_flag
+    from rf_world.victim_flags import with_victim_flags
 
     try:
         binary = _sitl_binary(args)  # first: a bad path is told before anything is loaded
@@ -104,8 +106,7 @@ def run(args: argparse.Namespace) -> int:
         return 2
     try:
         mission = load_mission(args.mission)
-        truth = with_victim_flag(mission, args.victim) if args.victim or \
-            mission.victim.position is None else mission
+        truth = with_victim_flags(mission, args.victim)
     except (MissionError, ValueError) as exc:
         print(f"companion sil: {exc}", file=sys.stderr)
         return 2
@@ -136,7 +137,8 @@ def run(args: argparse.Namespace) -> int:
     stack = Stack(mission_path=Path(args.mission), policy_path=policy, run_dir=run_dir,
                   uav=args.uav, speed=1.0 if binary else args.speed, personality=personality,
                   backend=args.backend, mqtt=not args.no_mqtt, fly_args=list(args.fly_arg),
-                  world_engine=args.world_engine, searcher=args.searcher, victim=args.victim,
+                  world_engine=args.world_engine, searcher=args.searcher,
+                  victims=tuple(args.victim or ()),
                   ground=ground, odometry_drift=args.odometry_drift)
     endpoints, observer = stack.zenoh_endpoints, None
     try:
@@ -210,7 +212,7 @@ def _what_flies(args: argparse.Namespace, mission: Any, cache: Path) -> Path | N
         return None if args.policy is None else Path(args.policy)
     if args.policy is not None and policy_victims(args.policy) == "random":
         return Path(args.policy)
-    if args.policy is None and args.victim is not None:
+    if args.policy is None and (args.victim or len(mission.victims) > 1):
         return random_victims_policy_for(mission, cache)
     return policy_for(mission, args.policy, cache)
 

@@ -90,7 +90,8 @@ class Stack:
 
     What flies is `policy_path` (a cell policy, or a random-victims policy that companion fly
     flies as the q searcher), `searcher` (a kind, with `policy_path` as its policy if given),
-    or both; `victim` ("X,Y", plan metres) is the truth rf-world serves (None: the mission's).
+    or both; `victims` (`--victim` values, "[ID@]X,Y" in plan metres) are the truth rf-world
+    serves (none: the mission's).
     """
 
     mission_path: Path
@@ -104,7 +105,7 @@ class Stack:
     fly_args: list[str] = field(default_factory=list)
     world_engine: str = "fast"
     searcher: str | None = None
-    victim: str | None = None
+    victims: tuple[str, ...] = ()
     odometry_drift: float = 0.0
     """fake-autopilot --odometry-drift: % of the distance flown (0: the estimate is the truth)."""
     zenoh_port: int = field(default_factory=free_port)
@@ -149,7 +150,7 @@ class Stack:
             cmds["mosquitto"] = [mosquitto, "-c", str(conf)]
         cmds["rf-world"] = [_bin("rf-world"), "serve", m, "--uav", self.uav,
                             "--zenoh-listen", z, "--engine", self.world_engine,
-                            *(["--victim", self.victim] if self.victim else []),
+                            *(f"--victim={v}" for v in self.victims),
                             *(["--pose-from", self.pose_from] if self.pose_from else [])]
         cmds["autopilot"] = [_bin("fake-autopilot"), m, "--personality", self.personality,
                              "--speed", f"{self.speed:g}", "--uav", self.uav,

@@ -1,4 +1,10 @@
-"""The summary table of a SIL flight and its figures as JSON (docs/DESIGN.md section 9)."""
+"""The summary table of a SIL flight and its figures as JSON (docs/DESIGN.md section 9).
+
+Several victims (a truth with ids, or several `--victim`): each declaration is judged on the
+victim it names (`companion.sil.verdict`); the table has a row per victim and the false finds
+per id, and the exit status is 0 only when every victim was found and no declaration was
+false.
+"""
 
 from __future__ import annotations
 
@@ -14,6 +20,7 @@ import numpy as np
 
 from companion.sil.picture import truth_trajectory
 from companion.sil.stack import Stack
+from companion.sil.verdict import PhonesVerdict, judge_phones
 from companion.sil.watch import wall_penetrations
 
 __all__ = ["Judged", "judge", "print_summary"]
@@ -64,11 +71,15 @@ def print_summary(args: argparse.Namespace, mission: Any, stack: Stack, watcher:
     sitl = stack.autopilot != "fake-autopilot"
     vx, vy = mission.victim_xy()
     radius = float(mission.search.found_radius_m)
-    verdict = judge(flight, (vx, vy), radius)
-    if verdict.outcome == "false_find":
-        code = 1
-    shortest = _shortest_m(mission, unknown=stack.victim is not None or
-                           stack.searcher is not None)
+    phones = judge_phones(flight.get("declarations") or [], _truth_victims(mission), radius,
+                          unnamed=mission.one_victim_form)
+    several = not mission.one_victim_form
+    verdict = judge(flight, (vx, vy), radius) if not several else \
+        _judge_several(flight, phones)
+    if verdict.outcome == "false_find" or (several and not phones.success):
+        code = code or 1
+    shortest = _shortest_m(mission, unknown=bool(stack.victims) or stack.searcher is not None,
+                           several=several)
     success = verdict.success
     path_m = float(flight.get("path_m", 0.0))
     est = flight.get("estimate_xy")
@@ -81,19 +92,23 @@ def print_summary(args: argparse.Namespace, mission: Any, stack: Stack, watcher:
                    f"{radius:g} m)" if err is not None else "false_find: no position declared")
     ap_stats = _autopilot_stats(stack.run_dir / "autopilot.log")
     picture = truth_trajectory(stack.mission_path, stack.run_dir, flight, (vx, vy), xy,
-                               f"{stack.backend} x {stack.personality}")
+                               f"{stack.backend} x {stack.personality}",
+                               victims=_truth_victims(mission) if several else ())
+    what = "tour through every victim's disc" if several else "shortest"
+    victim_rows = _victim_rows(phones) if several else [
+        ("victim estimate", "-" if not est else
+         f"({est[0]:.2f}, {est[1]:.2f}) m, {err:.2f} m from the victim at ({vx:g}, {vy:g})")]
     rows = [
         ("mission", f"{mission.name} ({args.mission})"),
         ("autopilot x backend", f"ArduCopter SITL (real time) x {stack.backend}" if sitl else
          f"{stack.personality} x {stack.backend}, speed {stack.speed:g}"),
         ("outcome", outcome),
         ("steps", flight.get("steps")),
-        ("path flown", f"{path_m:.2f} m (shortest {shortest:.2f} m, "
+        ("path flown", f"{path_m:.2f} m ({what} {shortest:.2f} m, "
                        f"ratio {path_m / shortest:.3f})" if success and shortest > 0 else
          f"{path_m:.2f} m"),
         ("SPL", f"{spl(success, shortest, path_m):.3f}"),
-        ("victim estimate", "-" if not est else
-         f"({est[0]:.2f}, {est[1]:.2f}) m, {err:.2f} m from the victim at ({vx:g}, {vy:g})"),
+        *victim_rows,
         ("RSS at the end", _rss_at_end(flight)),
         ("wall blocks", flight.get("wall_blocks")),
         ("wall penetrations", f"{pen} (checked on {len(xy)} ground-truth poses)") if not sitl else
@@ -135,11 +150,15 @@ def print_summary(args: argparse.Namespace, mission: Any, stack: Stack, watcher:
             "estimate_xy": est, "estimate_error_m": err, "latency_ms": lat,
             "decide_ms": dec, "cells": flight.get("cells"), "path_xy": flight.get("path_xy"),
             "failsafes": flight.get("failsafes"),
+            "victims": [v.json() for v in phones.victims],
+            "false_finds": dict(phones.false_finds),
         }
         figures: dict[str, Any] = {"success_rate": 1.0 if success else 0.0,
                                    "false_find_rate": 1.0 if per_start["false_find"] else 0.0,
                                    "mean_ratio": per_start["ratio"], "spl": per_start["spl"],
                                    "wall_penetrations": pen}
+        if several:
+            figures.update(phones.figures(), tour_ratio=per_start["ratio"], tour_m=shortest)
         if sitl:  # the flown path is the SITL's LOCAL_POSITION_NED; walls are ours only
             figures.update(wall_crossings=pen, positions_checked=len(xy))
         out = {"mission": {"name": mission.name, "sha256": mission.sha256},
@@ -175,10 +194,47 @@ def _flown(stack: Stack) -> str:
     return ", ".join(what) or "-"
 
 
-def _shortest_m(mission: Any, *, unknown: bool) -> float:
+def _truth_victims(mission: Any) -> list[tuple[str, tuple[float, float]]]:
+    """The truth's victims: (id, (x, y)) in the mission's order (`phone-1` for an unnamed one)."""
+    return [(vid, (float(v.position[0]), float(v.position[1])))
+            for vid, v in zip(mission.victim_ids(), mission.victims, strict=True)]
+
+
+def _judge_several(flight: dict[str, Any], phones: PhonesVerdict) -> Judged:
+    """The flight's outcome for several victims: found (all, and no false declaration),
+    false_find, missed (the search ended as found with a victim never declared), or the
+    flight's own outcome."""
+    if phones.success:
+        return Judged("found", True, None)
+    if phones.false_finds:
+        return Judged("false_find", False, None)
+    outcome = str(flight.get("outcome"))
+    return Judged("missed" if outcome == "found" else outcome, False, None)
+
+
+def _victim_rows(phones: PhonesVerdict) -> list[tuple[str, str]]:
+    """A row per victim (found / false / missed, the distance to the truth), the false finds."""
+    rows = []
+    for v in phones.victims:
+        truth = f"({v.victim_xy[0]:g}, {v.victim_xy[1]:g})"
+        if v.declared_xy is None:
+            text = f"missed: never declared (the victim at {truth})"
+        else:
+            text = (f"{v.outcome}: declared at ({v.declared_xy[0]:.2f}, {v.declared_xy[1]:.2f}) "
+                    f"after {v.steps} steps, {v.distance_m:.2f} m from the victim at {truth}")
+        rows.append((f"victim {v.tx_id}", text))
+    rows.append(("false finds", ", ".join(f"{i} {n}" for i, n in sorted(
+        phones.false_finds.items())) or "none"))
+    return rows
+
+
+def _shortest_m(mission: Any, *, unknown: bool, several: bool = False) -> float:
     """The shortest collision-free path from the start (m): to the nearest cell that counts as
     found (the paper's cell policies), or, for a victim the search does not know, to the
-    nearest free cell within `found_radius_m` of the true victim (success is judged there)."""
+    nearest free cell within `found_radius_m` of the true victim (success is judged there);
+    for several victims, the shortest tour from the start through every victim's disc."""
+    if several:
+        return _tour_m(mission)
     if not unknown:
         from companion.training.world import SimWorld
 
@@ -216,3 +272,16 @@ def _autopilot_stats(log: Path) -> dict[str, Any] | None:
             with contextlib.suppress(ValueError):
                 return dict(json.loads(line.split("stopped:", 1)[1]))
     return None
+
+
+def _tour_m(mission: Any) -> float:
+    """The shortest tour from the start entering every victim's found disc (free cells within
+    `found_radius_m`), `companion.evaluation.tour` (exact for up to 6 victims)."""
+    from companion.evaluation.tour import shortest_tour_m
+    from companion.search.plan import KnownPlan
+
+    plan = KnownPlan.of(mission)
+    r = mission.search.found_radius_m
+    discs = [plan.free & (np.hypot(plan.xy[:, 0] - x, plan.xy[:, 1] - y) <= r + 1e-9)
+             for _, (x, y) in _truth_victims(mission)]
+    return float(shortest_tour_m(plan, plan.start_cell, discs).length_m)
