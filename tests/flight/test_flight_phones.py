@@ -8,18 +8,27 @@ one-victim flights are unchanged (the same searches, seeded, step for step).
 
 from __future__ import annotations
 
+import asyncio
+import json
+import logging
+import uuid
+
 import numpy as np
 import pytest
+import zenoh
 from flight_support import FP2
+from testkit import free_port, wait_until_async
 
 from companion.evaluation.truth import TruthWorld, WorldDraw
 from companion.evaluation.victims import run_search
 from companion.flight.flyer import build_searcher
+from companion.flight.rss import RssInput
 from companion.flight.rss_phones import PhoneReadings, StepView
 from companion.search.multi import MultiSearcher
 from companion.search.plan import KnownPlan
 from rf_world.geometry import FloorPlanGeometry
 from rf_world.mission import load_mission
+from sar_common.zenoh import RssSample, rss_key, zenoh_config
 
 
 @pytest.mark.parametrize("kind", ["descent", "sa_infotaxis"])
@@ -69,3 +78,55 @@ def test_a_searcher_without_beliefs_follows_one_id_only() -> None:
     assert untagged.obs.rss_dbm == -44.0 and untagged.obs.blocked and untagged.followed_now is None
     multi = StepView(multi=True).view(6, 0.0, None, False, (("a", -30.0), ("b", None)))
     assert multi.obs.readings == (("a", -30.0), ("b", None)) and multi.rss_dbm == -30.0
+
+
+def tagged(seq: int, tx_id: object, rss: float | None, t: float) -> bytes:
+    d = json.loads(RssSample(t=t, seq=seq, rss_dbm=rss, frequency_hz=2.4e9, heading_deg=0.0,
+                             antenna="omni").to_json())
+    return json.dumps({**d, "tx_id": tx_id}).encode()
+
+
+async def test_tagged_samples_at_the_wire_per_id_and_bounded() -> None:
+    """Over Zenoh loopback: per id the step's last reading with a signal; a tx_id outside the
+    charset is malformed; a flood of made-up ids follows at most `max_ids` of them (the rest
+    dropped and counted, `too_many_ids`) and the step's readings stay bounded."""
+    port = free_port()
+    key = rss_key(f"t{uuid.uuid4().hex[:6]}")
+    sub = zenoh.open(zenoh_config(listen=[f"tcp/127.0.0.1:{port}"]))
+    pub_session = zenoh.open(zenoh_config(connect=[f"tcp/127.0.0.1:{port}"]))
+    rss = RssInput(sub, key, loop=asyncio.get_running_loop(), logger=logging.getLogger("t"),
+                   max_ids=4)
+    rss.start()
+    try:
+        pub = pub_session.declare_publisher(key)
+        await wait_until_async(lambda: pub.matching_status.matching, 10, "the subscriber")
+        seq = 0
+        for t, batch in ((1.0, (("a", -60.0), ("b", None))), (1.1, (("a", None), ("b", -70.0))),
+                         (1.2, (("a", None), ("b", None)))):
+            for tx, z in batch:
+                seq += 1
+                pub.put(tagged(seq, tx, z, t))
+        for bad in ("", "x" * 65, "a b", "<script>", 7):
+            seq += 1
+            pub.put(tagged(seq, bad, -50.0, 1.2))
+        await wait_until_async(lambda: rss.received == 6 and rss.dropped == 5, 5, "the samples")
+        assert rss.drops.by_reason == {"malformed": 5}
+        assert rss.phones.take() == (("a", -60.0), ("b", -70.0))
+        assert rss.phones.take() == (("a", None), ("b", None))  # a new step: nothing heard
+        for i in range(200):  # made-up ids: two more are followed (4 at most), none beyond
+            seq += 1
+            pub.put(tagged(seq, f"fake-{i}", -40.0, 1.3))
+        await wait_until_async(lambda: rss.received + rss.dropped == 211, 5, "the flood")
+        assert rss.phones.ids == ("a", "b", "fake-0", "fake-1")
+        assert rss.drops.by_reason["too_many_ids"] == 198
+        assert len(rss.phones.take()) == 4
+        seq += 1
+        pub.put(RssSample(t=1.4, seq=seq, rss_dbm=-55.0, frequency_hz=2.4e9, heading_deg=0.0,
+                          antenna="omni").to_json())  # without an id: read as before
+        await wait_until_async(lambda: rss.received == 9, 5, "the untagged sample")
+        assert rss.latest is not None and rss.latest.sample.tx_id is None
+        assert len(rss.phones.take()) == 4
+    finally:
+        rss.close()
+        pub_session.close()
+        sub.close()
