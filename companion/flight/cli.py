@@ -1,7 +1,8 @@
 """`companion fly`: fly the search on a vehicle. MAVLink and the Zenoh RSS topic are all it sees.
 
-Exit status: 0 the victim was found, 1 the search failed or was aborted (or the autopilot could
-not be reached), 2 bad input (the message names the file, key or flag).
+Exit status: 0 the victim was found (several phones: the searcher's last declaration, every
+phone heard found), 1 the search failed or was aborted (or the autopilot could not be reached),
+2 bad input (the message names the file, key or flag).
 """
 
 from __future__ import annotations
@@ -256,6 +257,10 @@ def _report(result: FlightResult, log: logging.Logger) -> None:
         line += (f"; control latency median {s['latency_ms']['median']:.2f} ms, "
                  f"p99 {s['latency_ms']['p99']:.2f} ms")
     print(line, flush=True)
+    for d in result.declarations if any(d["tx_id"] for d in result.declarations) else ():
+        x, y = d["position"]
+        print(f"  victim {d['tx_id']} found near ({x:.2f}, {y:.2f}) after {d['steps']} steps"
+              f"{'' if d['final'] else ' (the search went on)'}", flush=True)
     for key in ("flight_log", "flight_mcap", "tlog", "plot"):
         if s.get(key):
             print(f"  {key}: {s[key]}", flush=True)

@@ -83,7 +83,7 @@ def test_sil_finds_all_three_phones(tmp_path: Path, backend: str, personality: s
         assert math.dist((e["position"]["x"], e["position"]["y"]), VICTIMS[e["tx_id"]]) <= radius
 
 
-def test_sil_false_find_exits_1(tmp_path: Path) -> None:
+def test_sil_false_find_of_one_phone_exits_1(tmp_path: Path) -> None:
     uav = f"pf{os.getpid()}"
     env = {"PYTHONPATH": os.pathsep.join([str(HERE), os.environ.get("PYTHONPATH", "")])}
     with mosquitto() as broker:
