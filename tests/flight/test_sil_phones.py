@@ -2,12 +2,14 @@
 the truth, real parts throughout (fake-autopilot, `rf-world serve` with three `--victim` over
 Zenoh loopback, both MAVLink backends, a Mosquitto broker the test listens to).
 
-floorplan2 with three victims in three rooms (55, 38), (38, 27) (the inner room, by its door
-only) and (10, 33), served as frames that collide (`rf_world.frames`); the descent searcher (the
-cheapest belief searcher) inside `MultiSearcher`. A flight must find all three (each declared
-within `search.found_radius_m` of the victim it names), with 0 wall penetrations on the ground
-truth, one `victim_found` on MQTT per phone (the last `final`), and exit 0. A searcher that
-declares the first phone it hears at the start makes a false find: exit 1, counted on that id.
+floorplan2 without a victim position, noisy (shadowing 4 dB, Rician fading K 6 dB, 2 dB receiver
+noise, as tests/flight/test_e2e_unknown.py), with three victims in three rooms (55, 38),
+(38, 27) (the inner room, by its door only) and (10, 33), served as frames that collide
+(`rf_world.frames`); the descent searcher (the cheapest belief searcher) inside
+`MultiSearcher`. A flight must find all three (each declared within `search.found_radius_m` of
+the victim it names), with 0 wall penetrations on the ground truth, one `victim_found` on MQTT
+per phone (the last `final`), and exit 0. A searcher that declares the first phone it hears at
+the start makes a false find: exit 1, counted on that id.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ import subprocess
 from pathlib import Path
 
 import pytest
+import yaml
 from flight_support import FP2, MqttRecorder, mosquitto, read_flight_log
 from testkit import REPO, console_script, wait_until
 
@@ -35,11 +38,24 @@ PAIRS = [pytest.param("mavsdk", "px4", id="mavsdk-px4"),
          pytest.param("pymavlink", "px4", id="pymavlink-px4", marks=pytest.mark.matrix)]
 
 
-def sil(tmp: Path, *args: str, broker_port: int, uav: str,
+def noisy_mission(tmp: Path) -> Path:
+    """floorplan2 without `victim.position`, shadowing 4 dB, Rician fading, 2 dB noise, the
+    default found rule."""
+    data = yaml.safe_load(FP2.read_text())
+    del data["victim"]["position"]
+    data["search"].pop("found_rule", None)
+    data["radio"] = {**data["radio"], "shadowing": {"sigma_db": 4.0, "corr_m": 6.0},
+                     "fading": "rician", "rician_k_db": 6.0, "noise_db": 2.0}
+    out = tmp / "floorplan2-noisy.yaml"
+    out.write_text(yaml.safe_dump(data, sort_keys=False))
+    return out
+
+
+def sil(tmp: Path, mission: Path, *args: str, broker_port: int, uav: str,
         env: dict[str, str] | None = None) -> tuple[subprocess.CompletedProcess[str],
                                                      dict[str, object]]:
     out = tmp / "sil.json"
-    res = subprocess.run([*SIL, str(FP2), *args, *VICTIM_FLAGS, "--speed", "40",
+    res = subprocess.run([*SIL, str(mission), *args, *VICTIM_FLAGS, "--speed", "40",
                           "--uav", uav, "--out", str(tmp / "runs"), "--json", str(out),
                           f"--fly-arg=--mqtt=mqtt://127.0.0.1:{broker_port}"],
                          capture_output=True, text=True, cwd=REPO, timeout=400,
@@ -50,14 +66,15 @@ def sil(tmp: Path, *args: str, broker_port: int, uav: str,
 
 @pytest.mark.parametrize(("backend", "personality"), PAIRS)
 def test_sil_finds_all_three_phones(tmp_path: Path, backend: str, personality: str) -> None:
-    build_searcher("descent", FP2, policy=None)  # the plan model cached before the flight
+    mission = noisy_mission(tmp_path)
+    build_searcher("descent", mission, policy=None)  # the plan model cached before the flight
     uav = f"ph{os.getpid()}{backend[:2]}"
     with mosquitto() as broker, MqttRecorder(broker.port, f"sar/{uav}/events") as rec:
-        res, figures = sil(tmp_path, "--searcher", "descent", "--backend", backend,
+        res, figures = sil(tmp_path, mission, "--searcher", "descent", "--backend", backend,
                            "--personality", personality, broker_port=broker.port, uav=uav)
         log = res.stdout[-4000:] + res.stderr[-2000:]
         assert res.returncode == 0, log
-        radius = load_mission(FP2).search.found_radius_m
+        radius = load_mission(mission).search.found_radius_m
         row = figures["per_start"][0]
         assert {v["tx_id"]: v["outcome"] for v in row["victims"]} == \
             dict.fromkeys(VICTIMS, "found"), log
@@ -87,7 +104,7 @@ def test_sil_false_find_of_one_phone_exits_1(tmp_path: Path) -> None:
     uav = f"pf{os.getpid()}"
     env = {"PYTHONPATH": os.pathsep.join([str(HERE), os.environ.get("PYTHONPATH", "")])}
     with mosquitto() as broker:
-        res, figures = sil(tmp_path, "--searcher", "phones_searcher:declare_first_heard",
+        res, figures = sil(tmp_path, FP2, "--searcher", "phones_searcher:declare_first_heard",
                            "--backend", "pymavlink", "--personality", "ardupilot",
                            broker_port=broker.port, uav=uav, env=env)
     log = res.stdout[-4000:] + res.stderr[-2000:]
