@@ -130,3 +130,36 @@ async def test_tagged_samples_at_the_wire_per_id_and_bounded() -> None:
         rss.close()
         pub_session.close()
         sub.close()
+
+
+def test_the_ground_shows_each_phone_found_by_its_id() -> None:
+    from companion.ground.view import GroundView
+
+    view = GroundView(found_radius_m=2.0)
+    for eid, (tx, x) in enumerate((("phone-1", 10.0), ("02:00:00:00:00:01", 20.0),
+                                   ("<img src=x>", 30.0)), start=1):
+        body = {"event": "victim_found", "id": eid, "uav": "uav1", "t": 1.0,
+                "position": {"x": x, "y": 5.0}, "tx_id": tx, "victim": tx, "radius_m": 1.5}
+        view.apply("sar/uav1/events", json.dumps(body).encode())
+    # a MAC address is an id; markup is not (the ground names it by the event instead)
+    assert sorted(view.victims) == ["02:00:00:00:00:01", "phone-1", "uav1-3"]
+    assert view.victims["phone-1"]["radius_m"] == 1.5
+
+
+def test_each_declaration_is_judged_on_the_phone_it_names() -> None:
+    from companion.sil.verdict import judge_phones
+
+    truth = [("a", (10.0, 10.0)), ("b", (30.0, 10.0)), ("c", (50.0, 10.0))]
+    declared = [{"tx_id": "a", "position": [11.0, 10.5], "steps": 20},
+                {"tx_id": "b", "position": [10.0, 10.0], "steps": 21},   # at a's place: false
+                {"tx_id": "ghost", "position": [50.0, 10.0], "steps": 30}]  # no such phone
+    v = judge_phones(declared, truth, 2.0, unnamed=False)
+    assert [(x.tx_id, x.outcome) for x in v.victims] == [("a", "found"), ("b", "false"),
+                                                         ("c", "missed")]
+    assert v.victims[1].distance_m == pytest.approx(20.0)
+    assert v.false_finds == {"b": 1, "ghost": 1} and not v.success
+    assert v.figures()["victim_success_rate"] == pytest.approx(1 / 3)
+    # one phone served without an id: its declaration (tx_id None) is the mission's victim
+    one = judge_phones([{"tx_id": None, "position": [10.5, 10.0], "steps": 3}], truth[:1], 2.0,
+                       unnamed=True)
+    assert one.success and one.victims[0].outcome == "found"
