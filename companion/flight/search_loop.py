@@ -48,7 +48,7 @@ from companion.flight.rss import RssReading
 from companion.flight.rss_failsafe import RssFailsafe
 from companion.flight.rss_phones import StepView
 from companion.policy import GridMeta
-from companion.search.api import Choice, Searcher
+from companion.search.api import Choice, Observed, Searcher
 from companion.search.multi import MultiSearcher
 from sar_common.actions import ACTION_NAMES, HEADINGS_DEG
 
@@ -164,9 +164,9 @@ class SearchLoop:
         xy = grid.center_plan(cell)
         if choice.kind == "found":
             if not choice.final:
-                self._declare(choice, cell, rss_dbm)
+                self._declare(choice, obs)
                 return None
-            return await self._found(choice, cell, rss_dbm)
+            return await self._found(choice, obs)
         if choice.kind == "give_up":
             return await self._failed(choice.reason or "the searcher gave up", xy, rss_dbm)
         if tally.progress.steps >= o.max_steps:
@@ -180,7 +180,8 @@ class SearchLoop:
             "rss_seq": last.sample.seq, "rss_t": last.sample.t, "blocked_before": obs.blocked,
             "decide_ms": round(decide_ms, 4)}
         if readings is not None:
-            step["readings"] = {i: None if z is None else round(z, 3) for i, z in readings}
+            step["heading_deg"] = obs.heading_deg
+            step["readings"] = dict(readings)  # exact: a replay decides as the flight did
             target = getattr(self._searcher, "target", None) if self._view.multi else \
                 self._view.followed
             if target:
@@ -232,10 +233,11 @@ class SearchLoop:
             raise LinkError("search", "could not return to the cell after a wall block")
         return None
 
-    def _declare(self, choice: Choice, cell: int, rss_dbm: float | None) -> tuple[float, float]:
+    def _declare(self, choice: Choice, obs: Observed) -> tuple[float, float]:
         """One `victim_found` event (MQTT and the flight log) for the phone `choice` names;
         the estimated position (where the drone is) is returned."""
         rec, tally = self._recorder, self._tally
+        cell, rss_dbm = obs.cell, obs.rss_dbm
         progress = tally.progress
         fix = rec.fix()
         xy = fix.xy if fix is not None else self._grid.center_plan(cell)
@@ -257,6 +259,9 @@ class SearchLoop:
             "time_s": round(tally.search_wall_s(), 3),
             "sim_time_s": None if sim is None else round(sim, 3),
             "tx_id": tx_id, "final": choice.final}
+        if obs.readings:  # what it was declared on (a replay of the flight decides the same)
+            fields.update(heading_deg=obs.heading_deg, blocked_before=obs.blocked,
+                          readings=dict(obs.readings))
         if tx_id is not None:
             fields["victim"] = tx_id  # the ground's name for it (docs/DESIGN.md section 7.4)
         if self._radius_m is not None:
@@ -269,14 +274,14 @@ class SearchLoop:
             "sim_time_s": fields["sim_time_s"]})
         return xy
 
-    async def _found(self, choice: Choice, cell: int, rss_dbm: float | None) -> FlightResult:
+    async def _found(self, choice: Choice, obs: Observed) -> FlightResult:
         """The last declaration: report it, then the mission's `on_found`."""
         self._finishers.begin()
         self._recorder.set_state("found")
-        xy = self._declare(choice, cell, rss_dbm)
+        xy = self._declare(choice, obs)
         await self._finishers.after_found()
         reason = choice.reason or f"declared by the {self._searcher.name} searcher"
-        return self._tally.result("found", reason, xy, rss_dbm)
+        return self._tally.result("found", reason, xy, obs.rss_dbm)
 
     async def _failed(self, reason: str, xy: tuple[float, float],
                       rss_dbm: float | None) -> FlightResult:

@@ -8,7 +8,9 @@ noise, as tests/flight/test_e2e_unknown.py), with three victims in three rooms (
 (`rf_world.frames`); the descent searcher (the cheapest belief searcher) inside
 `MultiSearcher`. A flight must find all three (each declared within `search.found_radius_m` of
 the victim it names), with 0 wall penetrations on the ground truth, one `victim_found` on MQTT
-per phone (the last `final`), and exit 0. A searcher that declares the first phone it hears at
+per phone (the last `final`), and exit 0; replayed on the readings the flight log recorded, the
+searcher decides every move and declaration the flight made (what was flown is what it decided
+on what was heard). A searcher that declares the first phone it hears at
 the start makes a false find: exit 1, counted on that id.
 """
 
@@ -20,13 +22,16 @@ import os
 import subprocess
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 from flight_support import FP2, MqttRecorder, mosquitto, read_flight_log
 from testkit import REPO, console_script, wait_until
 
 from companion.flight.flyer import build_searcher
+from companion.search.api import Observed
 from rf_world.mission import load_mission
+from sar_common.actions import ACTION_NAMES
 
 SIL = [console_script("companion"), "sil"]
 HERE = Path(__file__).parent
@@ -49,6 +54,27 @@ def noisy_mission(tmp: Path) -> Path:
     out = tmp / "floorplan2-noisy.yaml"
     out.write_text(yaml.safe_dump(data, sort_keys=False))
     return out
+
+
+def replay(mission: Path, records: list[dict[str, object]]) -> int:
+    """Every decision of the flight log (`step` records, `victim_found` events) made again by a
+    fresh searcher on the readings recorded; the number of decisions checked."""
+    flown = build_searcher("descent", mission, policy=None)
+    searcher, grid = flown.searcher, flown.grid
+    decisions = [r for r in records if r.get("kind") == "step" or
+                 (r.get("kind") == "event" and r.get("event") == "victim_found")]
+    first = decisions[0]
+    searcher.reset(grid.state(*first["cell"]), first["heading_deg"], np.random.default_rng(0))
+    for r in decisions:
+        obs = Observed(grid.state(*r["cell"]), r["heading_deg"], None, r["blocked_before"],
+                       tuple(r["readings"].items()))
+        choice = searcher.decide(obs)
+        if r["kind"] == "step":
+            assert choice.kind == "move" and ACTION_NAMES[choice.action] == r["action"], r
+        else:
+            assert (choice.kind, choice.tx_id, choice.final) == ("found", r["tx_id"],
+                                                                  r["final"]), r
+    return len(decisions)
 
 
 def sil(tmp: Path, mission: Path, *args: str, broker_port: int, uav: str,
@@ -91,6 +117,8 @@ def test_sil_finds_all_three_phones(tmp_path: Path, backend: str, personality: s
         logged = [r for r in read_flight_log(flight_log)
                   if r.get("kind") == "event" and r.get("event") == "victim_found"]
         assert len(logged) == 3, logged
+        records = read_flight_log(flight_log)
+        assert replay(mission, records) == row["steps"] + 3
         wait_until(lambda: len(rec.events("victim_found")) >= 3, 10, "three victim_found")
     found = rec.events("victim_found")
     assert sorted(e["tx_id"] for e in found) == sorted(VICTIMS)
