@@ -39,6 +39,10 @@ __all__ = ["RssInput", "RssReading", "RssSilent", "mean_dbm"]
 
 MAX_IDS = 32
 """Transmitter ids followed at most (`companion.search.multi.MAX_PHONES`)."""
+PARSE_PER_S = 4000
+"""Samples parsed a second at most: a receiver sends one per phone and pose (tens of poses a
+second, up to `MAX_IDS` phones; `companion sil --speed 40` with three phones sent bursts of
+over 1000 a second)."""
 MAX_SEQ_JUMP = 1000
 """A source's sequence number may skip this many ahead (lost samples); more is refused."""
 
@@ -79,11 +83,11 @@ class RssInput:
 
     def __init__(self, session: zenoh.Session, key: str, *, loop: asyncio.AbstractEventLoop,
                  logger: logging.Logger, report_s: float = 1.0, restart_s: float = 1.0,
-                 parse_per_s: int = 1000, max_ids: int = MAX_IDS) -> None:
+                 parse_per_s: int = PARSE_PER_S, max_ids: int = MAX_IDS) -> None:
         """`report_s`: drops are logged and reported at most this often (wall s); `restart_s`:
         a source silent this long may start its sequence numbers again (a restarted receiver);
-        `parse_per_s`: samples parsed a second at most, the rest dropped unread (`flood`; a
-        receiver sends tens a second); `max_ids`: transmitter ids followed at most.
+        `parse_per_s`: samples parsed a second at most, the rest dropped unread (`flood`;
+        `PARSE_PER_S`); `max_ids`: transmitter ids followed at most.
         """
         self.key = key
         self._session = session
