@@ -38,7 +38,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
                              "optional id (ids phone-1, phone-2, ... where none is given); "
                              "repeatable, one per phone. The flight is judged on them: each "
                              "found within search.found_radius_m, else a false find (exit 1); "
-                             "exit 0 only when every victim was found and no find was false"),
+                             "exit 0 only when every victim was found and no find was false")
     parser.add_argument("--speed", type=float, default=20.0,
                         help="simulated time runs K times faster than wall time (default 20)")
     parser.add_argument("--personality", choices=("px4", "ardupilot"), default="px4")
@@ -74,6 +74,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--odometry-drift", type=float, default=0.0, metavar="PCT",
                         help="the autopilot's position estimate drifts by PCT %% of the distance "
                              "flown (fake-autopilot --odometry-drift; default 0)")
+    parser.add_argument("--battery-s", type=float, default=None, metavar="S",
+                        help="the autopilot's battery lasts S sim seconds from full to empty "
+                             "(fake-autopilot --battery-endurance; default its 1200 s): the "
+                             "companion returns home in time (companion fly "
+                             "--battery-reserve-pct)")
     parser.add_argument("--fly-arg", action="append", default=[], metavar="ARG",
                         help="extra argument for companion fly (repeatable), e.g. "
                              "--fly-arg=--samples=3")
@@ -139,7 +144,8 @@ def run(args: argparse.Namespace) -> int:
                   backend=args.backend, mqtt=not args.no_mqtt, fly_args=list(args.fly_arg),
                   world_engine=args.world_engine, searcher=args.searcher,
                   victims=tuple(args.victim or ()),
-                  ground=ground, odometry_drift=args.odometry_drift)
+                  ground=ground, odometry_drift=args.odometry_drift,
+                  battery_s=args.battery_s)
     endpoints, observer = stack.zenoh_endpoints, None
     try:
         sitl = None if binary is None else SitlRun(binary, stack, origin_xy=mission.uav.start)

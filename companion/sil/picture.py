@@ -56,4 +56,5 @@ def truth_trajectory(mission_path: Path, run_dir: Path, flight: dict[str, Any],
                            found_radius_m=mission.found_radius_m,
                            victim_xy=None if victims else victim_xy,
                            trace_label="flown (ground truth)", victims=victims,
-                           declarations=declared)
+                           declarations=declared,
+                           home_xy=(flight.get("battery") or {}).get("home_xy"))
