@@ -109,6 +109,11 @@ def test_sil_finds_all_three_phones(tmp_path: Path, backend: str, personality: s
         assert len(logged) == 3, logged
         records = read_flight_log(flight_log)
         assert replay(mission, records) == row["steps"] + 3
+        # The search went on after each of the first two; on_found (land) after the last only.
+        kinds = [r.get("event") if r.get("kind") == "event" else r.get("kind") for r in records]
+        found_at = [i for i, k in enumerate(kinds) if k == "victim_found"]
+        assert kinds.index("land") > found_at[-1]
+        assert all("step" in kinds[a:b] for a, b in zip(found_at, found_at[1:], strict=False))
         wait_until(lambda: len(rec.events("victim_found")) >= 3, 10, "three victim_found")
     found = rec.events("victim_found")
     assert sorted(e["tx_id"] for e in found) == sorted(VICTIMS)
