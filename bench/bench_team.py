@@ -9,9 +9,13 @@ Each method flies as a team sharing one posterior per phone and as drones that d
 (`companion eval --uavs U`'s evaluation, `companion/evaluation/team.py`). Columns: found-all,
 `time_to_all_s` (median; a search that missed a victim counts its budget), its speedup over
 one drone (the U = 1 run of the same searches), total path, near misses, holds, and for U > 1
-the same for the drones that do not share. Bars (K = 3): three drones reach time_to_all_s <=
-0.5x one drone's with found-all >= 95 %; sharing beats not sharing on time and found-all;
-goal beyond: speedup >= 2.5 with three drones, >= 3.2 with four, 0 near misses in every run.
+the same for the drones that do not share. Each block also prints the oracles' speedup: the
+median over searches of the shortest tour through every victim (one drone that knows where
+they are) over the farthest victim's shortest path (a team of U >= K that knows, a drone per
+victim): what knowing the answer makes of a team, the geometry's part of the speedup.
+Bars (K = 3): three drones reach time_to_all_s <= 0.5x one drone's with found-all >= 95 %;
+sharing beats not sharing on time and found-all; goal beyond: speedup >= 2.5 with three
+drones, >= 3.2 with four, 0 near misses in every run.
 
 Writes OUT/bench_team.json and a PNG of one search per part, K and U.
 """
@@ -87,6 +91,7 @@ def main() -> int:
             for u in sorted(uavs):
                 t0 = time.perf_counter()
                 runs: dict[str, list[Any]] = {}
+                bounds: list[tuple[float, float]] = []
                 first = None
                 for mission in missions:
                     plan = KnownPlan.of(mission)
@@ -99,12 +104,17 @@ def main() -> int:
                                        uavs=u, seed=args.seed, world_seed=args.world_seed,
                                        draw=draw, plan=plan)
                     first = first or ev
+                    bounds += ev.bounds
                     budget = ev.budget_s
                     for m, rs in ev.runs.items():
                         runs.setdefault(m, []).extend(rs)
                 summaries = {m: summarise_team(rs, budget_s=budget) for m, rs in runs.items()}
                 wall = time.perf_counter() - t0
-                print(f"part {part}, K = {k}, U = {u} ({wall:.0f} s)")
+                ratio = [t / f for t, f in bounds if f > 0 and np.isfinite(t)]
+                bound = float(np.median(ratio)) if ratio else None
+                print(f"part {part}, K = {k}, U = {u} ({wall:.0f} s); the oracles' speedup "
+                      f"(U >= K): {'-' if bound is None else f'{bound:.2f}'} (median of "
+                      "tour / farthest victim's shortest path)")
                 print(f"  {'method':<16} {'found all':>9} {'time to all s':>13} {'speedup':>7} "
                       f"{'total path m':>12} {'near misses':>11} {'holds':>6}")
                 for m, s in summaries.items():
@@ -122,7 +132,8 @@ def main() -> int:
                           f"{s['total_path_m']:>12.1f} {s['near_misses']:>11d} "
                           f"{s['holds']:>6d}")
                     report["rows"].append({"part": part, "k": k, "uavs": u, "method": m,
-                                           "speedup": speed, **s, "wall_s": wall})
+                                           "speedup": speed, "speedup_bound": bound, **s,
+                                           "wall_s": wall})
                 if u > 1 and first is not None:
                     png = out / f"team-{part}-k{k}-u{u}.png"
                     plot_team(first, png)

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from companion.evaluation.several import PhonesWorld
+from companion.evaluation.several import PhonesWorld, tour_of
 from companion.evaluation.team import TeamRun, run_team_search, summarise_team, team_worlds
 from companion.evaluation.truth import WorldDraw
 from companion.search.plan import KnownPlan
@@ -39,6 +39,17 @@ class TeamEvaluation:
     seed: int
     world_seed: int
     budget_s: float
+    bounds: list[tuple[float, float]]
+    """per search: the shortest tour through every victim's found disc (one drone's least
+    path) and the farthest victim's shortest path (a team's least time with a drone per
+    victim), metres"""
+
+    def speedup_bound(self) -> float | None:
+        """Median over searches of tour / farthest: the speedup of a team of U >= K drones that
+        knows where the victims are (a drone straight to each) over one drone that knows (the
+        shortest tour): the geometry's part of any team's speedup."""
+        r = [t / f for t, f in self.bounds if f > 0 and np.isfinite(t) and np.isfinite(f)]
+        return float(np.median(r)) if r else None
 
     def summaries(self) -> dict[str, dict[str, Any]]:
         return {m: summarise_team(self.runs[m], budget_s=self.budget_s) for m in self.methods}
@@ -51,7 +62,7 @@ class TeamEvaluation:
             "uavs": self.uavs, "per_search": len(self.victim_sets[0]),
             "victim_sets": [[list(v) for v in vs] for vs in self.victim_sets],
             "seed": self.seed, "world_seed": self.world_seed, "world": self.draw.to_json(),
-            "budget_s": self.budget_s,
+            "budget_s": self.budget_s, "speedup_bound": self.speedup_bound(),
             "summary": {"method": main, **s[main]},
             "methods": {m: {"summary": s[m], "per_search": [r.to_json() for r in self.runs[m]]}
                         for m in self.methods},
@@ -70,6 +81,7 @@ def evaluate_team(mission: Any, victim_sets: Sequence[Sequence[tuple[float, floa
     geometry = FloorPlanGeometry(mission.floorplan)
     names = [n for m in methods for n in (m, f"{m}_alone")]
     runs: dict[str, list[TeamRun]] = {n: [] for n in names}
+    bounds: list[tuple[float, float]] = []
     for s, victims in enumerate(victim_sets):
         for m in methods:
             for share in (True, False):
@@ -81,13 +93,17 @@ def evaluate_team(mission: Any, victim_sets: Sequence[Sequence[tuple[float, floa
                     world_rngs=[np.random.default_rng((world_seed, s, 1, u))
                                 for u in range(uavs)],
                     geometry=geometry, share=share, split=split))
+        truth = _world_maker(mission, victims, (world_seed, s), draw, plan, engine,
+                             engine_settings)()
+        bounds.append((float(tour_of(truth).length_m),
+                       max(float(t.shortest_m[plan.start_cell]) for t in truth.truths)))
         if progress is not None:
             progress(1)
     budget = plan.mission.search.max_steps * plan.spacing_m / mission.uav.speed_mps
     return TeamEvaluation(mission=mission, plan=plan,
                           victim_sets=[list(v) for v in victim_sets], uavs=uavs,
                           methods=tuple(names), runs=runs, draw=draw, seed=seed,
-                          world_seed=world_seed, budget_s=budget)
+                          world_seed=world_seed, budget_s=budget, bounds=bounds)
 
 
 def _world_maker(mission: Any, victims: Sequence[tuple[float, float]], seed: tuple[int, ...],
