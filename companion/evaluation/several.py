@@ -213,7 +213,7 @@ def run_phones_search(searcher: Searcher, world: PhonesWorld, *, method: str, se
                       oracle_step: Callable[[int], Any] | None = None) -> PhonesRun:
     """Fly `searcher` from the plan's start against `world` (the module docstring)."""
     plan = world.plan
-    max_steps = max_steps or plan.mission.search.max_steps
+    max_steps = max_steps or len(world.ids) * plan.mission.search.max_steps
     hold_s = plan.spacing_m / world.speed
     cell, heading = plan.start_cell, 0.0
     cells = [cell]

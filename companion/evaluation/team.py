@@ -25,6 +25,7 @@ drone arrives, reads every phone, and the round's moves are decided and flown to
   drone takes a random conflict-free move instead.
 - **Near misses** are counted on what was flown, the same geometry: two drones' simultaneous
   positions closer than `2 x uav.radius_m`. The count must be 0.
+- **Budget**: K x `search.max_steps` rounds, as for one drone (`several.run_phones_search`).
 - **Time**: a round lasts its longest move at `uav.speed_mps` (a grid spacing's time when
   nobody moves); `time_to_all_s` is the sim time of the declaration that completed the set of
   victims found. Each drone's receiver draws its own frames from the world's phones (a
@@ -229,7 +230,7 @@ def run_team_search(prototype: Any, worlds: Sequence[PhonesWorld], *, method: st
     world = worlds[0]
     plan = world.plan
     u_n = len(worlds)
-    max_rounds = max_rounds or plan.mission.search.max_steps
+    max_rounds = max_rounds or len(world.ids) * plan.mission.search.max_steps
     gap = 2.0 * plan.mission.uav.radius_m
     cells = list(starts) if starts is not None else team_starts(plan, u_n)
     headings = [0.0] * u_n

@@ -5,7 +5,7 @@ method) and as U drones that do not share (`<method>_alone`), each searching by 
 team's find of a phone being the first declaration of it (`companion.evaluation.team`). The
 worlds and seeds are `several_eval`'s: search s's truth from (world_seed, s, j), drone u's
 frames from (world_seed, s, 1, u), the searchers' generator from (seed, s). A search that does
-not find every victim counts its whole budget (`search.max_steps` rounds of one step) in
+not find every victim counts its whole budget (K x `search.max_steps` rounds of one step) in
 `time_to_all_s`'s median.
 """
 
@@ -99,7 +99,8 @@ def evaluate_team(mission: Any, victim_sets: Sequence[Sequence[tuple[float, floa
                        max(float(t.shortest_m[plan.start_cell]) for t in truth.truths)))
         if progress is not None:
             progress(1)
-    budget = plan.mission.search.max_steps * plan.spacing_m / mission.uav.speed_mps
+    k = len(victim_sets[0]) if victim_sets else 1
+    budget = k * plan.mission.search.max_steps * plan.spacing_m / mission.uav.speed_mps
     return TeamEvaluation(mission=mission, plan=plan,
                           victim_sets=[list(v) for v in victim_sets], uavs=uavs,
                           methods=tuple(names), runs=runs, draw=draw, seed=seed,
