@@ -29,6 +29,7 @@ from gymnasium import spaces
 from numpy.typing import NDArray
 
 from companion.evaluation.truth import TruthWorld, WorldDraw
+from companion.search.api import Choice, Observed
 from companion.search.levels import MIN_VICTIM_PATH_M, found_threshold
 from companion.search.plan import KnownPlan
 from companion.world.transition import (
@@ -40,7 +41,7 @@ from companion.world.transition import (
 )
 from rf_world.mission import Mission, load_mission
 
-__all__ = ["ENV_ID", "FOUND", "SearchEnv", "register"]
+__all__ = ["ENV_ID", "FOUND", "SearchEnv", "action_of", "register"]
 
 ENV_ID = "uav_rf_sar/Search-v0"
 FOUND = 8
@@ -74,7 +75,10 @@ class SearchEnv(gymnasium.Env[dict[str, Any], np.int64]):
     Terminated by `FOUND`; truncated after `search.max_steps` actions.
 
     ## Info
-    `xy` (the cell's centre, plan metres), `steps`, `path_m`, `wall_blocks`, and `action_mask`
+    `observed` (the searcher contract's `Observed` of the last observation: a
+    `companion.search` searcher drives the environment with `action_of(searcher.decide(
+    info["observed"]))`), `xy` (the cell's centre, plan metres), `steps`, `path_m`,
+    `wall_blocks`, and `action_mask`
     (`int8[9]`, Gymnasium's convention, e.g. `env.action_space.sample(mask=info["action_mask"])`):
     1 for each move that does not meet a wall on the known plan, and 1 for `FOUND` only where
     the last reading reaches the mission's found threshold (`threshold_dbm`, derived from the
@@ -206,10 +210,22 @@ class SearchEnv(gymnasium.Env[dict[str, Any], np.int64]):
             mask[FOUND] = 1
         return mask
 
+    def observed(self) -> Observed:
+        """What the drone observed last as the searcher contract's `Observed`
+        (`companion.search.api`): a `Searcher` drives the environment with
+        `action_of(searcher.decide(info["observed"]))`."""
+        obs = self._obs
+        assert obs is not None  # noqa: S101 - reset() observed
+        rss = None if obs["no_signal"] else float(obs["rss_dbm"][0])
+        # blocked is False: the environment replaced a refused move (Algorithm 1) and the
+        # drone is where that move took it, not back in its cell facing the wall
+        return Observed(int(obs["cell"]), 45.0 * int(obs["heading"]), rss, False)
+
     def _info(self, **extra: Any) -> dict[str, Any]:
         x, y = self.plan.xy[self._cell]
         info = {"xy": (float(x), float(y)), "steps": self._steps, "path_m": self._path_m,
-                "wall_blocks": self._blocks, "action_mask": self.action_mask(), **extra}
+                "wall_blocks": self._blocks, "action_mask": self.action_mask(),
+                "observed": self.observed(), **extra}
         if self.info_truth:
             info.update(victim_xy=self.victim_xy, distance_m=self.distance_m())
         return info
@@ -266,6 +282,16 @@ class SearchEnv(gymnasium.Env[dict[str, Any], np.int64]):
         reward = now - self._prev
         self._prev = now
         return self._observe(blocked), reward, False, truncated, self._info(flown_action=a)
+
+
+def action_of(choice: Choice) -> int:
+    """The environment's action for a searcher's `Choice`: its move, or `FOUND` (a give-up
+    has no action: ValueError)."""
+    if choice.kind == "found":
+        return FOUND
+    if choice.kind == "move":
+        return int(choice.action)
+    raise ValueError(f"a {choice.kind!r} choice has no action in the environment")
 
 
 def register() -> None:

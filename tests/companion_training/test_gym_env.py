@@ -16,7 +16,9 @@ from gymnasium.utils.env_checker import check_env
 from training_support import _tuplify
 
 from companion.evaluation.truth import TruthWorld
-from companion.gym_env import ENV_ID, FOUND, SearchEnv
+from companion.gym_env import ENV_ID, FOUND, SearchEnv, action_of
+from companion.search.api import Choice
+from companion.search.factory import make_searcher
 from rf_world.errors import MissionError
 from rf_world.mission import Mission, parse_mission
 
@@ -259,3 +261,23 @@ def test_a_tabular_q_policy_trained_through_the_env_beats_random(
     learned = _success(env, lambda o, _rng: int(np.argmax(q[_state(o)])), seeds)
     random = _success(env, lambda _o, r: int(r.integers(9)), seeds)
     assert learned >= 0.2 and learned > random + 0.15, (learned, random)
+
+
+def test_a_searcher_drives_the_env_through_the_searcher_contract(mission: Mission,
+                                                                 cache: Path) -> None:
+    """info["observed"] is the evaluation's and the flight's `Observed`: the descent searcher
+    flies episodes of the environment unchanged, and finds the victims it is given."""
+    env = make(mission, cache, victims="random").unwrapped
+    searcher = make_searcher("descent", mission, plan=env.plan)
+    found = 0
+    for seed in range(3):
+        _obs, info = env.reset(seed=seed)
+        searcher.reset(info["observed"].cell, info["observed"].heading_deg,
+                       np.random.default_rng(seed))
+        term = trunc = False
+        while not (term or trunc):
+            _obs, _r, term, trunc, info = env.step(action_of(searcher.decide(info["observed"])))
+        found += bool(info.get("success"))
+    assert found >= 2
+    with pytest.raises(ValueError, match="give_up"):
+        action_of(Choice("give_up"))
