@@ -124,13 +124,7 @@ def plot_victims(ev: UnknownEvaluation, path: str | Path, *, columns: int = 3) -
 
     mission = ev.mission
     n = len(ev.methods)
-    cols = min(columns, n)
-    rows = math.ceil(n / cols)
-    w, h = mission.floorplan.size_m
-    panel = 4.2
-    fig, axes = plt.subplots(rows, cols, squeeze=False, dpi=80,
-                             figsize=(panel * cols,
-                                      rows * (panel * max(h / w, 0.45) + 0.9) + 1.0))
+    fig, axes, cols = _panels(plt, mission, n, columns)
     summaries = ev.summaries()
     for ax, method in zip(axes.flat, ev.methods, strict=False):
         draw_plan(ax, mission, victim=False, legend=False)
@@ -201,13 +195,7 @@ def plot_phones(ev: Any, path: str | Path, *, search: int | None = None,
         search = next((r.search for r in main if not r.found_all), 0)
     methods = [m for m in ev.methods if m != "shortest"] or list(ev.methods)
     n = len(methods)
-    cols = min(columns, n)
-    rows = math.ceil(n / cols)
-    w, h = mission.floorplan.size_m
-    panel = 4.2
-    fig, axes = plt.subplots(rows, cols, squeeze=False, dpi=80,
-                             figsize=(panel * cols,
-                                      rows * (panel * max(h / w, 0.45) + 0.9) + 1.0))
+    fig, axes, _cols = _panels(plt, mission, n, columns)
     summaries = ev.summaries()
     xy = ev.plan.xy
     for ax, method in zip(axes.flat, methods, strict=False):
@@ -268,6 +256,18 @@ def plot_phones(ev: Any, path: str | Path, *, search: int | None = None,
     return path
 
 
+def _panels(plt: Any, mission: Any, n: int, columns: int, *, panel: float = 4.2
+            ) -> tuple[Any, Any, int]:
+    """A figure of `n` plan panels, `columns` wide at most: (figure, axes, columns)."""
+    cols = min(columns, n)
+    rows = math.ceil(n / cols)
+    w, h = mission.floorplan.size_m
+    fig, axes = plt.subplots(rows, cols, squeeze=False, dpi=80,
+                             figsize=(panel * cols,
+                                      rows * (panel * max(h / w, 0.45) + 0.9) + 1.0))
+    return fig, axes, cols
+
+
 _UAV_COLOURS = ("#1f78b4", "#e31a1c", "#33a02c", "#ff7f00", "#6a3d9a", "#b15928")
 
 
@@ -284,13 +284,7 @@ def plot_team(ev: Any, path: str | Path, *, search: int = 0, columns: int = 2) -
     mission = ev.mission
     methods = list(ev.methods)
     n = len(methods)
-    cols = min(columns, n)
-    rows = math.ceil(n / cols)
-    w, h = mission.floorplan.size_m
-    panel = 4.6
-    fig, axes = plt.subplots(rows, cols, squeeze=False, dpi=80,
-                             figsize=(panel * cols,
-                                      rows * (panel * max(h / w, 0.45) + 0.9) + 1.0))
+    fig, axes, _cols = _panels(plt, mission, n, columns, panel=4.6)
     summaries = ev.summaries()
     xy = ev.plan.xy
     for ax, method in zip(axes.flat, methods, strict=False):
