@@ -13,7 +13,8 @@ is the last of its frames decoded in the step, None when none was.
 `run_phones_search` flies a `MultiSearcher` (or any searcher whose `found` carries a `tx_id`):
 a declaration is judged on the truth of the phone it names (within `found_radius_m` of that
 victim: found; elsewhere: a false find of that victim, which is not searched again); the
-search ends at the searcher's final declaration, a give-up, or `search.max_steps` moves.
+search ends at the searcher's final declaration, a give-up, or K x `search.max_steps` moves
+(the mission's budget is one victim's).
 `cell_oracle` knows every position: the paper's cell policy trained on each true victim, flown
 to each in the order of the shortest tour; `shortest` is that tour itself (`tour.py`).
 With K = 1 the evaluation is `victims.evaluate_unknown`'s, unchanged (`evaluate_phones` says so).
@@ -23,7 +24,7 @@ from __future__ import annotations
 
 import statistics
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -31,7 +32,7 @@ import numpy as np
 
 from companion.evaluation.tour import shortest_tour_m
 from companion.evaluation.truth import TruthWorld, WorldDraw
-from companion.evaluation.victims import MIN_PATH_M, penetrations
+from companion.evaluation.victims import MIN_PATH_M, PlanWalk, penetrations
 from companion.search.api import Observed, Searcher
 from companion.search.plan import KnownPlan
 
@@ -209,58 +210,51 @@ def tour_of(world: PhonesWorld) -> Any:
 
 def run_phones_search(searcher: Searcher, world: PhonesWorld, *, method: str, search: int,
                       search_rng: np.random.Generator, world_rng: np.random.Generator,
-                      geometry: Any, tour_m: float, max_steps: int | None = None,
-                      oracle_step: Callable[[int], Any] | None = None) -> PhonesRun:
+                      geometry: Any, tour_m: float, max_steps: int | None = None) -> PhonesRun:
     """Fly `searcher` from the plan's start against `world` (the module docstring)."""
     plan = world.plan
     max_steps = max_steps or len(world.ids) * plan.mission.search.max_steps
     hold_s = plan.spacing_m / world.speed
-    cell, heading = plan.start_cell, 0.0
-    cells = [cell]
-    searcher.reset(cell, heading, search_rng)
+    heading = 0.0
+    walk = PlanWalk(plan, [plan.start_cell])
+    searcher.reset(walk.cell, heading, search_rng)
     world.start(world_rng)
-    obs = Observed(cell, heading, None, False, world.readings(cell, heading, hold_s, world_rng))
+    obs = Observed(walk.cell, heading, None, False,
+                   world.readings(walk.cell, heading, hold_s, world_rng))
     declared: dict[str, tuple[int, int]] = {}
-    blocks, path, times = 0, 0.0, []
+    times: list[float] = []
     end, reason = "budget", ""
-    while len(cells) - 1 < max_steps:
+    while walk.steps < max_steps:
         t0 = time.perf_counter()
         choice = searcher.decide(obs)
         times.append(time.perf_counter() - t0)
         seconds = hold_s
+        blocked = False
         if choice.kind == "found":
-            declared.setdefault(choice.tx_id, (cell, len(cells) - 1))
+            declared.setdefault(choice.tx_id, (walk.cell, walk.steps))
             if choice.final:
                 end, reason = "final", choice.reason
                 break
-            blocked = False
         elif choice.kind == "give_up":
             end, reason = "give_up", choice.reason
             break
         else:
-            a = choice.action
-            heading = 45.0 * a
-            nxt = int(plan.next_state[cell, a])
-            blocked = nxt < 0
-            if blocked:
-                blocks += 1
-                if blocks > max_steps:
-                    end, reason = "stuck", f"{blocks} wall blocks"
-                    break
-            else:
-                cell = nxt
-                cells.append(cell)
-                path += float(plan.step_m[a])
-                seconds = float(plan.step_m[a]) / world.speed
-        obs = Observed(cell, heading, None, blocked,
-                       world.readings(cell, heading, seconds, world_rng))
+            heading = 45.0 * choice.action
+            blocked = walk.move(choice.action)
+            if blocked and walk.blocks > max_steps:
+                end, reason = "stuck", f"{walk.blocks} wall blocks"
+                break
+            if not blocked:
+                seconds = float(plan.step_m[choice.action]) / world.speed
+        obs = Observed(walk.cell, heading, None, blocked,
+                       world.readings(walk.cell, heading, seconds, world_rng))
     return PhonesRun(
         method=method, search=search, victims=_judge(world, declared), end=end,
-        steps=len(cells) - 1, path_m=path, tour_m=tour_m, wall_blocks=blocks,
-        wall_penetrations=penetrations(plan, geometry, cells), frames_sent=world.sent,
+        steps=walk.steps, path_m=walk.path_m, tour_m=tour_m, wall_blocks=walk.blocks,
+        wall_penetrations=penetrations(plan, geometry, walk.cells), frames_sent=world.sent,
         frames_lost=world.lost, decisions=len(times),
         decision_ms_median=statistics.median(times) * 1e3 if times else 0.0, reason=reason,
-        cells=tuple(cells))
+        cells=tuple(walk.cells))
 
 
 def summarise_phones(runs: Sequence[PhonesRun]) -> dict[str, Any]:

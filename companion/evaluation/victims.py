@@ -35,7 +35,7 @@ from companion.search.api import Observed, Searcher
 from companion.search.levels import MIN_VICTIM_PATH_M
 from companion.search.plan import KnownPlan
 
-__all__ = ["BASELINES", "MIN_PATH_M", "SearchRun", "UnknownEvaluation", "draw_victims",
+__all__ = ["BASELINES", "MIN_PATH_M", "PlanWalk", "SearchRun", "UnknownEvaluation", "draw_victims",
            "evaluate_unknown", "method_names", "penetrations", "run_search", "run_shortest",
            "summarise_runs"]
 
@@ -141,6 +141,35 @@ def _run(method: str, victim: int, truth: TruthWorld, cells: list[int], *, outco
         reason=reason, cells=tuple(cells))
 
 
+@dataclass
+class PlanWalk:
+    """The drone on the plan's move table in one evaluated search: the cells it reached (the
+    start first), the moves the plan refused, the path flown (m)."""
+
+    plan: KnownPlan
+    cells: list[int]
+    blocks: int = 0
+    path_m: float = 0.0
+
+    @property
+    def cell(self) -> int:
+        return self.cells[-1]
+
+    @property
+    def steps(self) -> int:
+        return len(self.cells) - 1
+
+    def move(self, action: int) -> bool:
+        """Fly `action`; True when the plan refuses it (a wall block: the drone stays)."""
+        nxt = int(self.plan.next_state[self.cell, action])
+        if nxt < 0:
+            self.blocks += 1
+            return True
+        self.cells.append(nxt)
+        self.path_m += float(self.plan.step_m[action])
+        return False
+
+
 def run_search(searcher: Searcher, truth: TruthWorld, *, method: str, victim: int,
                search_rng: np.random.Generator, world_rng: np.random.Generator,
                geometry: Any, max_steps: int | None = None,
@@ -152,40 +181,34 @@ def run_search(searcher: Searcher, truth: TruthWorld, *, method: str, victim: in
     as `stuck`."""
     plan = truth.plan
     max_steps = max_steps or plan.mission.search.max_steps
-    cell, heading = plan.start_cell, float(start_heading_deg)
-    cells = [cell]
-    searcher.reset(cell, heading, search_rng)
-    obs = Observed(cell, heading, truth.reading(cell, heading, world_rng), False)
-    blocks, path, times = 0, 0.0, []
+    heading = float(start_heading_deg)
+    walk = PlanWalk(plan, [plan.start_cell])
+    searcher.reset(walk.cell, heading, search_rng)
+    obs = Observed(walk.cell, heading, truth.reading(walk.cell, heading, world_rng), False)
+    times: list[float] = []
     outcome, declared, reason = "budget", None, ""
-    while len(cells) - 1 < max_steps:
+    while walk.steps < max_steps:
         t0 = time.perf_counter()
         choice = searcher.decide(obs)
         times.append(time.perf_counter() - t0)
         if choice.kind == "found":
-            declared = cell
-            outcome = "found" if truth.true_found[cell] else "false_find"
+            declared = walk.cell
+            outcome = "found" if truth.true_found[walk.cell] else "false_find"
             reason = choice.reason
             break
         if choice.kind == "give_up":
             outcome, reason = "give_up", choice.reason
             break
-        a = choice.action
-        heading = 45.0 * a
-        nxt = int(plan.next_state[cell, a])
-        blocked = nxt < 0
-        if blocked:
-            blocks += 1
-            if blocks > max_steps:
-                outcome, reason = "stuck", f"{blocks} wall blocks"
-                break
-        else:
-            cell = nxt
-            cells.append(cell)
-            path += float(plan.step_m[a])
-        obs = Observed(cell, heading, truth.reading(cell, heading, world_rng), blocked)
-    return _run(method, victim, truth, cells, outcome=outcome, declared=declared,
-                path_m=path, blocks=blocks, times=times, geometry=geometry, reason=reason)
+        heading = 45.0 * choice.action
+        blocked = walk.move(choice.action)
+        if blocked and walk.blocks > max_steps:
+            outcome, reason = "stuck", f"{walk.blocks} wall blocks"
+            break
+        obs = Observed(walk.cell, heading, truth.reading(walk.cell, heading, world_rng),
+                       blocked)
+    return _run(method, victim, truth, walk.cells, outcome=outcome, declared=declared,
+                path_m=walk.path_m, blocks=walk.blocks, times=times, geometry=geometry,
+                reason=reason)
 
 
 def run_shortest(truth: TruthWorld, *, victim: int, geometry: Any) -> SearchRun:
