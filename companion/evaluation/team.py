@@ -177,10 +177,11 @@ def _masked(sub: Any, keep: np.ndarray) -> Any:
     return view
 
 
-def _plan_moves(beliefs: _SharedBeliefs, cells: list[int], headings: list[float],
-                blocked: list[bool], split: str) -> list[int]:
-    """Each drone's wanted move (-1: none) from the shared posteriors (module docstring)."""
+def _plan_moves(beliefs: _SharedBeliefs, obs: Sequence[Observed], split: str) -> list[int]:
+    """Each drone's wanted move (-1: none) from the shared posteriors and where each drone is
+    (`obs`, one per drone; the module docstring)."""
     multi = beliefs.multi
+    cells = [o.cell for o in obs]
     left = [i for i in multi.phones if i not in multi.found]
     u_n = len(cells)
     subs: list[Any] = []
@@ -212,9 +213,9 @@ def _plan_moves(beliefs: _SharedBeliefs, cells: list[int], headings: list[float]
         if split == "assign" and len(mates) > 1:
             d = sub.core.model.dist_m[:, [cells[m] for m in mates]]
             sub = _masked(sub, np.argmin(d, axis=1) == mates.index(u))
-        obs = Observed(cells[u], headings[u], None, blocked[u])
-        sub.core.locate(obs)
-        moves.append(int(sub.move(obs)))
+        here = Observed(obs[u].cell, obs[u].heading_deg, None, obs[u].blocked)
+        sub.core.locate(here)
+        moves.append(int(sub.move(here)))
     return moves
 
 
@@ -234,7 +235,6 @@ def run_team_search(prototype: Any, worlds: Sequence[PhonesWorld], *, method: st
     gap = 2.0 * plan.mission.uav.radius_m
     cells = list(starts) if starts is not None else team_starts(plan, u_n)
     headings = [0.0] * u_n
-    blocked = [False] * u_n
     flown: list[list[int]] = [[c] for c in cells]
     path = [0.0] * u_n
     hold_s = plan.spacing_m / world.speed
@@ -242,7 +242,6 @@ def run_team_search(prototype: Any, worlds: Sequence[PhonesWorld], *, method: st
         w.start(r)
     if share:
         beliefs = _SharedBeliefs(prototype, u_n, search_rng, cells[0])
-        visits = beliefs.multi._visits
     else:
         alone = [MultiSearcher(prototype) for _ in range(u_n)]
         for s in alone:
@@ -262,7 +261,7 @@ def run_team_search(prototype: Any, worlds: Sequence[PhonesWorld], *, method: st
         if share:
             for u in range(u_n):
                 beliefs.fold(u, obs[u])
-                visits[obs[u].cell] += 0 if obs[u].blocked else 1
+                beliefs.multi.count(obs[u])
             for u in range(u_n):
                 tx_id = beliefs.declared_here(u, cells[u])
                 if tx_id is not None:
@@ -272,14 +271,12 @@ def run_team_search(prototype: Any, worlds: Sequence[PhonesWorld], *, method: st
                                             for i in beliefs.multi.phones):
                 end = "final"
                 break
-            if beliefs.multi.phones:
-                beliefs.multi._scout = None
-            else:
-                scout = beliefs.multi._scout
-                assert scout is not None  # dropped only once a phone is heard
+            scout = beliefs.multi._scout  # dropped by the fold once a phone is heard
+            if scout is not None:
                 for u in range(u_n):
-                    scout.core.observe(Observed(cells[u], headings[u], None, blocked[u]))
-            wanted = _plan_moves(beliefs, cells, headings, blocked, split)
+                    o = obs[u]
+                    scout.core.observe(Observed(o.cell, o.heading_deg, None, o.blocked))
+            wanted = _plan_moves(beliefs, obs, split)
         else:
             for u in range(u_n):
                 if finished[u]:
@@ -339,7 +336,6 @@ def run_team_search(prototype: Any, worlds: Sequence[PhonesWorld], *, method: st
                 cells[u] = int(plan.next_state[cells[u], a])
                 flown[u].append(cells[u])
                 path[u] += float(plan.step_m[a])
-            blocked[u] = walled[u]
             obs[u] = Observed(cells[u], headings[u], None, walled[u],
                               worlds[u].readings(cells[u], headings[u], seconds, world_rngs[u]))
         rounds += 1

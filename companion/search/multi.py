@@ -120,11 +120,10 @@ class MultiSearcher:
         readings = obs.readings or ((UNNAMED, obs.rss_dbm),)
         self._fold(obs, readings)
         lead = self._scout if not self.phones else None
+        self.count(obs)
         if lead is not None:  # nothing heard yet: the scout reads this step as no signal
-            lead.count(obs)
             lead.core.observe(Observed(obs.cell, obs.heading_deg, None, obs.blocked))
             return self._move(lead, obs)
-        self._count(obs)
         for tx_id, sub in self.phones.items():
             if tx_id not in self.found and sub.core.declares:
                 self.found.append(tx_id)
@@ -165,9 +164,10 @@ class MultiSearcher:
             if tx_id not in seen and tx_id not in self.found:
                 sub.core.locate(obs)
 
-    def _count(self, obs: Observed) -> None:
-        """One visit, counted once for the drone (every phone's searcher shares the array)."""
-        counter = next(iter(self.phones.values()))
+    def count(self, obs: Observed) -> None:
+        """One visit of the drone, counted once: by the scout before any phone is heard, then
+        by a phone's searcher (every copy shares the one array)."""
+        counter = self._scout if self._scout is not None else next(iter(self.phones.values()))
         counter.count(obs)
 
     def _choose_target(self, cell: int) -> str:

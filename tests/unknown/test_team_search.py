@@ -83,7 +83,7 @@ def test_the_same_observations_give_every_drone_the_same_posterior_and_moves(doo
         for beliefs in copies:
             for u in range(2):
                 beliefs.fold(u, obs[u])
-            plans.append(_plan_moves(beliefs, cells, [0.0, 0.0], [False, False], "assign"))
+            plans.append(_plan_moves(beliefs, obs, "assign"))
         assert plans[0] == plans[1]
         for tx_id in copies[0].multi.phones:
             np.testing.assert_array_equal(copies[0].multi.phones[tx_id].core.p,
