@@ -35,7 +35,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from bench_search import WORLDS, buildings, corpus, train_policy  # noqa: E402
+from bench_search import WORLDS, parts_of  # noqa: E402
 
 from companion.evaluation.plot import plot_phones  # noqa: E402
 from companion.evaluation.several import draw_victim_sets, summarise_phones  # noqa: E402
@@ -152,36 +152,17 @@ def main() -> int:
         p.error(f"--interference: on, off or on,off, got {args.interference!r}")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    policies_a = dict(item.split("=", 1) for item in args.policy_a)
-    any_policy = bool(policies_a or args.policy_b or args.train)
+    any_policy = bool(args.policy_a or args.policy_b or args.train)
     try:
         methods = resolve_methods(args.methods, any_policy, tuple(factory.SEARCHER_KINDS))
     except UsageError as exc:
         p.error(str(exc))
     methods = tuple(m for m in methods if m not in SINGLE_PHONE)
-    parts: list[tuple[str, list[Path], dict[str, Path | None], int]] = []
     report: dict[str, Any] = {"methods": methods, "seed": args.seed,
                               "world_seed": args.world_seed, "world": WORLDS["noisy"],
                               "runs": [], "training_s": {}}
-    if "a" in args.part:
-        plans = [Path(x) for x in args.plans.split(",") if x]
-        pol: dict[str, Path | None] = {}
-        for f in plans:
-            name = load_mission(f).name
-            path = policies_a.get(name)
-            if path is None and args.train and "q_policy" in methods:
-                path = str(out / f"{name}.npz")
-                report["training_s"][name] = train_policy([f], Path(path), args)
-            pol[str(f)] = Path(path) if path else None
-        parts.append(("a", plans, pol, args.searches))
-    if "b" in args.part:
-        files = buildings(args, out)
-        pb = Path(args.policy_b) if args.policy_b else None
-        if pb is None and args.train and "q_policy" in methods:
-            pb = out / "corpus.npz"
-            report["training_s"]["corpus"] = train_policy(
-                sorted(corpus(args, out).glob("*.yaml")), pb, args)
-        parts.append(("b", files, {str(f): pb for f in files}, args.searches_b))
+    parts = parts_of(args, out, methods, report["training_s"], n_a=args.searches,
+                     n_b=args.searches_b)
     for name, wall in report["training_s"].items():
         print(f"training {name}: {wall:.1f} s (over random victims, plan models included)")
     for part, files, pol, n in parts:

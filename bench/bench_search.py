@@ -33,6 +33,7 @@ import json
 import statistics
 import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -119,6 +120,39 @@ def corpus(args: argparse.Namespace, out: Path) -> Path:
     for kind in KINDS:
         write_buildings(kind, 0, args.corpus_per_kind, target)
     return target
+
+
+Part = tuple[str, list[Path], dict[str, Path | None], int]
+"""A bench part: its name, its mission files, each file's q_policy (None: none), its count."""
+
+
+def parts_of(args: argparse.Namespace, out: Path, methods: Sequence[str],
+             training_s: dict[str, float], *, n_a: int, n_b: int) -> list[Part]:
+    """Part a (`--plans`, a policy per plan from `--policy-a`) and part b (generated held-out
+    buildings, one `--policy-b`), as `--part` asks; `--train` trains the policies missing
+    (timed into `training_s`). `n_a`, `n_b`: each part's count of victims or searches."""
+    policies_a = dict(item.split("=", 1) for item in args.policy_a)
+    parts: list[Part] = []
+    if "a" in args.part:
+        plans = [Path(x) for x in args.plans.split(",") if x]
+        pol: dict[str, Path | None] = {}
+        for f in plans:
+            name = load_mission(f).name
+            path = policies_a.get(name)
+            if path is None and args.train and "q_policy" in methods:
+                path = str(out / f"{name}.npz")
+                training_s[name] = train_policy([f], Path(path), args)
+            pol[str(f)] = Path(path) if path else None
+        parts.append(("a", plans, pol, n_a))
+    if "b" in args.part:
+        files = buildings(args, out)
+        pb = Path(args.policy_b) if args.policy_b else None
+        if pb is None and args.train and "q_policy" in methods:
+            pb = out / "corpus.npz"
+            training_s["corpus"] = train_policy(sorted(corpus(args, out).glob("*.yaml")), pb,
+                                                args)
+        parts.append(("b", files, {str(f): pb for f in files}, n_b))
+    return parts
 
 
 def run_world(mission: Mission, n_victims: int, world: str, methods: tuple[str, ...],
@@ -214,8 +248,7 @@ def main() -> int:
     worlds = [w.strip() for w in args.worlds.split(",") if w.strip()]
     if not worlds or any(w not in WORLDS for w in worlds):
         p.error(f"--worlds: choose from {', '.join(WORLDS)}")
-    policies_a = dict(item.split("=", 1) for item in args.policy_a)
-    any_policy = bool(policies_a or args.policy_b or args.train)
+    any_policy = bool(args.policy_a or args.policy_b or args.train)
     try:
         methods = resolve_methods(args.methods, any_policy, tuple(factory.SEARCHER_KINDS))
     except UsageError as exc:
@@ -226,26 +259,8 @@ def main() -> int:
                               "world_seed": args.world_seed, "engine": args.world_engine,
                               "worlds": {w: WORLDS[w] for w in worlds}, "parts": {},
                               "training_s": {}}
-    parts: list[tuple[str, list[Path], dict[str, Path | None], int]] = []
-    if "a" in args.part:
-        plans = [Path(x) for x in args.plans.split(",") if x]
-        pol = {}
-        for f in plans:
-            name = load_mission(f).name
-            path = policies_a.get(name)
-            if path is None and args.train and "q_policy" in methods:
-                path = str(out / f"{name}.npz")
-                report["training_s"][name] = train_policy([f], Path(path), args)
-            pol[str(f)] = Path(path) if path else None
-        parts.append(("a", plans, pol, args.victims or 50))
-    if "b" in args.part:
-        files = buildings(args, out)
-        pb = Path(args.policy_b) if args.policy_b else None
-        if pb is None and args.train and "q_policy" in methods:
-            pb = out / "corpus.npz"
-            report["training_s"]["corpus"] = train_policy(
-                sorted(corpus(args, out).glob("*.yaml")), pb, args)
-        parts.append(("b", files, {str(f): pb for f in files}, args.victims or 25))
+    parts = parts_of(args, out, methods, report["training_s"],
+                     n_a=args.victims or 50, n_b=args.victims or 25)
     for name, wall in report["training_s"].items():
         print(f"training {name}: {wall:.1f} s (over random victims, plan models included)")
     table: dict[tuple[str, str, float], dict[str, dict[str, Any]]] = {}
