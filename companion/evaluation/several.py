@@ -32,7 +32,7 @@ import numpy as np
 
 from companion.evaluation.tour import shortest_tour_m
 from companion.evaluation.truth import TruthWorld, WorldDraw
-from companion.evaluation.victims import MIN_PATH_M, PlanWalk, penetrations
+from companion.evaluation.victims import MIN_PATH_M, PlanWalk, penetrations, victim_cells
 from companion.search.api import Observed, Searcher
 from companion.search.plan import KnownPlan
 
@@ -54,10 +54,7 @@ def draw_victim_sets(plan: KnownPlan, n: int, k: int, rng: np.random.Generator, 
     no room for `k` victims `min_apart_m` apart."""
     if n <= 0 or k <= 0:
         raise ValueError(f"searches and victims per search must be > 0, got {n} and {k}")
-    start = np.zeros(plan.n_cells, dtype=bool)
-    start[plan.start_cell] = True
-    dist = plan.path_m(start)
-    ok = np.flatnonzero(plan.free & np.isfinite(dist) & (dist >= min_path_m - 1e-9))
+    ok = victim_cells(plan, min_path_m)
     if ok.size < k:
         raise ValueError(f"only {ok.size} free cells are reachable and at least "
                          f"{min_path_m:g} m of path from the start; {k} victims asked for")

@@ -37,7 +37,7 @@ from companion.search.plan import KnownPlan
 
 __all__ = ["BASELINES", "MIN_PATH_M", "PlanWalk", "SearchRun", "UnknownEvaluation", "draw_victims",
            "evaluate_unknown", "method_names", "penetrations", "run_search", "run_shortest",
-           "summarise_runs"]
+           "summarise_runs", "victim_cells"]
 
 MIN_PATH_M = MIN_VICTIM_PATH_M  # the name this module exports
 
@@ -49,6 +49,15 @@ def method_names(kinds: Sequence[str]) -> tuple[str, ...]:
     return tuple("q_policy" if k == "q" else k for k in kinds) + BASELINES
 
 
+def victim_cells(plan: KnownPlan, min_path_m: float = MIN_PATH_M) -> NDArray[np.int64]:
+    """The cells a victim may be drawn in: free, reachable from the start and at least
+    `min_path_m` of path away (docs/DESIGN.md section 9.2)."""
+    start = np.zeros(plan.n_cells, dtype=bool)
+    start[plan.start_cell] = True
+    dist = plan.path_m(start)
+    return np.flatnonzero(plan.free & np.isfinite(dist) & (dist >= min_path_m - 1e-9))
+
+
 def draw_victims(plan: KnownPlan, n: int, rng: np.random.Generator, *,
                  min_path_m: float = MIN_PATH_M) -> list[tuple[float, float]]:
     """`n` victim positions (cell centres, plan metres) among the free cells reachable from
@@ -56,10 +65,7 @@ def draw_victims(plan: KnownPlan, n: int, rng: np.random.Generator, *,
     enough cells. ValueError when there is none."""
     if n <= 0:
         raise ValueError(f"the number of victims must be > 0, got {n}")
-    start = np.zeros(plan.n_cells, dtype=bool)
-    start[plan.start_cell] = True
-    dist = plan.path_m(start)
-    ok = np.flatnonzero(plan.free & np.isfinite(dist) & (dist >= min_path_m - 1e-9))
+    ok = victim_cells(plan, min_path_m)
     if ok.size == 0:
         raise ValueError(f"no free cell is reachable from the start and at least "
                          f"{min_path_m:g} m of path away")

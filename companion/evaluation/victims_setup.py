@@ -233,7 +233,6 @@ def prepare(args: argparse.Namespace) -> dict[str, Any]:
             victims = draw_victim_sets(plan, n, k, np.random.default_rng(args.seed))
     except ValueError as exc:
         raise UsageError(f"--victims/--per-search: {exc}") from exc
-
     searchers = make_searchers(mission, plan, methods, draw,
                                Path(args.policy) if args.policy else None)
     if not methods:
