@@ -37,7 +37,7 @@ from companion.search.api import Observed, Searcher
 from companion.search.plan import KnownPlan
 
 __all__ = ["MIN_APART_M", "PhoneOutcome", "PhonesRun", "PhonesWorld", "draw_victim_sets",
-           "phone_ids", "run_phones_search", "summarise_phones"]
+           "judge", "phone_ids", "run_phones_search", "summarise_phones"]
 
 MIN_APART_M = 5.0
 
@@ -184,7 +184,10 @@ class PhonesRun:
                if xy is not None else {})}
 
 
-def _judge(world: PhonesWorld, declared: dict[str, tuple[int, int]]) -> tuple[PhoneOutcome, ...]:
+def judge(world: PhonesWorld, declared: dict[str, tuple[int, int | None]]
+          ) -> tuple[PhoneOutcome, ...]:
+    """Every victim of `world` judged on the truth by the declaration of its id (tx_id ->
+    (cell, step)): found within the found radius, false elsewhere, missed when undeclared."""
     plan = world.plan
     out = []
     for tx_id, truth in zip(world.ids, world.truths, strict=True):
@@ -218,7 +221,7 @@ def run_phones_search(searcher: Searcher, world: PhonesWorld, *, method: str, se
     world.start(world_rng)
     obs = Observed(walk.cell, heading, None, False,
                    world.readings(walk.cell, heading, hold_s, world_rng))
-    declared: dict[str, tuple[int, int]] = {}
+    declared: dict[str, tuple[int, int | None]] = {}
     times: list[float] = []
     end, reason = "budget", ""
     while walk.steps < max_steps:
@@ -246,7 +249,7 @@ def run_phones_search(searcher: Searcher, world: PhonesWorld, *, method: str, se
         obs = Observed(walk.cell, heading, None, blocked,
                        world.readings(walk.cell, heading, seconds, world_rng))
     return PhonesRun(
-        method=method, search=search, victims=_judge(world, declared), end=end,
+        method=method, search=search, victims=judge(world, declared), end=end,
         steps=walk.steps, path_m=walk.path_m, tour_m=tour_m, wall_blocks=walk.blocks,
         wall_penetrations=penetrations(plan, geometry, walk.cells), frames_sent=world.sent,
         frames_lost=world.lost, decisions=len(times),

@@ -45,7 +45,7 @@ from typing import Any
 
 import numpy as np
 
-from companion.evaluation.several import PhoneOutcome, PhonesWorld
+from companion.evaluation.several import PhoneOutcome, PhonesWorld, judge
 from companion.evaluation.victims import penetrations
 from companion.search.api import Observed
 from companion.search.belief import mass_near
@@ -348,19 +348,8 @@ def _team_run(method: str, search: int, share: bool, world: PhonesWorld,
               path: list[float], near: int, holds: int, flown: list[list[int]],
               worlds: Sequence[PhonesWorld], times: list[float], geometry: Any) -> TeamRun:
     plan = world.plan
-    victims: list[PhoneOutcome] = []
-    by: list[int | None] = []
-    for tx_id, truth in zip(world.ids, world.truths, strict=True):
-        if tx_id not in declared:
-            victims.append(PhoneOutcome(tx_id, truth.victim_xy, "missed", None, None, None))
-            by.append(None)
-            continue
-        cell, u, _t = declared[tx_id]
-        xy = (float(plan.xy[cell, 0]), float(plan.xy[cell, 1]))
-        d = float(np.hypot(xy[0] - truth.victim_xy[0], xy[1] - truth.victim_xy[1]))
-        victims.append(PhoneOutcome(tx_id, truth.victim_xy,
-                                    "found" if truth.true_found[cell] else "false", xy, d, None))
-        by.append(u + 1)
+    victims = judge(world, {i: (cell, None) for i, (cell, _u, _t) in declared.items()})
+    by = [declared[i][1] + 1 if i in declared else None for i in world.ids]
     all_found = all(v.outcome == "found" for v in victims)
     t_all = max(declared[i][2] for i in world.ids) if all_found else None
     return TeamRun(
