@@ -39,7 +39,7 @@ import copy
 import math
 import statistics
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -410,11 +410,7 @@ def team_starts(plan: Any, uavs: int) -> list[int]:
     return chosen
 
 
-def team_worlds(make_world: Callable[[], PhonesWorld], uavs: int) -> list[PhonesWorld]:
-    """One receiver's world per drone (the same truth, frames drawn per receiver)."""
-    first = make_world()
-    out = [first]
-    for _ in range(uavs - 1):
-        w = copy.copy(first)
-        out.append(w)
-    return out
+def team_worlds(world: PhonesWorld, uavs: int) -> list[PhonesWorld]:
+    """One receiver's world per drone: the same truth (shared), the frames on air each its own
+    (`PhonesWorld.start` draws them per receiver)."""
+    return [copy.copy(world) for _ in range(uavs)]

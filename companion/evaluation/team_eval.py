@@ -83,18 +83,17 @@ def evaluate_team(mission: Any, victim_sets: Sequence[Sequence[tuple[float, floa
     runs: dict[str, list[TeamRun]] = {n: [] for n in names}
     bounds: list[tuple[float, float]] = []
     for s, victims in enumerate(victim_sets):
+        truth = PhonesWorld(mission=mission, victims=victims, world_seed=(world_seed, s),
+                            draw=draw, plan=plan, engine=engine,
+                            engine_settings=engine_settings)
         for m in methods:
             for share in (True, False):
-                worlds = team_worlds(_world_maker(mission, victims, (world_seed, s), draw,
-                                                  plan, engine, engine_settings), uavs)
                 runs[m if share else f"{m}_alone"].append(run_team_search(
-                    searchers[m](), worlds, method=m, search=s,
+                    searchers[m](), team_worlds(truth, uavs), method=m, search=s,
                     search_rng=np.random.default_rng((seed, s)),
                     world_rngs=[np.random.default_rng((world_seed, s, 1, u))
                                 for u in range(uavs)],
                     geometry=geometry, share=share, split=split))
-        truth = _world_maker(mission, victims, (world_seed, s), draw, plan, engine,
-                             engine_settings)()
         bounds.append((float(tour_of(truth).length_m),
                        max(float(t.shortest_m[plan.start_cell]) for t in truth.truths)))
         if progress is not None:
@@ -105,15 +104,6 @@ def evaluate_team(mission: Any, victim_sets: Sequence[Sequence[tuple[float, floa
                           victim_sets=[list(v) for v in victim_sets], uavs=uavs,
                           methods=tuple(names), runs=runs, draw=draw, seed=seed,
                           world_seed=world_seed, budget_s=budget, bounds=bounds)
-
-
-def _world_maker(mission: Any, victims: Sequence[tuple[float, float]], seed: tuple[int, ...],
-                 draw: WorldDraw, plan: KnownPlan, engine: str,
-                 settings: Any) -> Callable[[], PhonesWorld]:
-    def make() -> PhonesWorld:
-        return PhonesWorld(mission=mission, victims=victims, world_seed=seed, draw=draw,
-                           plan=plan, engine=engine, engine_settings=settings)
-    return make
 
 
 def format_team_summary(summaries: dict[str, dict[str, Any]]) -> str:

@@ -48,8 +48,8 @@ def test_take_off_cells_are_free_and_spaced(door):
 def _team(door, uavs: int, share: bool, seed: int = 0):
     plan = KnownPlan.of(door)
     victims = draw_victim_sets(plan, 1, 2, np.random.default_rng(4), min_apart_m=4.0)[0]
-    worlds = team_worlds(lambda: PhonesWorld(mission=door, victims=victims, world_seed=(2, 0),
-                                             draw=NOISY, plan=plan), uavs)
+    worlds = team_worlds(PhonesWorld(mission=door, victims=victims, world_seed=(2, 0),
+                                     draw=NOISY, plan=plan), uavs)
     return run_team_search(make_searcher("descent", door, plan=plan), worlds, method="descent",
                            search=0, search_rng=np.random.default_rng(seed),
                            world_rngs=[np.random.default_rng((1, u)) for u in range(uavs)],
